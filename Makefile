@@ -1,0 +1,53 @@
+# One-command setup and the project's entry points in the pip environment (.venv).
+# `make setup` is idempotent: each step re-runs only when its inputs changed.
+# On a full ROS 2 install use colcon instead (see README).
+
+PYTHON ?= python3
+VENV := .venv
+PY := $(VENV)/bin/python
+STAMPS := $(VENV)/.mi-stamps
+PY_PACKAGES := mi_fdm mi_controller mi_sensor mi_planner mi_bringup
+MSGS := $(wildcard src/mi_interfaces/msg/*.msg)
+PY_PACKAGE_META := $(foreach p,$(PY_PACKAGES),src/$(p)/setup.py src/$(p)/setup.cfg src/$(p)/package.xml)
+
+.PHONY: setup test lint run lock clean
+
+setup: $(STAMPS)/interfaces $(STAMPS)/packages
+
+$(STAMPS)/deps: requirements.lock
+	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --disable-pip-version-check -r requirements.lock
+	@mkdir -p $(STAMPS) && touch $@
+
+# mi_interfaces is built with CMake straight into the venv prefix, which the wheels already use as
+# their ROS prefix (libraries in .venv/lib, Python modules in site-packages, ament index in share).
+$(STAMPS)/interfaces: $(STAMPS)/deps $(MSGS) src/mi_interfaces/CMakeLists.txt src/mi_interfaces/package.xml
+	AMENT_PREFIX_PATH=$(abspath $(VENV)) CMAKE_PREFIX_PATH=$(abspath $(VENV)) \
+	  cmake -S src/mi_interfaces -B $(VENV)/build/mi_interfaces -DBUILD_TESTING=OFF \
+	    -DCMAKE_INSTALL_PREFIX=$(abspath $(VENV)) -DPython3_EXECUTABLE=$(abspath $(PY)) \
+	    --log-level=WARNING > $(VENV)/build-mi_interfaces.log
+	cmake --build $(VENV)/build/mi_interfaces -j2 >> $(VENV)/build-mi_interfaces.log
+	cmake --install $(VENV)/build/mi_interfaces >> $(VENV)/build-mi_interfaces.log
+	@touch $@
+
+# The Python packages are installed editable: source changes need no reinstall.
+$(STAMPS)/packages: $(STAMPS)/deps $(PY_PACKAGE_META)
+	$(PY) -m pip install --quiet --disable-pip-version-check --no-deps --no-build-isolation \
+	  $(foreach p,$(PY_PACKAGES),-e src/$(p))
+	@touch $@
+
+lint: setup
+	$(PY) -m ruff check src tests bench
+
+test: lint
+	$(PY) -m pytest tests
+
+# Regenerate requirements.lock from requirements.in in a scratch venv.
+lock:
+	rm -rf $(VENV)-lock && $(PYTHON) -m venv $(VENV)-lock
+	$(VENV)-lock/bin/pip install --quiet -r requirements.in
+	$(VENV)-lock/bin/python tools/freeze_lock.py > requirements.lock
+	rm -rf $(VENV)-lock
+
+clean:
+	rm -rf $(VENV) build install log

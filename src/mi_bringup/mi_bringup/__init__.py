@@ -1,0 +1,1 @@
+"""Launch files, parameters, bag record/replay and the mi command line."""

@@ -1,0 +1,27 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>mi_bringup</name>
+  <version>0.1.0</version>
+  <description>Launch files, parameters, bag record/replay and the mi command line.</description>
+  <maintainer email="maintainers@maneuver-interruption.org">Maneuver Interruption maintainers</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>mi_interfaces</exec_depend>
+  <exec_depend>std_msgs</exec_depend>
+  <exec_depend>geometry_msgs</exec_depend>
+  <exec_depend>nav_msgs</exec_depend>
+  <exec_depend>visualization_msgs</exec_depend>
+  <exec_depend>rosgraph_msgs</exec_depend>
+  <exec_depend>mi_fdm</exec_depend>
+  <exec_depend>mi_controller</exec_depend>
+  <exec_depend>mi_planner</exec_depend>
+  <exec_depend>mi_sensor</exec_depend>
+
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

@@ -1,0 +1,1 @@
+"""Obstacle fields and the 100 m range-sensor emulator node."""
