@@ -1,0 +1,42 @@
+"""The `mi` command line: one executable, a sub-command group per package.
+
+Each package that has commands exposes `<package>.commands.register(subparsers)`, which adds its
+group (e.g. `mi fdm ...`, `mi bag ...`). Handlers import heavy modules (rclpy, matplotlib) lazily.
+Errors the user can fix derive from `mi_fdm.errors.MiError` and print as one line, exit code 2.
+"""
+
+import argparse
+import importlib
+import sys
+
+from mi_fdm.errors import MiError
+
+# Packages whose `commands` module contributes a sub-command group, in help order.
+COMMAND_MODULES = (
+    'mi_bringup.commands',
+)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog='mi', description='Maneuver Interruption planner for the ZOHD Drift (ROS 2).')
+    groups = parser.add_subparsers(dest='group', metavar='COMMAND', required=True)
+    for name in COMMAND_MODULES:
+        importlib.import_module(name).register(groups)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        result = args.handler(args)
+    except MiError as error:
+        print(f'mi: error: {error}', file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        return 130
+    return int(result or 0)
+
+
+if __name__ == '__main__':
+    sys.exit(main())
