@@ -16,6 +16,7 @@ setup: $(STAMPS)/interfaces $(STAMPS)/packages
 
 $(STAMPS)/deps: requirements.lock
 	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	@touch $(VENV)/COLCON_IGNORE  # keep `colcon build` at the root out of the venv
 	$(PY) -m pip install --quiet --disable-pip-version-check -r requirements.lock
 	@mkdir -p $(STAMPS) && touch $@
 
