@@ -18,7 +18,7 @@ setup(
     zip_safe=True,
     maintainer='Maneuver Interruption maintainers',
     maintainer_email='maintainers@maneuver-interruption.org',
-    description='Launch files, parameters, bag record/replay and the mi command line.',
+    description=('Launch files, parameters, bag record/replay and the mi command line.'),
     license='Apache-2.0',
     entry_points={
         'console_scripts': [

@@ -18,7 +18,8 @@ setup(
     zip_safe=True,
     maintainer='Maneuver Interruption maintainers',
     maintainer_email='maintainers@maneuver-interruption.org',
-    description='Closed-loop primitive tracking controller: eq. 2 state feedback blended with L1 guidance, and its node.',
+    description=('Closed-loop primitive tracking controller: eq. 2 state feedback blended with '
+                 'L1 guidance, and its node.'),
     license='Apache-2.0',
     entry_points={
         'console_scripts': [

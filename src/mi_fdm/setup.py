@@ -18,7 +18,10 @@ setup(
     zip_safe=True,
     maintainer='Maneuver Interruption maintainers',
     maintainer_email='maintainers@maneuver-interruption.org',
-    description='Nonlinear 6-DOF flight dynamics model of the ZOHD Drift, trim solver, linearization and the simulator node.',
+    description=(
+        'Nonlinear 6-DOF flight dynamics model of the ZOHD Drift, trim solver, '
+        'linearization and the simulator node.'
+    ),
     license='Apache-2.0',
     entry_points={
         'console_scripts': [

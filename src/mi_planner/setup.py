@@ -18,7 +18,8 @@ setup(
     zip_safe=True,
     maintainer='Maneuver Interruption maintainers',
     maintainer_email='maintainers@maneuver-interruption.org',
-    description='Maneuver Automaton library, eq. 1 maneuver connections, Hybrid A* and Algorithm 1 (maneuver interruption), and the planner node.',
+    description=('Maneuver Automaton library, eq. 1 maneuver connections, Hybrid A* and '
+                 'Algorithm 1 (maneuver interruption), and the planner node.'),
     license='Apache-2.0',
     entry_points={
         'console_scripts': [

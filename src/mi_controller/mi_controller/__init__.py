@@ -1,1 +1,1 @@
-"""Closed-loop primitive tracking controller: eq. 2 state feedback blended with L1 guidance, and its node."""
+"""Closed-loop primitive tracking: eq. 2 state feedback blended with L1 guidance; its node."""

@@ -1,1 +1,3 @@
-"""Nonlinear 6-DOF flight dynamics model of the ZOHD Drift, trim solver, linearization and the simulator node."""
+"""Nonlinear 6-DOF flight dynamics model of the ZOHD Drift, trim solver, linearization and the
+simulator node.
+"""

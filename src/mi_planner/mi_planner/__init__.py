@@ -1,1 +1,3 @@
-"""Maneuver Automaton library, eq. 1 maneuver connections, Hybrid A* and Algorithm 1 (maneuver interruption), and the planner node."""
+"""Maneuver Automaton library, eq. 1 maneuver connections, Hybrid A* and Algorithm 1
+(maneuver interruption), and the planner node.
+"""
