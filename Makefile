@@ -38,7 +38,7 @@ $(STAMPS)/packages: $(STAMPS)/deps $(PY_PACKAGE_META)
 	@touch $@
 
 lint: setup
-	$(PY) -m ruff check src tests bench
+	$(PY) -m ruff check src tests bench tools
 
 test: lint
 	$(PY) -m pytest tests

@@ -1,7 +1,7 @@
 """Print a pinned requirements list of the running venv, for requirements.lock.
 
 The ROS wheels (`ros-<pkg>`) also register a distribution named after the bare ROS package
-(`rclpy`, `std_msgs`, ...) that is not on PyPI; those and the workspace's own packages are left out.
+(`rclpy`, `std_msgs`, ...) that is not on PyPI; those and the workspace packages are left out.
 """
 
 from importlib import metadata
