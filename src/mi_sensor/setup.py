@@ -22,6 +22,7 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
+            'mi_sensor_node = mi_sensor.sensor_node:main',
         ],
     },
 )

@@ -27,7 +27,6 @@ ids and other versions with a `FieldError` naming the file and the key.
 import math
 import numbers
 import os
-import tempfile
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -35,6 +34,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from mi_fdm.fileio import atomic_write
 from mi_sensor.errors import FieldError, InvalidObstacleError
 from mi_sensor.geometry import Circle, Obstacle, ObstacleSet, Segment
 
@@ -266,29 +266,10 @@ def load_field(path: str | os.PathLike) -> Field:
 
 
 def save_field(field: Field, path: str | os.PathLike, overwrite: bool = False) -> None:
-    """Write a field file atomically (temporary file, then rename); refuse to replace an
-    existing file unless overwrite."""
-    target = Path(path)
-    if target.exists() and not overwrite:
-        raise FieldError(f'{target}: exists (pass overwrite to replace it)')
+    """Write a field file atomically (`mi_fdm.fileio.atomic_write`); an existing file is
+    replaced only with overwrite, else FileExistsRefusedError."""
+    text = dump_field(field).encode('utf-8')
     try:
-        fd, tmp = tempfile.mkstemp(prefix=f'.{target.name}.', suffix='.tmp',
-                                   dir=target.parent)
+        atomic_write(Path(path), lambda stream: stream.write(text), overwrite)
     except OSError as error:
-        raise FieldError(f'{target}: cannot write: {error.strerror}') from None
-    try:
-        with os.fdopen(fd, 'w', encoding='utf-8') as stream:
-            stream.write(dump_field(field))
-        if overwrite:
-            os.replace(tmp, target)
-        else:
-            os.link(tmp, target)  # fails if the file appeared meanwhile, unlike a rename
-            os.unlink(tmp)
-    except FileExistsError:
-        os.unlink(tmp)
-        raise FieldError(f'{target}: exists (pass overwrite to replace it)') from None
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-
+        raise FieldError(f'{path}: cannot write: {error.strerror}') from None
