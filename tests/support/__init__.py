@@ -1,0 +1,1 @@
+"""Shared helpers of the graph tests (see graph.py); importable as `support` from tests/."""
