@@ -1,0 +1,245 @@
+"""Fixed-step RK4 simulator of the Drift with actuator deflection and rate limits.
+
+Each step: the command is checked (non-finite -> `InvalidCommandError`), clamped to the deflection
+and throttle limits, the actual surface positions move towards it at most rate_limit * dt, and
+the rigid body is integrated one RK4 step with the actual positions held (zero-order hold). A
+non-finite result or ground contact raises and leaves state and controls at their last good
+values. The whole step is one numba call; `fly` runs a whole open-loop sequence inside numba.
+"""
+
+import math
+from dataclasses import dataclass
+from enum import IntEnum
+
+import numpy as np
+from numba import njit
+
+from mi_fdm.errors import DivergedError, GroundContactError, InvalidCommandError
+from mi_fdm.frames import quat_to_euler
+from mi_fdm.model import (
+    DA_LIM,
+    DE_LIM,
+    DR_LIM,
+    DT_MAX,
+    DT_MIN,
+    GROUND,
+    SURF_RATE,
+    THR_RATE,
+    air_data,
+    params_array,
+    rk4_step,
+)
+from mi_fdm.params import DRIFT, DriftParams
+
+
+class StepStatus(IntEnum):
+    """Outcome of one integration step."""
+
+    OK = 0
+    INVALID_COMMAND = 1
+    DIVERGED = 2
+    GROUND_CONTACT = 3
+
+
+@njit(cache=True)
+def _clip(value: float, lo: float, hi: float) -> float:
+    return min(hi, max(lo, value))
+
+
+@njit(cache=True)
+def _step(x: np.ndarray, actual: np.ndarray, command: np.ndarray, P: np.ndarray, dt: float,
+          x_out: np.ndarray, actual_out: np.ndarray) -> tuple[int, bool]:
+    """Actuators then RK4 from (x, actual) into (x_out, actual_out); returns (status, clamped)."""
+    for i in range(4):
+        if not math.isfinite(command[i]):
+            return 1, False
+    lo = (-P[DE_LIM], -P[DA_LIM], -P[DR_LIM], P[DT_MIN])
+    hi = (P[DE_LIM], P[DA_LIM], P[DR_LIM], P[DT_MAX])
+    clamped = False
+    for i in range(4):
+        target = _clip(command[i], lo[i], hi[i])
+        clamped = clamped or target != command[i]
+        rate = P[THR_RATE] if i == 3 else P[SURF_RATE]
+        actual_out[i] = actual[i] + _clip(target - actual[i], -rate * dt, rate * dt)
+    rk4_step(x, actual_out, P, dt, x_out)
+    for i in range(13):
+        if not math.isfinite(x_out[i]):
+            return 2, clamped
+    if -x_out[2] <= P[GROUND]:
+        return 3, clamped
+    return 0, clamped
+
+
+@njit(cache=True)
+def _fly(x0: np.ndarray, c0: np.ndarray, commands: np.ndarray, P: np.ndarray, dt: float,
+         states: np.ndarray, controls: np.ndarray) -> tuple[int, int]:
+    """Open-loop run; rows 0..n of states/controls filled; returns (steps done, status)."""
+    states[0] = x0
+    controls[0] = c0
+    for k in range(commands.shape[0]):
+        status, _ = _step(states[k], controls[k], commands[k], P, dt, states[k + 1],
+                          controls[k + 1])
+        if status != 0:
+            return k, status
+    return commands.shape[0], 0
+
+
+_ERRORS = {
+    StepStatus.INVALID_COMMAND: (InvalidCommandError, 'non-finite command {command}'),
+    StepStatus.DIVERGED: (DivergedError, 'state became non-finite at t = {time:.3f} s'),
+    StepStatus.GROUND_CONTACT: (GroundContactError, 'ground contact at t = {time:.3f} s'),
+}
+
+
+@dataclass(frozen=True)
+class Observation:
+    """Outputs of the model at one instant (angles [rad], rates [rad/s], speeds [m/s], NED [m])."""
+
+    time: float  # [s]
+    alpha: float  # angle of attack
+    beta: float  # sideslip
+    airspeed: float  # true airspeed
+    phi: float  # roll, 3-2-1 Euler
+    theta: float  # pitch
+    psi: float  # heading, clockwise from north
+    p: float  # FRD body rates
+    q: float
+    r: float
+    u: float  # FRD forward body velocity relative to the air
+    position_ned: np.ndarray  # (3,) [pn pe pd]
+    velocity_ned: np.ndarray  # (3,) inertial velocity in NED
+
+    @property
+    def eq1_state(self) -> np.ndarray:
+        """Non-invariant state of the paper's eq. 1: [alpha beta phi theta psi u p q r]."""
+        return np.array([self.alpha, self.beta, self.phi, self.theta, self.psi, self.u,
+                         self.p, self.q, self.r])
+
+
+def observe_state(state: np.ndarray, time: float = 0.0) -> Observation:
+    """Observation of a 13-state (still air)."""
+    x = np.asarray(state, dtype=np.float64)
+    airspeed, alpha, beta = air_data(x)
+    phi, theta, psi = quat_to_euler(x[6:10])
+    return Observation(time=time, alpha=alpha, beta=beta, airspeed=airspeed, phi=phi, theta=theta,
+                       psi=psi, p=float(x[10]), q=float(x[11]), r=float(x[12]), u=float(x[3]),
+                       position_ned=x[0:3].copy(), velocity_ned=body_to_ned(x) @ x[3:6])
+
+
+def body_to_ned(state: np.ndarray) -> np.ndarray:
+    """Rotation matrix (3, 3) taking FRD body vectors to NED for the state's quaternion."""
+    e0, e1, e2, e3 = state[6:10]
+    return np.array([
+        [e1 * e1 + e0 * e0 - e2 * e2 - e3 * e3, 2 * (e1 * e2 - e3 * e0), 2 * (e1 * e3 + e2 * e0)],
+        [2 * (e1 * e2 + e3 * e0), e2 * e2 + e0 * e0 - e1 * e1 - e3 * e3, 2 * (e2 * e3 - e1 * e0)],
+        [2 * (e1 * e3 - e2 * e0), 2 * (e2 * e3 + e1 * e0), e3 * e3 + e0 * e0 - e1 * e1 - e2 * e2],
+    ])
+
+
+class Simulator:
+    """Deterministic fixed-step RK4 flight of the Drift with actuator limits.
+
+    `step(command)` advances one dt [s]; command (4,) = [elevator aileron rudder throttle]
+    [rad rad rad -]. `controls` are the actual (rate- and deflection-limited) positions.
+    """
+
+    def __init__(self, params: DriftParams = DRIFT, dt: float = 0.01) -> None:
+        if not dt > 0.0:
+            raise ValueError(f'dt must be positive, got {dt}')
+        self.params = params
+        self.dt = float(dt)
+        self._P = params_array(params)
+        self._x = np.zeros(13)
+        self._x[6] = 1.0
+        self._c = np.zeros(4)
+        self._x_next = np.zeros(13)
+        self._c_next = np.zeros(4)
+        self._step_index = 0
+        self._clamped_count = 0
+
+    def reset(self, state: np.ndarray, controls: np.ndarray) -> None:
+        """Start from a 13-state and actual controls (4,); time and step index go to zero."""
+        x = np.array(state, dtype=np.float64).reshape(13)
+        c = np.array(controls, dtype=np.float64).reshape(4)
+        if not (np.all(np.isfinite(x)) and np.all(np.isfinite(c))):
+            raise InvalidCommandError('reset state or controls not finite')
+        x[6:10] /= np.linalg.norm(x[6:10])
+        self._x[:] = x
+        self._c[:] = c
+        self._step_index = 0
+        self._clamped_count = 0
+
+    def step(self, command: np.ndarray) -> None:
+        """Advance one dt under command (4,); raises InvalidCommand/Diverged/GroundContactError."""
+        cmd = command if isinstance(command, np.ndarray) and command.dtype == np.float64 \
+            else np.asarray(command, dtype=np.float64)
+        if cmd.shape != (4,):
+            raise InvalidCommandError(f'command must have shape (4,), got {cmd.shape}')
+        status, clamped = _step(self._x, self._c, cmd, self._P, self.dt, self._x_next,
+                                self._c_next)
+        if status:
+            error, text = _ERRORS[StepStatus(status)]
+            raise error(text.format(command=cmd.tolist(), time=self.time + self.dt))
+        self._x, self._x_next = self._x_next, self._x
+        self._c, self._c_next = self._c_next, self._c
+        self._step_index += 1
+        self._clamped_count += clamped
+
+    @property
+    def state(self) -> np.ndarray:
+        """Copy of the 13-state [pn pe pd u v w e0 e1 e2 e3 p q r]."""
+        return self._x.copy()
+
+    @property
+    def controls(self) -> np.ndarray:
+        """Copy of the actual actuator positions (4,) after rate and deflection limits."""
+        return self._c.copy()
+
+    @property
+    def time(self) -> float:
+        """Simulated time since reset [s]."""
+        return self._step_index * self.dt
+
+    @property
+    def step_index(self) -> int:
+        """Steps taken since reset."""
+        return self._step_index
+
+    @property
+    def clamped_count(self) -> int:
+        """Steps since reset whose command was clamped to a deflection or throttle limit."""
+        return self._clamped_count
+
+    def observe(self) -> Observation:
+        """Observation of the current state."""
+        return observe_state(self._x, self.time)
+
+
+@dataclass(frozen=True)
+class Flight:
+    """Result of `fly`: histories up to the last good step and how the run ended."""
+
+    states: np.ndarray  # (n + 1, 13), row 0 the initial state
+    controls: np.ndarray  # (n + 1, 4) actual actuator positions, row k applied over step k
+    status: StepStatus  # OK if all commands were flown
+
+
+def fly(state: np.ndarray, controls: np.ndarray, commands: np.ndarray,
+        params: DriftParams = DRIFT, dt: float = 0.01) -> Flight:
+    """Fly an open-loop command sequence (N, 4) from (state, actual controls), all in numba.
+
+    Stops early (status not OK, histories truncated) at a non-finite command, divergence or
+    ground contact instead of raising, so library generation can keep going.
+    """
+    cmds = np.ascontiguousarray(commands, dtype=np.float64)
+    if cmds.ndim != 2 or cmds.shape[1] != 4:
+        raise InvalidCommandError(f'commands must have shape (N, 4), got {cmds.shape}')
+    n = cmds.shape[0]
+    states = np.empty((n + 1, 13))
+    actual = np.empty((n + 1, 4))
+    x0 = np.array(state, dtype=np.float64).reshape(13)
+    x0[6:10] /= np.linalg.norm(x0[6:10])
+    done, status = _fly(x0, np.array(controls, dtype=np.float64).reshape(4), cmds,
+                        params_array(params), float(dt), states, actual)
+    return Flight(states=states[:done + 1], controls=actual[:done + 1],
+                  status=StepStatus(status))
