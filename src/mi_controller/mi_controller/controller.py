@@ -1,0 +1,355 @@
+"""Closed-loop tracking of motion primitives: eq. 2 state feedback blended with L1 (Fig. 4).
+
+Frames and units: world NED [m], body FRD, 3-2-1 Euler angles [rad], SI units throughout. The
+controller runs once per flight-model step (`ControllerSettings.sample_period`).
+
+Outer loop (paper Sec. III.B). Eq. 2 maps attitude and speed errors to body-rate and speed-rate
+commands,
+
+    [p_c q_c r_c a_c] = K_p M(phi, theta) [phi_d - phi, theta_d - theta, psi_d - psi, u_d - u]
+                        + [p_ff q_ff r_ff 0],
+
+with K_p = diag(gain_roll, gain_pitch, gain_heading, gain_speed) [1/s], M the Euler-rate to
+body-rate matrix of eq. 2 (`euler_rate_matrix`), the heading error wrapped to (-pi, pi] and the
+fourth row read as a commanded rate of change of airspeed a_c [m/s^2] (the same "gain times angle
+error gives a rate" reading as the first three rows). The targets come from the blend below.
+
+Position guidance (Park, Deyst & How 2004). The aircraft is matched to the closest point of the
+reference path within `path_window` of the plan time. With L1 = damping * period * V / pi
+(clamped to [l1_min, l1_max], so the look-ahead point stays inside the 100 m sensing radius) and
+K = 4 damping^2, a correction acceleration a = -K V^2 / L1 sin(eta), eta = asin(e / L1) + angle
+error (clamped to +-90 deg), is computed in two planes:
+- lateral: e the cross-track offset (positive right of the path), the angle error course minus
+  path course, V the groundspeed; it becomes a roll correction atan(a / g) about the reference roll
+  (no 1/cos(theta) as in ArduPilot: the reference already carries the pitch of climbs and loops,
+  and 1/cos(theta) diverges in them), and it fades with cos(path flight-path angle), since course
+  and cross-track lose meaning where the path is vertical;
+- vertical: e the height above the path point, the angle error flight-path angle minus path
+  flight-path angle, V the inertial speed; it becomes a pitch-rate correction a / V.
+The path's curvature enters through the reference roll, pitch and body rates of the primitive
+(feed-forward), so L1 only corrects. An along-track error (reference ahead of the aircraft at
+plan time) raises the speed target by along_track_gain * error, at most max_speed_correction.
+
+Blend (Fig. 4). The weight of L1 guidance is lambda(e) = smoothstep((e - blend_low) /
+(blend_high - blend_low)) = s^2 (3 - 2 s), s clamped to [0, 1], of the distance e [m] from the
+aircraft to the matched path point (defaults 2 m and 15 m): monotone, C1, exactly 0 below
+blend_low and exactly 1 above blend_high. The along-track part of the position error is left out
+of e because lateral and vertical guidance cannot remove it (the speed target does). The targets:
+
+    phi_d = phi_ref + lambda * roll correction
+    theta_d = theta + (1 - lambda) (theta_ref - theta)
+    psi_d = psi + (1 - lambda) wrap(psi_ref - psi)
+    [p q r]_ff = [p q r]_ref + lambda * M3(phi, theta) [0, vertical rate, lateral a / V]
+
+so lambda = 0 is pure eq. 2 state feedback on the reference, and lambda = 1 leaves pitch and
+heading to the L1 laws (each a feedback on the velocity direction) fed through the same eq. 2.
+
+Inner loop. PI on the rate errors, plus the reference controls as feed-forward:
+    elevator = ff - (kp_q e_q + I_q)          (positive elevator pitches nose down)
+    aileron  = ff + (kp_p e_p + I_p)          (positive aileron rolls right wing down)
+    rudder   = ff - (kp_r e_r + I_r),  e_r = r_c - r + sideslip_gain * beta
+                                               (positive rudder yaws nose left; beta > 0 asks
+                                                for nose right, which turns into the wind)
+    throttle = ff + (kp_t a_c + I_t)
+Anti-windup by integrator clamping: an integration step may bring the output up to its limit
+(surfaces +-surface_limit, throttle 0..1) but not past it, so a saturated channel's integrator
+stops growing and the output leaves the limit as soon as the error reverses; each integrator is
+also clamped to the channel's range.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from mi_controller.errors import ControllerError
+from mi_controller.reference import ANGLE_COLUMNS, Reference
+from mi_fdm.frames import wrap_angle
+
+GRAVITY = 9.80665  # [m/s^2] standard gravity
+
+
+@dataclass(frozen=True)
+class ControllerSettings:
+    """Gains and limits of the primitive tracker (defaults tuned on the Drift model, 100 Hz)."""
+
+    sample_period: float = 0.01     # [s] time between `command` calls (the FDM step)
+    # Eq. 2 diagonal gain K_p [1/s].
+    gain_roll: float = 4.0
+    gain_pitch: float = 3.0
+    gain_heading: float = 1.0
+    gain_speed: float = 0.5
+    # L1 guidance.
+    l1_period: float = 10.0         # [s]
+    l1_damping: float = 0.75        # [-]
+    l1_min: float = 10.0            # [m] floor for low groundspeeds
+    l1_max: float = 95.0            # [m] inside the 100 m sensing radius
+    max_roll_correction: float = 0.7854  # [rad] 45 deg
+    max_pitch_rate_correction: float = 0.5  # [rad/s]
+    # Blend and path matching.
+    position_feedback: bool = True  # False: pure eq. 2 on the reference states (lambda = 0)
+    blend_low: float = 2.0          # [m]
+    blend_high: float = 15.0        # [m]
+    path_window: float = 5.0        # [s] closest-point search around the plan time
+    along_track_gain: float = 0.2   # [1/s]
+    max_speed_correction: float = 3.0  # [m/s]
+    # Inner loop.
+    pitch_rate_kp: float = 0.1      # [rad elevator per rad/s]
+    pitch_rate_ki: float = 0.3      # [rad elevator per rad]
+    roll_rate_kp: float = 0.05
+    roll_rate_ki: float = 0.2
+    yaw_rate_kp: float = 0.2
+    yaw_rate_ki: float = 0.2
+    sideslip_gain: float = 1.0      # [1/s] yaw rate asked per rad of sideslip
+    throttle_kp: float = 0.34       # [1 per m/s^2]: 1 / (thrust-to-weight 0.3 * g)
+    throttle_ki: float = 0.1        # [1 per m/s]
+    surface_limit: float = 0.4363   # [rad] ControlSurfaces.msg limits
+    throttle_min: float = 0.0
+    throttle_max: float = 1.0
+
+    def __post_init__(self) -> None:
+        for name, value in vars(self).items():
+            if isinstance(value, float) and not np.isfinite(value):
+                raise ControllerError(f'controller setting {name} is not finite: {value}')
+        positive = ('sample_period', 'l1_period', 'l1_damping', 'l1_min', 'surface_limit')
+        for name in positive:
+            if getattr(self, name) <= 0:
+                raise ControllerError(f'controller setting {name} must be > 0, got '
+                                      f'{getattr(self, name)}')
+        if self.l1_max < self.l1_min:
+            raise ControllerError(f'l1_max {self.l1_max} m is below l1_min {self.l1_min} m')
+        if not 0 <= self.blend_low < self.blend_high:
+            raise ControllerError('need 0 <= blend_low < blend_high, got '
+                                  f'{self.blend_low} m and {self.blend_high} m')
+        if not self.throttle_min < self.throttle_max:
+            raise ControllerError('throttle_min must be below throttle_max')
+
+
+@dataclass(frozen=True)
+class FlightState:
+    """What the controller measures: position (3,) NED [m], inertial velocity (3,) NED [m/s],
+    and the eq. 1 state (9,) `[alpha beta phi theta psi u p q r]` (rad, m/s, rad/s)."""
+
+    position: np.ndarray
+    velocity: np.ndarray
+    state: np.ndarray
+
+    def __post_init__(self) -> None:
+        for name, size in (('position', 3), ('velocity', 3), ('state', 9)):
+            value = np.array(getattr(self, name), dtype=float)
+            if value.shape != (size,):
+                raise ControllerError(f'flight state {name} has shape {value.shape}, '
+                                      f'expected ({size},)')
+            if not np.all(np.isfinite(value)):
+                raise ControllerError(f'flight state {name} holds non-finite values: {value}')
+            object.__setattr__(self, name, value)
+
+
+@dataclass(frozen=True)
+class TrackingError:
+    """Diagnostics of one command: how far the aircraft is from its reference.
+
+    `position_error` is reference minus aircraft at the plan time (NED [m]); `cross_track_error`
+    [m] the horizontal offset from the matched path point, positive right of the path;
+    `vertical_error` [m] the height above it; `path_distance` [m] the distance to it, which sets
+    the blend weight `blend` (0 = pure state feedback, 1 = L1 guidance); `state_error` the eq. 1
+    state of the reference minus the aircraft's, angles wrapped.
+    """
+
+    reference_time: float
+    path_time: float
+    position_error: np.ndarray
+    position_error_norm: float
+    cross_track_error: float
+    vertical_error: float
+    path_distance: float
+    blend: float
+    state_error: np.ndarray
+
+
+def euler_rate_matrix(phi: float, theta: float) -> np.ndarray:
+    """The 4x4 matrix M of eq. 2: Euler-angle rates (and speed) to body rates (and speed)."""
+    sp, cp = np.sin(phi), np.cos(phi)
+    st, ct = np.sin(theta), np.cos(theta)
+    return np.array([
+        [1.0, 0.0, -st, 0.0],
+        [0.0, cp, sp * ct, 0.0],
+        [0.0, -sp, cp * ct, 0.0],
+        [0.0, 0.0, 0.0, 1.0],
+    ])
+
+
+def state_feedback(gains: np.ndarray, phi: float, theta: float,
+                   error: np.ndarray) -> np.ndarray:
+    """Eq. 2: `[p_c q_c r_c a_c] = diag(gains) M(phi, theta) error` (rad/s, m/s^2).
+
+    `error` is `[phi_d - phi, theta_d - theta, psi_d - psi, u_d - u]`; the roll and heading
+    errors are wrapped to (-pi, pi] here, so a target across +-pi takes the short way.
+    """
+    e = np.array(error, dtype=float)
+    e[[0, 2]] = wrap_angle(e[[0, 2]])
+    return np.asarray(gains, dtype=float) * (euler_rate_matrix(phi, theta) @ e)
+
+
+def l1_distance(speed: float, period: float, damping: float,
+                minimum: float = 0.0, maximum: float = np.inf) -> float:
+    """L1 look-ahead distance [m] = damping * period * speed / pi, clamped (Park et al. 2004)."""
+    return float(np.clip(damping * period * speed / np.pi, minimum, maximum))
+
+
+def l1_acceleration(offset: float, angle_error: float, speed: float, l1: float,
+                    damping: float) -> float:
+    """L1 correction acceleration [m/s^2] toward a straight path, positive to the path's right.
+
+    `offset` [m] is the aircraft's distance right of the path, `angle_error` [rad] its velocity
+    direction minus the path direction (positive: pointing right of it), `speed` [m/s], `l1` [m].
+    a = -4 damping^2 V^2 / L1 sin(eta), eta = asin(offset / L1) + angle_error clamped to +-pi/2.
+    """
+    eta1 = np.arcsin(np.clip(offset / l1, -1.0, 1.0))
+    eta = np.clip(eta1 + angle_error, -np.pi / 2, np.pi / 2)
+    return float(-4.0 * damping**2 * speed**2 / l1 * np.sin(eta))
+
+
+def blend_weight(error: float, low: float, high: float) -> float:
+    """Weight of L1 guidance in the blend: smoothstep of the position error `error` [m]."""
+    s = float(np.clip((error - low) / (high - low), 0.0, 1.0))
+    return s * s * (3.0 - 2.0 * s)
+
+
+@dataclass(frozen=True)
+class OuterLoopCommand:
+    """Result of the outer loop: eq. 2 targets, rate feed-forward and the inner-loop command.
+
+    `targets` `[phi_d theta_d psi_d u_d]` (rad, m/s) after the blend; `rate_feed_forward`
+    `[p q r]` [rad/s]; `command` `[p_c q_c r_c a_c]` (rad/s, m/s^2); `feed_forward` the
+    reference controls (4,).
+    """
+
+    targets: np.ndarray
+    rate_feed_forward: np.ndarray
+    command: np.ndarray
+    feed_forward: np.ndarray
+    tracking: TrackingError
+
+
+def outer_loop(settings: ControllerSettings, t: float, aircraft: FlightState,
+               reference: Reference) -> OuterLoopCommand:
+    """Eq. 2 state feedback on the blend of reference states and L1 guidance (module docstring)."""
+    s = settings
+    x = aircraft.state
+    phi, theta, psi, u = x[2], x[3], x[4], x[5]
+    ref = reference.sample(t)
+    tau = reference.closest_time(aircraft.position, t, s.path_window)
+    path = reference.sample(tau)
+    miss = aircraft.position - path.position
+    cross_track = float(-np.sin(path.course) * miss[0] + np.cos(path.course) * miss[1])
+    height = float(-miss[2])
+    path_distance = float(np.linalg.norm(miss))
+    position_error = ref.position - aircraft.position
+    m = euler_rate_matrix(phi, theta)
+
+    phi_d, theta_d, psi_d, u_d = ref.state[2:6]
+    rate_ff = ref.state[6:9].copy()
+    weight = 0.0
+    if s.position_feedback:
+        weight = blend_weight(path_distance, s.blend_low, s.blend_high)
+        groundspeed = float(np.hypot(aircraft.velocity[0], aircraft.velocity[1]))
+        speed = float(np.linalg.norm(aircraft.velocity))
+        course = float(np.arctan2(aircraft.velocity[1], aircraft.velocity[0]))
+        climb = float(np.arctan2(-aircraft.velocity[2], groundspeed))
+        lateral_fade = max(float(np.cos(path.flight_path)), 0.0)
+        l1_lateral = l1_distance(groundspeed, s.l1_period, s.l1_damping, s.l1_min, s.l1_max)
+        l1_vertical = l1_distance(speed, s.l1_period, s.l1_damping, s.l1_min, s.l1_max)
+        a_lateral = lateral_fade * l1_acceleration(
+            cross_track, float(wrap_angle(course - path.course)), groundspeed, l1_lateral,
+            s.l1_damping)
+        a_vertical = l1_acceleration(height, climb - path.flight_path, speed, l1_vertical,
+                                     s.l1_damping)
+        roll_correction = float(np.clip(np.arctan(a_lateral / GRAVITY),
+                                        -s.max_roll_correction, s.max_roll_correction))
+        pitch_rate = float(np.clip(a_vertical / max(speed, 1.0), -s.max_pitch_rate_correction,
+                                   s.max_pitch_rate_correction))
+        heading_rate = GRAVITY * np.tan(roll_correction) / max(groundspeed, 1.0)
+        phi_d = phi_d + weight * roll_correction
+        theta_d = theta + (1.0 - weight) * (theta_d - theta)
+        psi_d = psi + (1.0 - weight) * float(wrap_angle(psi_d - psi))
+        rate_ff += weight * (m[:3, :3] @ np.array([0.0, pitch_rate, heading_rate]))
+        along = ref.velocity @ position_error / max(ref.speed, 1e-6)
+        u_d = u_d + float(np.clip(s.along_track_gain * along, -s.max_speed_correction,
+                                  s.max_speed_correction))
+
+    targets = np.array([wrap_angle(phi_d), theta_d, wrap_angle(psi_d), u_d])
+    gains = np.array([s.gain_roll, s.gain_pitch, s.gain_heading, s.gain_speed])
+    command = state_feedback(gains, phi, theta, targets - np.array([phi, theta, psi, u]))
+    command[:3] += rate_ff
+    state_error = ref.state - x
+    state_error[ANGLE_COLUMNS] = wrap_angle(state_error[ANGLE_COLUMNS])
+    tracking = TrackingError(
+        reference_time=float(t), path_time=tau, position_error=position_error,
+        position_error_norm=float(np.linalg.norm(position_error)),
+        cross_track_error=cross_track, vertical_error=height, path_distance=path_distance,
+        blend=weight, state_error=state_error)
+    return OuterLoopCommand(targets=targets, rate_feed_forward=rate_ff, command=command,
+                            feed_forward=ref.controls, tracking=tracking)
+
+
+class PrimitiveTracker:
+    """Closed-loop tracker of a reference trajectory (module docstring: the laws and signs).
+
+    Holds the inner-loop integrators; `reset` clears them. Deterministic: the output depends only
+    on the settings and the sequence of calls.
+    """
+
+    # Sign from "more of the tracked quantity" to the control: elevator and rudder act inversely.
+    _SIGNS = np.array([-1.0, 1.0, -1.0, 1.0])
+
+    def __init__(self, settings: ControllerSettings = ControllerSettings()) -> None:
+        self.settings = settings
+        s = settings
+        self._kp = np.array([s.pitch_rate_kp, s.roll_rate_kp, s.yaw_rate_kp, s.throttle_kp])
+        self._ki = np.array([s.pitch_rate_ki, s.roll_rate_ki, s.yaw_rate_ki, s.throttle_ki])
+        self._low = np.array([-s.surface_limit] * 3 + [s.throttle_min])
+        self._high = np.array([s.surface_limit] * 3 + [s.throttle_max])
+        span = self._high - self._low
+        self._integrator_bound = np.array([span[0] / 2, span[1] / 2, span[2] / 2, span[3]])
+        self._integrator = np.zeros(4)
+
+    @property
+    def integrator(self) -> np.ndarray:
+        """Inner-loop integrator states [elevator, aileron, rudder, throttle] (a copy)."""
+        return self._integrator.copy()
+
+    def reset(self) -> None:
+        """Clear the inner-loop integrators (new flight)."""
+        self._integrator = np.zeros(4)
+
+    def command(self, t: float, aircraft: FlightState,
+                reference: Reference) -> tuple[np.ndarray, TrackingError]:
+        """Controls (4,) `[elevator aileron rudder throttle]` at plan time `t` [s]; diagnostics."""
+        outer = outer_loop(self.settings, t, aircraft, reference)
+        _, beta, _, _, _, _, p, q, r = aircraft.state
+        p_c, q_c, r_c, a_c = outer.command
+        error = np.array([q_c - q, p_c - p, r_c - r + self.settings.sideslip_gain * beta, a_c])
+        return self._inner_loop(error, outer.feed_forward), outer.tracking
+
+    def _inner_loop(self, error: np.ndarray, feed_forward: np.ndarray) -> np.ndarray:
+        """PI with clamping anti-windup; `error` in the order of the controls.
+
+        In the channel's own sense z = sign * integrator, the output stays inside its limits
+        for z in [room_low, room_high]; an integration step may move z towards a bound but not
+        past it, and is never pulled back by it (a proportional kick past the limit freezes z).
+        """
+        signs = self._SIGNS
+        old = signs * self._integrator
+        trial = old + signs * self._ki * error * self.settings.sample_period
+        proportional = feed_forward + signs * self._kp * error
+        room_high = signs * np.where(signs > 0, self._high - proportional,
+                                     self._low - proportional)
+        room_low = signs * np.where(signs > 0, self._low - proportional,
+                                    self._high - proportional)
+        rising = trial > old
+        new = np.where(rising, np.minimum(trial, np.maximum(old, room_high)),
+                       np.maximum(trial, np.minimum(old, room_low)))
+        self._integrator = np.clip(signs * new, -self._integrator_bound,
+                                   self._integrator_bound)
+        output = proportional + signs * self._integrator
+        return np.clip(output, self._low, self._high)

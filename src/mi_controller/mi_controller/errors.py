@@ -1,0 +1,7 @@
+"""Typed errors of the controller package."""
+
+from mi_fdm.errors import MiError
+
+
+class ControllerError(MiError):
+    """A malformed reference or aircraft input, or a closed-loop run that cannot proceed."""
