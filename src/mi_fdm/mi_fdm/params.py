@@ -45,7 +45,7 @@ class DriftParams:
     CL_de: float = 0.10  # [1/rad] tail lift per elevator, -Cm_de c / l_t (same tail arm)
     CD0: float = 0.008  # [-] forced by the paper: 22 m/s cruise, T/W 0.3, X_u -0.183 (CD*S 0.0017)
     CD_flat_plate: float = 2.0  # [-] flat-plate normal force at 90 deg (Hoerner); post-stall drag
-    stall_alpha0: float = 0.2705  # [rad] 15.5 deg blend centre: CL peaks 1.14 at 13 deg (EPP-FPV)
+    stall_alpha0: float = 0.2705  # [rad] centre 15.5 deg: CL peaks 1.04 at 12.9 deg (EPP-FPV: 13)
     stall_sharpness: float = 50.0  # [1/rad] Beard & McLain sigmoid rate M (Aerosonde 50)
 
     # --- pitching moment ---

@@ -138,3 +138,21 @@ def max_flight_path_angle(airspeed: float, params: DriftParams = DRIFT,
         except TrimError:
             hi = mid
     return lo
+
+
+def level_airspeed_limits(params: DriftParams = DRIFT, altitude: float = 100.0,
+                          cruise: float = 22.0) -> tuple[float, float]:
+    """Slowest and fastest trimmable level airspeeds [m/s] (bisection from cruise, 1e-3 m/s)."""
+    trim(cruise, params=params, altitude=altitude)  # raises if cruise itself is not trimmable
+
+    def edge(inside: float, outside: float) -> float:
+        while abs(outside - inside) > 1e-3:
+            mid = 0.5 * (inside + outside)
+            try:
+                trim(mid, params=params, altitude=altitude)
+                inside = mid
+            except TrimError:
+                outside = mid
+        return inside
+
+    return edge(cruise, 0.5), edge(cruise, 4.0 * cruise)
