@@ -31,10 +31,12 @@ $(STAMPS)/interfaces: $(STAMPS)/deps $(MSGS) src/mi_interfaces/CMakeLists.txt sr
 	cmake --install $(VENV)/build/mi_interfaces >> $(VENV)/build-mi_interfaces.log
 	@touch $@
 
-# The Python packages are installed editable: source changes need no reinstall.
+# The Python packages are installed editable: source changes need no reinstall. Their setup.cfg
+# puts executables into lib/<package> (where `ros2 run` looks); link them onto the venv's PATH.
 $(STAMPS)/packages: $(STAMPS)/deps $(PY_PACKAGE_META)
 	$(PY) -m pip install --quiet --disable-pip-version-check --no-deps --no-build-isolation \
 	  $(foreach p,$(PY_PACKAGES),-e src/$(p))
+	@for exe in $(wildcard $(VENV)/lib/mi_*/*); do ln -sf "$$(realpath $$exe)" $(VENV)/bin/; done
 	@touch $@
 
 lint: setup

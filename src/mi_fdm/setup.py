@@ -25,6 +25,7 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
+            'mi_fdm_node = mi_fdm.fdm_node:main',
         ],
     },
 )

@@ -80,7 +80,7 @@ def quat_enu_flu_to_ned_frd(q_enu_flu: np.ndarray) -> np.ndarray:
 
 
 def euler_to_quat(phi: float, theta: float, psi: float) -> np.ndarray:
-    """3-2-1 Euler angles [rad] (roll, pitch, heading) -> quaternion [w, x, y, z], body to world."""
+    """3-2-1 Euler angles (roll, pitch, heading) [rad] -> body-to-world quaternion [w x y z]."""
     cr, sr = np.cos(phi / 2), np.sin(phi / 2)
     cp, sp = np.cos(theta / 2), np.sin(theta / 2)
     cy, sy = np.cos(psi / 2), np.sin(psi / 2)
@@ -93,7 +93,7 @@ def euler_to_quat(phi: float, theta: float, psi: float) -> np.ndarray:
 
 
 def quat_to_euler(q: np.ndarray) -> tuple[float, float, float]:
-    """Quaternion [w, x, y, z], body to world -> 3-2-1 Euler angles (roll, pitch, heading) [rad]."""
+    """Body-to-world quaternion [w x y z] -> 3-2-1 Euler angles (roll, pitch, heading) [rad]."""
     w, x, y, z = q
     phi = np.arctan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
     theta = np.arcsin(np.clip(2 * (w * y - z * x), -1.0, 1.0))

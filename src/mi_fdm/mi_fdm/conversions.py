@@ -1,0 +1,93 @@
+"""Flight-model values <-> ROS messages (AircraftState, ControlSurfaces, Odometry, Clock).
+
+Positions, velocities, the quaternion and `angular_velocity` go to ENU/FLU through
+mi_fdm.frames; the named aerospace angles and rates keep their NED/FRD meaning (see msg/).
+"""
+
+import math
+
+import numpy as np
+from builtin_interfaces.msg import Time
+from geometry_msgs.msg import Point, Quaternion, Vector3
+from nav_msgs.msg import Odometry
+from rosgraph_msgs.msg import Clock
+
+from mi_fdm import frames
+from mi_fdm.errors import InvalidCommandError
+from mi_fdm.simulator import Observation
+from mi_interfaces.msg import AircraftState, ControlSurfaces
+
+NS_PER_S = 1_000_000_000
+
+
+def time_msg(nanoseconds: int) -> Time:
+    """builtin_interfaces/Time from integer nanoseconds."""
+    return Time(sec=nanoseconds // NS_PER_S, nanosec=nanoseconds % NS_PER_S)
+
+
+def nanoseconds(stamp: Time) -> int:
+    """Integer nanoseconds of a builtin_interfaces/Time."""
+    return stamp.sec * NS_PER_S + stamp.nanosec
+
+
+def clock_msg(nanoseconds_: int) -> Clock:
+    return Clock(clock=time_msg(nanoseconds_))
+
+
+def _point(v: np.ndarray) -> Point:
+    return Point(x=float(v[0]), y=float(v[1]), z=float(v[2]))
+
+
+def _vector(v: np.ndarray) -> Vector3:
+    return Vector3(x=float(v[0]), y=float(v[1]), z=float(v[2]))
+
+
+def _quaternion(q: np.ndarray) -> Quaternion:
+    return Quaternion(w=float(q[0]), x=float(q[1]), y=float(q[2]), z=float(q[3]))
+
+
+def controls_msg(controls: np.ndarray, step: int, stamp_ns: int) -> ControlSurfaces:
+    """ControlSurfaces from [elevator aileron rudder throttle] (rad, rad, rad, 0..1)."""
+    msg = ControlSurfaces(step=int(step), elevator=float(controls[0]),
+                          aileron=float(controls[1]), rudder=float(controls[2]),
+                          throttle=float(controls[3]))
+    msg.header.stamp = time_msg(stamp_ns)
+    return msg
+
+
+def controls_from_msg(msg: ControlSurfaces) -> np.ndarray:
+    """[elevator aileron rudder throttle] of a message; raises naming a non-finite field."""
+    values = np.array([msg.elevator, msg.aileron, msg.rudder, msg.throttle], dtype=np.float64)
+    for name, value in zip(('elevator', 'aileron', 'rudder', 'throttle'), values, strict=True):
+        if not math.isfinite(value):
+            raise InvalidCommandError(f'ControlSurfaces.{name} is {value}')
+    return values
+
+
+def aircraft_state_msg(state: np.ndarray, observation: Observation, controls: np.ndarray,
+                       step: int, stamp_ns: int, frame_id: str,
+                       child_frame_id: str) -> AircraftState:
+    """AircraftState of a 13-state [pn pe pd u v w e0 e1 e2 e3 p q r] and its observation."""
+    o = observation
+    msg = AircraftState(
+        child_frame_id=child_frame_id, step=int(step),
+        position=_point(frames.ned_to_enu(state[0:3])),
+        velocity=_vector(frames.ned_to_enu(o.velocity_ned)),
+        orientation=_quaternion(frames.quat_ned_frd_to_enu_flu(state[6:10])),
+        angular_velocity=_vector(frames.frd_to_flu(state[10:13])),
+        roll=o.phi, pitch=o.theta, heading=o.psi, roll_rate=o.p, pitch_rate=o.q, yaw_rate=o.r,
+        alpha=o.alpha, beta=o.beta, airspeed=o.airspeed, u=o.u,
+        surfaces=controls_msg(controls, step, stamp_ns))
+    msg.header.stamp = time_msg(stamp_ns)
+    msg.header.frame_id = frame_id
+    return msg
+
+
+def odometry_msg(state_msg: AircraftState, body_velocity_frd: np.ndarray) -> Odometry:
+    """nav_msgs/Odometry (REP-105: pose in header.frame_id, twist in child_frame_id)."""
+    odom = Odometry(header=state_msg.header, child_frame_id=state_msg.child_frame_id)
+    odom.pose.pose.position = state_msg.position
+    odom.pose.pose.orientation = state_msg.orientation
+    odom.twist.twist.linear = _vector(frames.frd_to_flu(body_velocity_frd))
+    odom.twist.twist.angular = state_msg.angular_velocity
+    return odom

@@ -1,0 +1,225 @@
+"""The Drift flight-model node: integrates the FDM and publishes its state, odometry and /clock.
+
+Pacing `realtime`: a wall timer steps at `rate_hz` with the latest command. Pacing `lockstep`:
+step k+1 is integrated as soon as the ControlSurfaces answering state k (its `step` field) arrives;
+if none arrives within `lockstep_timeout` wall seconds the model steps on the last command and
+warns. Before the first command the node keeps re-publishing state 0 (waiting for a controller).
+The node is the clock source: it never uses sim time itself.
+"""
+
+import math
+import sys
+import time
+from dataclasses import dataclass
+
+import numpy as np
+import rclpy
+from nav_msgs.msg import Odometry
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock
+
+from mi_fdm import conversions
+from mi_fdm.errors import FdmError, GroundContactError, InvalidCommandError
+from mi_fdm.frames import euler_to_quat
+from mi_fdm.ros_runtime import settings_from_parameters
+from mi_fdm.simulator import Simulator
+from mi_fdm.trim import trim
+from mi_interfaces.msg import AircraftState, ControlSurfaces, FdmStatus
+
+PACINGS = ('realtime', 'lockstep')
+
+
+@dataclass(frozen=True)
+class FdmNodeSettings:
+    """ROS parameters of the FDM node (one parameter per field, same name)."""
+
+    rate_hz: float = 100.0               # [Hz] integration rate (dt = 1 / rate_hz)
+    pacing: str = 'realtime'             # 'realtime' or 'lockstep'
+    lockstep_timeout: float = 0.5        # [s] wall time to wait for the answering command
+    initial_airspeed: float = 22.0       # [m/s] start in level trim at this airspeed
+    initial_altitude: float = 100.0      # [m] above the ground
+    initial_north: float = 0.0           # [m] start position, world NED x
+    initial_east: float = 0.0            # [m] start position, world NED y
+    initial_heading: float = 0.0         # [rad] clockwise from north
+    max_steps: int = 0                   # stop integrating after this many steps (0 = never)
+    frame_id: str = 'map'
+    child_frame_id: str = 'base_link'
+    publish_clock: bool = True
+    warn_period: float = 2.0             # [s] wall, minimum spacing of repeated warnings
+
+
+def validate(settings: FdmNodeSettings) -> None:
+    """Raise FdmError naming the first bad parameter."""
+    if not (math.isfinite(settings.rate_hz) and settings.rate_hz > 0):
+        raise FdmError(f'rate_hz must be positive, got {settings.rate_hz}')
+    if settings.pacing not in PACINGS:
+        raise FdmError(f'pacing must be one of {PACINGS}, got {settings.pacing!r}')
+    if not settings.lockstep_timeout > 0:
+        raise FdmError(f'lockstep_timeout must be positive, got {settings.lockstep_timeout}')
+    if settings.max_steps < 0:
+        raise FdmError(f'max_steps must be >= 0, got {settings.max_steps}')
+
+
+class FdmNode(Node):
+    """Adapter between the Simulator and the topics /controls, /aircraft/state, /clock."""
+
+    def __init__(self) -> None:
+        super().__init__('mi_fdm')
+        self.settings = settings_from_parameters(self, FdmNodeSettings())
+        validate(self.settings)
+        s = self.settings
+        self.dt_ns = round(1e9 / s.rate_hz)
+        self.sim = Simulator(dt=self.dt_ns * 1e-9)
+        start = trim(s.initial_airspeed, altitude=s.initial_altitude)
+        state = start.state.copy()
+        state[0:3] = [s.initial_north, s.initial_east, -s.initial_altitude]
+        phi, theta = start.phi, start.theta
+        state[6:10] = euler_to_quat(phi, theta, s.initial_heading)
+        self.sim.reset(state, start.controls)
+        self.command = start.controls.copy()
+        self.running = True
+        self.commands_received = 0
+        self.commands_rejected = 0
+        self.commands_clamped = 0
+        self.lockstep_timeouts = 0
+        self.answered = False        # lockstep: a command answering the current step arrived
+        self.any_command = False
+        self.last_publish_wall = time.monotonic()
+        self._last_warning: dict[str, float] = {}
+
+        self.state_pub = self.create_publisher(AircraftState, 'aircraft/state', 10)
+        self.odom_pub = self.create_publisher(Odometry, 'aircraft/odom', 10)
+        latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        self.status_pub = self.create_publisher(FdmStatus, 'fdm/status', latched)
+        self.clock_pub = self.create_publisher(Clock, '/clock', 10) if s.publish_clock else None
+        self.create_subscription(ControlSurfaces, 'controls', self.controls_callback, 10)
+        if s.pacing == 'realtime':
+            self.timer = self.create_timer(1.0 / s.rate_hz, self.realtime_callback)
+        else:
+            self.timer = self.create_timer(s.lockstep_timeout / 4, self.lockstep_watchdog_callback)
+        self.publish_state()
+        self.publish_status(FdmStatus.RUNNING, 'running')
+        self.get_logger().info(
+            f'Drift FDM at {s.rate_hz:g} Hz, pacing {s.pacing}, level trim '
+            f'{s.initial_airspeed:g} m/s at {s.initial_altitude:g} m')
+
+    # --- callbacks ---
+
+    def controls_callback(self, msg: ControlSurfaces) -> None:
+        self.commands_received += 1
+        try:
+            command = conversions.controls_from_msg(msg)
+        except InvalidCommandError as error:
+            self.commands_rejected += 1
+            self.warn('rejected', f'command rejected: {error}')
+            return
+        limits = np.array([self.sim.params.elevator_limit, self.sim.params.aileron_limit,
+                           self.sim.params.rudder_limit])
+        clamped = np.concatenate([np.clip(command[:3], -limits, limits),
+                                  [min(max(command[3], 0.0), 1.0)]])
+        if not np.array_equal(clamped, command):
+            self.commands_clamped += 1
+            self.warn('clamped', f'command out of range, clamped: {command.tolist()}')
+        if self.settings.pacing == 'lockstep':
+            if msg.step != self.sim.step_index:
+                return  # answers an older state: stale
+            self.command = clamped
+            self.any_command = True
+            self.advance()
+        else:
+            self.command = clamped
+            self.any_command = True
+
+    def realtime_callback(self) -> None:
+        self.advance()
+
+    def lockstep_watchdog_callback(self) -> None:
+        if not self.running:
+            return
+        waited = time.monotonic() - self.last_publish_wall
+        if waited < self.settings.lockstep_timeout:
+            return
+        if not self.any_command:
+            self.publish_state()  # nobody is answering yet: re-offer state 0
+            return
+        self.lockstep_timeouts += 1
+        self.warn('timeout', f'no command for step {self.sim.step_index} within '
+                             f'{self.settings.lockstep_timeout:g} s: stepping on the last one')
+        self.advance()
+
+    # --- core ---
+
+    def advance(self) -> None:
+        if not self.running:
+            return
+        try:
+            self.sim.step(self.command)
+        except GroundContactError as error:
+            self.stop(FdmStatus.GROUND_CONTACT, str(error))
+            return
+        except FdmError as error:
+            self.stop(FdmStatus.DIVERGED, str(error))
+            return
+        self.publish_state()
+        if self.settings.max_steps and self.sim.step_index >= self.settings.max_steps:
+            self.stop(FdmStatus.RUNNING, f'reached max_steps {self.settings.max_steps}')
+
+    def stop(self, status: int, message: str) -> None:
+        self.running = False
+        self.timer.cancel()
+        self.publish_status(status, message)
+        log = self.get_logger().info if status == FdmStatus.RUNNING else self.get_logger().error
+        log(f'integration stopped at step {self.sim.step_index}: {message}')
+
+    def publish_state(self) -> None:
+        stamp_ns = self.sim.step_index * self.dt_ns
+        state = self.sim.state
+        msg = conversions.aircraft_state_msg(
+            state, self.sim.observe(), self.sim.controls, self.sim.step_index, stamp_ns,
+            self.settings.frame_id, self.settings.child_frame_id)
+        if self.clock_pub is not None:
+            self.clock_pub.publish(conversions.clock_msg(stamp_ns))
+        self.state_pub.publish(msg)
+        self.odom_pub.publish(conversions.odometry_msg(msg, state[3:6]))
+        self.last_publish_wall = time.monotonic()
+
+    def publish_status(self, status: int, message: str) -> None:
+        msg = FdmStatus(status=status, message=message, step=self.sim.step_index,
+                        commands_received=self.commands_received,
+                        commands_rejected=self.commands_rejected,
+                        commands_clamped=self.commands_clamped,
+                        lockstep_timeouts=self.lockstep_timeouts)
+        msg.header.stamp = conversions.time_msg(self.sim.step_index * self.dt_ns)
+        self.status_pub.publish(msg)
+
+    def warn(self, key: str, text: str) -> None:
+        """Log a warning at most once per warn_period for each kind of problem."""
+        now = time.monotonic()
+        if now - self._last_warning.get(key, -math.inf) >= self.settings.warn_period:
+            self._last_warning[key] = now
+            self.get_logger().warning(text)
+            self.publish_status(FdmStatus.RUNNING, text)
+
+
+def main(args: list[str] | None = None) -> int:
+    rclpy.init(args=args)
+    try:
+        node = FdmNode()
+    except FdmError as error:
+        print(f'mi_fdm_node: {error}', file=sys.stderr)
+        rclpy.try_shutdown()
+        return 2
+    try:
+        rclpy.spin(node)
+    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

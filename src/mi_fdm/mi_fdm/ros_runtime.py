@@ -1,0 +1,54 @@
+"""A ROS context whose SIGINT/SIGTERM ask the owner to stop instead of tearing rclpy down.
+
+Tools that must finish cleanly on a signal (the bag recorder finalizes its file, the player waits
+for acknowledgements) poll the returned event between `spin_once` calls and shut down themselves.
+"""
+
+from __future__ import annotations
+
+import signal
+import threading
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
+from dataclasses import fields, replace
+from typing import TypeVar
+
+import rclpy
+from rcl_interfaces.msg import ParameterDescriptor, ParameterType
+from rclpy.context import Context
+from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
+
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+SettingsT = TypeVar('SettingsT')
+
+
+@contextmanager
+def ros_session(args: Sequence[str] | None = None) -> Iterator[tuple[Context, threading.Event]]:
+    """Yield an initialised context and an event set by SIGINT/SIGTERM; shut down on exit."""
+    stop = threading.Event()
+    context = Context()
+    rclpy.init(args=list(args) if args is not None else None, context=context,
+               signal_handler_options=SignalHandlerOptions.NO)
+    previous = {sig: signal.signal(sig, lambda *_: stop.set()) for sig in STOP_SIGNALS}
+    try:
+        yield context, stop
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+        if context.ok():
+            context.try_shutdown()
+
+
+def settings_from_parameters(node: Node, defaults: SettingsT) -> SettingsT:
+    """Declare one ROS parameter per field of a settings dataclass (tuples as string arrays)."""
+    values = {}
+    for field in fields(defaults):
+        default = getattr(defaults, field.name)
+        if isinstance(default, tuple):
+            descriptor = ParameterDescriptor(type=ParameterType.PARAMETER_STRING_ARRAY)
+            value = node.declare_parameter(field.name, list(default), descriptor).value
+            values[field.name] = tuple(value or ())
+        else:
+            values[field.name] = node.declare_parameter(field.name, default).value
+    return replace(defaults, **values)
