@@ -107,9 +107,12 @@ def trim(airspeed: float, flight_path_angle: float = 0.0, turn_rate: float = 0.0
     if np.max(np.abs(solution.fun)) > _TOLERANCE:
         raise TrimError(f'solver not converged for {label}: residual '
                         f'{np.max(np.abs(solution.fun)):.2e}')
-    if throttle > params.throttle_max or throttle < params.throttle_min:
-        raise TrimError(f'thrust limit: {label} needs throttle {throttle:.3f} outside '
-                        f'[{params.throttle_min:g}, {params.throttle_max:g}]')
+    if throttle > params.throttle_max:
+        raise TrimError(f'thrust limit: {label} needs throttle {throttle:.3f} > '
+                        f'{params.throttle_max:g}')
+    if throttle < params.throttle_min:
+        raise TrimError(f'thrust limit: {label} needs throttle {throttle:.3f} < '
+                        f'{params.throttle_min:g} (steeper than the idle glide)')
     limits = (('elevator', de, params.elevator_limit), ('aileron', da, params.aileron_limit),
               ('rudder', dr, params.rudder_limit))
     for name, value, limit in limits:
