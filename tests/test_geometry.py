@@ -205,3 +205,19 @@ def test_invalid_obstacles_raise_typed_errors(make, words):
 def test_obstacle_set_rejects_other_objects():
     with pytest.raises(InvalidObstacleError, match='Circle or a Segment'):
         ObstacleSet([(0.0, 0.0, 1.0)])
+
+
+def test_batched_first_collisions_equal_the_per_path_answers():
+    rng = np.random.default_rng(3)
+    obstacles = _random_set(rng)
+    paths = np.cumsum(rng.uniform(-2, 2, (40, 30, 2)), axis=1) + rng.uniform(-60, 60, (40, 1, 2))
+    single = [obstacles.first_collision(path, 2.0) for path in paths]
+    assert obstacles.first_collisions(paths, 2.0).tolist() == [
+        -1 if i is None else i for i in single]
+    assert any(i is None for i in single) and any(i is not None for i in single)
+    assert ObstacleSet().first_collisions(paths).tolist() == [-1] * 40
+
+
+def test_negative_bumper_is_refused():
+    with pytest.raises(ValueError, match='bumper must be >= 0'):
+        ObstacleSet([Circle(0, 0.0, 0.0, 1.0)]).collides(np.zeros((1, 2)), -1.0)

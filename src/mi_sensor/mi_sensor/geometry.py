@@ -5,7 +5,7 @@ so only the horizontal position matters: a cylinder is a `Circle`, a wall a `Seg
 
 Clearance of a point: for a circle the distance to its centre minus its radius (negative inside),
 for a wall the distance to the segment. A point collides when its clearance is <= the bumper
-distance [m] (the paper's margin for tracking errors, Sec. IV.C).
+distance >= 0 [m] (the paper's margin for tracking errors, Sec. IV.C).
 
 Path checks are continuous: a path is the polyline through its samples, and every piece between two
 consecutive samples is tested against every obstacle (segment-to-circle and segment-to-segment
@@ -117,58 +117,70 @@ def as_points(points: np.ndarray) -> np.ndarray:
     return p[:, :2]
 
 
-def point_circle_clearance(points: np.ndarray, centers: np.ndarray,
-                           radii: np.ndarray) -> np.ndarray:
-    """Clearance (N, M) [m] of points (N, 2) to circles: centres (M, 2), radii (M,); < 0 inside."""
-    diff = points[:, np.newaxis, :] - centers[np.newaxis, :, :]
-    return np.hypot(diff[..., 0], diff[..., 1]) - radii[np.newaxis, :]
+def _point_circle_dist2(points: np.ndarray, centers: np.ndarray) -> np.ndarray:
+    """Squared distance (N, M) [m^2] of points (N, 2) to circle centres (M, 2)."""
+    dx = points[:, 0:1] - centers[:, 0]
+    dy = points[:, 1:2] - centers[:, 1]
+    return dx * dx + dy * dy
 
 
-def point_segment_distance(points: np.ndarray, starts: np.ndarray,
-                           ends: np.ndarray) -> np.ndarray:
-    """Distance (N, K) [m] of points (N, 2) to segments from starts (K, 2) to ends (K, 2).
+def _point_segment_dist2(points: np.ndarray, starts: np.ndarray, ends: np.ndarray) -> np.ndarray:
+    """Squared distance (N, K) [m^2] of points (N, 2) to segments starts (K, 2) -> ends (K, 2).
 
-    Zero-length segments are allowed here (the distance to the point), since path pieces between
-    repeated samples are such segments.
+    Zero-length segments are allowed (the distance to their point): path pieces between repeated
+    samples are such segments.
     """
-    d = ends - starts
-    len2 = np.einsum('kj,kj->k', d, d)
-    rel = points[:, np.newaxis, :] - starts[np.newaxis, :, :]
-    dot = rel[..., 0] * d[:, 0] + rel[..., 1] * d[:, 1]
-    t = np.clip(np.divide(dot, len2, out=np.zeros_like(dot), where=len2 > 0.0), 0.0, 1.0)
-    dx = rel[..., 0] - t * d[:, 0]
-    dy = rel[..., 1] - t * d[:, 1]
-    return np.hypot(dx, dy)
+    ax, ay = starts[:, 0], starts[:, 1]
+    dx, dy = ends[:, 0] - ax, ends[:, 1] - ay
+    len2 = dx * dx + dy * dy
+    rx = points[:, 0:1] - ax
+    ry = points[:, 1:2] - ay
+    dot = rx * dx + ry * dy
+    # A division, not a product with 1 / len2: a point on the segment then gets exactly 0.
+    t = np.divide(dot, len2, out=np.zeros_like(dot), where=len2 > 0.0)
+    np.clip(t, 0.0, 1.0, out=t)
+    ex = rx - t * dx
+    ey = ry - t * dy
+    return ex * ex + ey * ey
 
 
-def _cross(ax: np.ndarray, ay: np.ndarray, bx: np.ndarray, by: np.ndarray) -> np.ndarray:
-    return ax * by - ay * bx
-
-
-def segment_segment_distance(p0: np.ndarray, p1: np.ndarray, starts: np.ndarray,
-                             ends: np.ndarray) -> np.ndarray:
-    """Distance (N, K) [m] between segments p0 -> p1 (N, 2 each) and starts -> ends (K, 2 each).
+def _segment_segment_dist2(p0: np.ndarray, p1: np.ndarray, starts: np.ndarray,
+                           ends: np.ndarray) -> np.ndarray:
+    """Squared distance (N, K) [m^2] between segments p0 -> p1 (N, 2) and starts -> ends (K, 2).
 
     Zero where they cross; otherwise the least of the four end-point-to-segment distances
     (touching and collinear-overlap cases put an end point on the other segment).
     """
-    ends_to_walls = np.minimum(point_segment_distance(p0, starts, ends),
-                               point_segment_distance(p1, starts, ends))
-    walls_to_pieces = np.minimum(point_segment_distance(starts, p0, p1),
-                                 point_segment_distance(ends, p0, p1)).T
-    distance = np.minimum(ends_to_walls, walls_to_pieces)
-    wx, wy = (ends - starts).T
-    px, py = (p1 - p0).T
-    # Signs of the cross products: each segment's end points on opposite sides of the other.
-    o1 = _cross(wx, wy, p0[:, 0:1] - starts[:, 0], p0[:, 1:2] - starts[:, 1])
-    o2 = _cross(wx, wy, p1[:, 0:1] - starts[:, 0], p1[:, 1:2] - starts[:, 1])
-    o3 = _cross(px[:, np.newaxis], py[:, np.newaxis],
-                starts[:, 0] - p0[:, 0:1], starts[:, 1] - p0[:, 1:2])
-    o4 = _cross(px[:, np.newaxis], py[:, np.newaxis],
-                ends[:, 0] - p0[:, 0:1], ends[:, 1] - p0[:, 1:2])
-    crossing = (o1 * o2 < 0.0) & (o3 * o4 < 0.0)
-    distance[crossing] = 0.0
-    return distance
+    d2 = np.minimum(_point_segment_dist2(p0, starts, ends), _point_segment_dist2(p1, starts, ends))
+    np.minimum(d2, _point_segment_dist2(starts, p0, p1).T, out=d2)
+    np.minimum(d2, _point_segment_dist2(ends, p0, p1).T, out=d2)
+    wx, wy = ends[:, 0] - starts[:, 0], ends[:, 1] - starts[:, 1]
+    px, py = p1[:, 0:1] - p0[:, 0:1], p1[:, 1:2] - p0[:, 1:2]
+    # Each segment's end points strictly on opposite sides of the other's line: a crossing.
+    o1 = wx * (p0[:, 1:2] - starts[:, 1]) - wy * (p0[:, 0:1] - starts[:, 0])
+    o2 = wx * (p1[:, 1:2] - starts[:, 1]) - wy * (p1[:, 0:1] - starts[:, 0])
+    o3 = px * (starts[:, 1] - p0[:, 1:2]) - py * (starts[:, 0] - p0[:, 0:1])
+    o4 = px * (ends[:, 1] - p0[:, 1:2]) - py * (ends[:, 0] - p0[:, 0:1])
+    d2[(o1 * o2 < 0.0) & (o3 * o4 < 0.0)] = 0.0
+    return d2
+
+
+def point_circle_clearance(points: np.ndarray, centers: np.ndarray,
+                           radii: np.ndarray) -> np.ndarray:
+    """Clearance (N, M) [m] of points (N, 2) to circles: centres (M, 2), radii (M,); < 0 inside."""
+    return np.sqrt(_point_circle_dist2(points, centers)) - radii
+
+
+def point_segment_distance(points: np.ndarray, starts: np.ndarray,
+                           ends: np.ndarray) -> np.ndarray:
+    """Distance (N, K) [m] of points (N, 2) to segments from starts (K, 2) to ends (K, 2)."""
+    return np.sqrt(_point_segment_dist2(points, starts, ends))
+
+
+def segment_segment_distance(p0: np.ndarray, p1: np.ndarray, starts: np.ndarray,
+                             ends: np.ndarray) -> np.ndarray:
+    """Distance (N, K) [m] between segments p0 -> p1 (N, 2 each) and starts -> ends (K, 2 each)."""
+    return np.sqrt(_segment_segment_dist2(p0, p1, starts, ends))
 
 
 class ObstacleSet:
@@ -232,6 +244,8 @@ class ObstacleSet:
 
     def _candidates(self, points: np.ndarray, margin: float) -> tuple[np.ndarray, np.ndarray]:
         """Indices of the circles and segments whose box grown by margin meets the points' box."""
+        if not margin >= 0.0:
+            raise ValueError(f'bumper must be >= 0 m, got {margin}')
         if not self._packed:
             self._pack()
         lo = points.min(axis=0) - margin
@@ -255,47 +269,73 @@ class ObstacleSet:
         c = self.clearance(points)
         return c.min(axis=1) if c.shape[1] else np.full(c.shape[0], np.inf)
 
+    def _points_hit(self, p: np.ndarray, ci: np.ndarray, si: np.ndarray,
+                    bumper: float) -> np.ndarray:
+        hit = np.zeros(p.shape[0], dtype=bool)
+        if ci.size:
+            reach = self._radii[ci] + bumper
+            hit |= (_point_circle_dist2(p, self._centers[ci]) <= reach * reach).any(axis=1)
+        if si.size:
+            hit |= (_point_segment_dist2(p, self._starts[si], self._ends[si])
+                    <= bumper * bumper).any(axis=1)
+        return hit
+
+    def _pieces_hit(self, p0: np.ndarray, p1: np.ndarray, ci: np.ndarray, si: np.ndarray,
+                    bumper: float) -> np.ndarray:
+        hit = np.zeros(p0.shape[0], dtype=bool)
+        if ci.size:
+            reach = self._radii[ci] + bumper
+            hit |= (_point_segment_dist2(self._centers[ci], p0, p1).T
+                    <= reach * reach).any(axis=1)
+        if si.size:
+            hit |= (_segment_segment_dist2(p0, p1, self._starts[si], self._ends[si])
+                    <= bumper * bumper).any(axis=1)
+        return hit
+
     def collides(self, points: np.ndarray, bumper: float = 0.0) -> np.ndarray:
         """Whether each point (N,) is within bumper [m] of an obstacle (clearance <= bumper)."""
         p = as_points(points)
-        hit = np.zeros(p.shape[0], dtype=bool)
         if not self._by_id or p.shape[0] == 0:
-            return hit
-        ci, si = self._candidates(p, bumper)
-        if ci.size:
-            hit |= (point_circle_clearance(p, self._centers[ci], self._radii[ci])
-                    <= bumper).any(axis=1)
-        if si.size:
-            hit |= (point_segment_distance(p, self._starts[si], self._ends[si])
-                    <= bumper).any(axis=1)
-        return hit
+            return np.zeros(p.shape[0], dtype=bool)
+        return self._points_hit(p, *self._candidates(p, bumper), bumper)
 
     def swept_collides(self, path: np.ndarray, bumper: float = 0.0) -> np.ndarray:
         """Whether each piece between consecutive samples (N-1,) comes within bumper [m]."""
         p = as_points(path)
-        hit = np.zeros(max(p.shape[0] - 1, 0), dtype=bool)
-        if not self._by_id or hit.size == 0:
-            return hit
-        ci, si = self._candidates(p, bumper)
-        p0, p1 = p[:-1], p[1:]
-        if ci.size:
-            hit |= (point_segment_distance(self._centers[ci], p0, p1).T - self._radii[ci]
-                    <= bumper).any(axis=1)
-        if si.size:
-            hit |= (segment_segment_distance(p0, p1, self._starts[si], self._ends[si])
-                    <= bumper).any(axis=1)
-        return hit
+        if not self._by_id or p.shape[0] < 2:
+            return np.zeros(max(p.shape[0] - 1, 0), dtype=bool)
+        return self._pieces_hit(p[:-1], p[1:], *self._candidates(p, bumper), bumper)
+
+    def first_collisions(self, paths: np.ndarray, bumper: float = 0.0) -> np.ndarray:
+        """First colliding sample (P,) of each of P paths (P, S, 2 or 3); -1 where clear.
+
+        Sample 0 counts when it collides itself; sample i > 0 when the piece from sample i-1 to
+        i comes within bumper [m] (continuous check, see the module docstring). One call for all
+        the primitives leaving a search node shares the prefilter and the NumPy overhead.
+        """
+        paths = np.asarray(paths, dtype=float)
+        if paths.ndim != 3 or paths.shape[2] < 2:
+            raise ValueError(f'paths must have shape (P, S, 2) or (P, S, 3), got {paths.shape}')
+        n_paths, n_samples = paths.shape[:2]
+        first = np.full(n_paths, -1, dtype=np.int64)
+        if not self._by_id or n_paths == 0 or n_samples == 0:
+            return first
+        paths = paths[..., :2]
+        ci, si = self._candidates(paths.reshape(-1, 2), bumper)
+        if not (ci.size or si.size):
+            return first
+        hits = np.empty((n_paths, n_samples), dtype=bool)
+        hits[:, 0] = self._points_hit(paths[:, 0], ci, si, bumper)
+        if n_samples > 1:
+            hits[:, 1:] = self._pieces_hit(paths[:, :-1].reshape(-1, 2),
+                                           paths[:, 1:].reshape(-1, 2), ci, si,
+                                           bumper).reshape(n_paths, n_samples - 1)
+        any_hit = hits.any(axis=1)
+        first[any_hit] = hits[any_hit].argmax(axis=1)
+        return first
 
     def first_collision(self, path: np.ndarray, bumper: float = 0.0) -> int | None:
-        """Index of the first sample that collides or whose piece from the previous sample does.
-
-        The polyline through the samples is checked continuously (`swept_collides`); a collision
-        strictly between samples i-1 and i reports i. None when the whole path is clear.
-        """
-        p = as_points(path)
-        if p.shape[0] == 0:
-            return None
-        if self.collides(p[:1], bumper)[0]:
-            return 0
-        swept = self.swept_collides(p, bumper)
-        return int(np.argmax(swept)) + 1 if swept.any() else None
+        """Index of the first sample that collides or whose piece from the previous sample does
+        (a collision strictly between samples i-1 and i reports i); None when clear."""
+        first = int(self.first_collisions(as_points(path)[np.newaxis], bumper)[0])
+        return None if first < 0 else first
