@@ -44,6 +44,7 @@ class SensorNode(Node):
 
     def __init__(self) -> None:
         super().__init__('mi_sensor_node')
+        inherited = set(self.list_parameters([], 0).names)  # use_sim_time and the like
         field_file = self.declare_parameter('field_file', '').value
         field_seed = self.declare_parameter('field_seed', 0).value
         self.frame_id = self.declare_parameter('frame_id', 'map').value
@@ -60,6 +61,7 @@ class SensorNode(Node):
             source = f'seed {field_seed}'
         self.sensor = RangeSensor(self.field, sensor_settings)
         self.bad_states = 0
+        self.own_parameters = set(self.list_parameters([], 0).names) - inherited
         self.add_on_set_parameters_callback(self._parameters_callback)
 
         self.obstacles_pub = self.create_publisher(ObstacleArray, '/obstacles', LATCHED)
@@ -81,9 +83,12 @@ class SensorNode(Node):
         return cls(**values)
 
     def _parameters_callback(self, parameters: list) -> SetParametersResult:
-        names = ', '.join(p.name for p in parameters)
-        return SetParametersResult(
-            successful=False, reason=f'{names}: read at start only; restart the node')
+        """Refuse run-time changes of this node's own parameters: they are read at start."""
+        own = [p.name for p in parameters if p.name in self.own_parameters]
+        if own:
+            return SetParametersResult(
+                successful=False, reason=f'{", ".join(own)}: read at start only; restart')
+        return SetParametersResult(successful=True)
 
     def _publish(self, stamp, position: np.ndarray | None) -> None:
         known = self.sensor.known.obstacles
