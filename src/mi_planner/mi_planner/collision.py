@@ -1,0 +1,151 @@
+"""The planner's view of the known obstacles: packed arrays for swept checks of many path pieces.
+
+A path piece is the straight segment between two consecutive primitive samples (NED, only x north
+and y east matter: the obstacles are vertical columns and walls, mi_sensor.geometry). A piece
+collides when it comes within the bumper distance [m] of an obstacle; checking every piece checks
+every sample too (a sample is an end of a piece). `PackedObstacles.path_hits` uses mi_sensor's
+distance functions; the search's hot loop (`edges_invalid`) is one numba kernel that places a
+node's edges and checks them, stopping at an edge's first bad sample.
+"""
+
+import math
+
+import numpy as np
+from numba import njit
+
+from mi_sensor.geometry import (
+    Circle,
+    ObstacleSet,
+    point_segment_distance,
+    segment_segment_distance,
+)
+
+
+class PackedObstacles:
+    """Circles and walls of an ObstacleSet as arrays; ids (M,) circles first, then walls."""
+
+    def __init__(self, obstacles: ObstacleSet) -> None:
+        circles = [o for o in obstacles if isinstance(o, Circle)]
+        walls = [o for o in obstacles if not isinstance(o, Circle)]
+        self.centers = np.array([(c.cx, c.cy) for c in circles], float).reshape(-1, 2)
+        self.radii = np.array([c.radius for c in circles], float)
+        self.starts = np.array([(w.x0, w.y0) for w in walls], float).reshape(-1, 2)
+        self.ends = np.array([(w.x1, w.y1) for w in walls], float).reshape(-1, 2)
+        self.circle_ids = np.array([c.id for c in circles], np.int64)
+        self.wall_ids = np.array([w.id for w in walls], np.int64)
+
+    def __len__(self) -> int:
+        return len(self.radii) + len(self.starts)
+
+    def near(self, point: np.ndarray, reach: float) -> 'PackedObstacles':
+        """The obstacles that come within reach [m] of point (x, y): the only ones a path that
+        stays inside that disc can hit."""
+        p = np.asarray(point, float)[np.newaxis, :2]
+        sub = PackedObstacles.__new__(PackedObstacles)
+        keep_c = (point_segment_distance(p, self.centers, self.centers)[0] - self.radii
+                  <= reach) if len(self.radii) else np.zeros(0, bool)
+        keep_w = (point_segment_distance(p, self.starts, self.ends)[0] <= reach
+                  if len(self.starts) else np.zeros(0, bool))
+        sub.centers, sub.radii, sub.circle_ids = (self.centers[keep_c], self.radii[keep_c],
+                                                  self.circle_ids[keep_c])
+        sub.starts, sub.ends, sub.wall_ids = (self.starts[keep_w], self.ends[keep_w],
+                                              self.wall_ids[keep_w])
+        return sub
+
+    def piece_hits(self, p0: np.ndarray, p1: np.ndarray, bumper: float) -> np.ndarray:
+        """Whether each piece p0[k] -> p1[k] ((P, 2) each, [m]) comes within bumper [m] (P,)."""
+        hit = np.zeros(len(p0), bool)
+        if len(self.radii):
+            d = point_segment_distance(self.centers, p0, p1) - self.radii[:, np.newaxis]
+            hit |= (d <= bumper).any(axis=0)
+        if len(self.starts):
+            hit |= (segment_segment_distance(p0, p1, self.starts, self.ends)
+                    <= bumper).any(axis=1)
+        return hit
+
+    def path_hits(self, path: np.ndarray, bumper: float) -> tuple[int | None, list[int]]:
+        """First sample index of a polyline (N, 2 or 3) that collides (the end of the first
+        colliding piece, 0 when the first sample does) and the ids of every obstacle the path
+        comes within bumper [m] of; (None, []) when clear."""
+        p = np.asarray(path, float)[:, :2]
+        if len(self) == 0 or len(p) == 0:
+            return None, []
+        p0 = np.vstack([p[:1], p[:-1]])  # piece 0 is the first sample itself
+        ids: list[int] = []
+        hit = np.zeros(len(p), bool)
+        if len(self.radii):
+            d = point_segment_distance(self.centers, p0, p) - self.radii[:, np.newaxis] <= bumper
+            hit |= d.any(axis=0)
+            ids += self.circle_ids[d.any(axis=1)].tolist()
+        if len(self.starts):
+            d = segment_segment_distance(p0, p, self.starts, self.ends) <= bumper
+            hit |= d.any(axis=1)
+            ids += self.wall_ids[d.any(axis=0)].tolist()
+        return (int(np.argmax(hit)) if hit.any() else None), sorted(ids)
+
+
+@njit(cache=True)
+def _point_segment_dist2(px, py, ax, ay, bx, by):
+    dx, dy = bx - ax, by - ay
+    len2 = dx * dx + dy * dy
+    t = 0.0
+    if len2 > 0.0:
+        t = min(max(((px - ax) * dx + (py - ay) * dy) / len2, 0.0), 1.0)
+    ex, ey = px - ax - t * dx, py - ay - t * dy
+    return ex * ex + ey * ey
+
+
+@njit(cache=True)
+def _segments_within(ax, ay, bx, by, cx, cy, dx, dy, limit2):
+    """Whether segments a-b and c-d come within sqrt(limit2) (crossing counts as 0)."""
+    o1 = (dx - cx) * (ay - cy) - (dy - cy) * (ax - cx)
+    o2 = (dx - cx) * (by - cy) - (dy - cy) * (bx - cx)
+    o3 = (bx - ax) * (cy - ay) - (by - ay) * (cx - ax)
+    o4 = (bx - ax) * (dy - ay) - (by - ay) * (dx - ax)
+    if o1 * o2 < 0.0 and o3 * o4 < 0.0:
+        return True
+    return (_point_segment_dist2(ax, ay, cx, cy, dx, dy) <= limit2
+            or _point_segment_dist2(bx, by, cx, cy, dx, dy) <= limit2
+            or _point_segment_dist2(cx, cy, ax, ay, bx, by) <= limit2
+            or _point_segment_dist2(dx, dy, ax, ay, bx, by) <= limit2)
+
+
+@njit(cache=True)
+def edges_invalid(rel, sample_edge, n_edges, x, y, z, psi, centers, radii, starts, ends,
+                  bumper, y_min, y_max, x_min, z_min, z_max):
+    """Per edge (n_edges,): some sample leaves the corridor / band, or some piece between
+    consecutive samples of the edge comes within bumper [m] of a circle or wall.
+
+    rel (S, 3): the edges' samples in the node frame, edge by edge; sample_edge (S,) their edge;
+    (x, y, z, psi): the node's world pose [m, rad]; centers (C, 2), radii (C,); starts, ends
+    (W, 2) walls; corridor y in [y_min, y_max], x >= x_min; NED z in [z_min, z_max].
+    """
+    c, s = math.cos(psi), math.sin(psi)
+    bad = np.zeros(n_edges, np.bool_)
+    qx, qy = x, y
+    for k in range(rel.shape[0]):
+        e = sample_edge[k]
+        if bad[e]:
+            continue
+        wx = x + c * rel[k, 0] - s * rel[k, 1]
+        wy = y + s * rel[k, 0] + c * rel[k, 1]
+        wz = z + rel[k, 2]
+        if wy < y_min or wy > y_max or wx < x_min or wz < z_min or wz > z_max:
+            bad[e] = True
+            continue
+        if k == 0 or sample_edge[k - 1] != e:
+            qx, qy = wx, wy
+        for i in range(radii.shape[0]):
+            r = radii[i] + bumper
+            if (_point_segment_dist2(centers[i, 0], centers[i, 1], qx, qy, wx, wy) <= r * r):
+                bad[e] = True
+                break
+        if not bad[e]:
+            b2 = bumper * bumper
+            for i in range(starts.shape[0]):
+                if _segments_within(qx, qy, wx, wy, starts[i, 0], starts[i, 1], ends[i, 0],
+                                    ends[i, 1], b2):
+                    bad[e] = True
+                    break
+        qx, qy = wx, wy
+    return bad

@@ -1,0 +1,393 @@
+"""Hybrid A* over Maneuver Automaton primitives (paper Sec. III.C; Dolgov et al., Nav2 smac).
+
+Search nodes are (x, y, z, psi, trim): a world pose NED [m] / heading clockwise from north [rad]
+in a trim. Edges out of a node in trim q are (a) holding q for each of `coast_times` [s] and (b)
+every maneuver of kind 'maneuver' starting in q (fighter maneuvers are not searched). A search
+may also start inside a maneuver (a connection target, `ManeuverStart`): the rest of that
+maneuver is then the forced first edge.
+
+Nodes are merged on a grid: cells of `cell_xy` x `cell_xy` x `cell_z` metres and
+`heading_bins` heading bins, times the trim; the first expansion of a cell closes it.
+
+Cost of an edge [s]: its duration times (1 + `centreline_weight` |y_end - y_centre| / half
+width), plus `maneuver_penalty` for a maneuver. Time is what the search minimises, so it
+favours forward traversal (backward or sideways flight buys no progress toward the goal line);
+the centreline term keeps room on both sides for what the sensor has not seen yet.
+Heuristic: `heuristic_weight` (x_goal - x) / v_max with v_max the largest horizontal speed of any
+primitive sample, admissible for the time part of the cost at weight 1 (a weight > 1 trades
+optimality for speed, as weighted A*). Goal: any node with x >= x_goal.
+
+Validity: every sample of an edge and every straight piece between consecutive samples is
+checked against the known obstacles inflated by the bumper (unknown space is free), the corridor
+y in [y_min, y_max], x >= x_min, and the altitude band (NED z in [z_min, z_max]). Each edge's
+samples are precomputed once per trim (`PrimitiveTable`); expanding a node places all of its
+edges with one vectorised rotation and translation and checks them in one call, after dropping
+the obstacles farther than the edges can reach.
+
+Failures are typed: StartInCollisionError, NoPathError, SearchTimeoutError (time budget, expansion
+budget, or the cancel callable). The clock comes in as an argument.
+"""
+
+import heapq
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from mi_planner.collision import PackedObstacles, edges_invalid
+from mi_planner.errors import PlanningError
+from mi_planner.library import Library
+from mi_planner.plan import MANEUVER, TRIM, PlanSegment, maneuver_segment, trim_segment
+from mi_sensor.geometry import ObstacleSet
+
+
+class StartInCollisionError(PlanningError):
+    """The start sample is within the bumper of an obstacle or outside the corridor / band."""
+
+
+class NoPathError(PlanningError):
+    """Every reachable node was expanded without reaching the goal line."""
+
+
+class SearchTimeoutError(PlanningError):
+    """The time budget, the expansion budget or the cancel callable stopped the search."""
+
+
+@dataclass(frozen=True)
+class SearchSettings:
+    """Hybrid A* settings; lengths [m], times [s], angles [rad]."""
+
+    cell_xy: float = 5.0            # [m] grid cell in x and y (about 0.23 s of flight)
+    cell_z: float = 10.0            # [m] grid cell in z
+    heading_bins: int = 24          # 15 deg bins
+    coast_times: tuple[float, ...] = (1.0, 2.0, 4.0)  # [s] trim-hold edges
+    heuristic_weight: float = 2.0   # > 1: weighted A*, cost at most 2x optimal (bounded)
+    centreline_weight: float = 0.5  # extra cost per second at the corridor edge
+    maneuver_penalty: float = 0.2   # [s] per maneuver edge: prefer fewer primitives
+    max_expansions: int = 3000
+    time_budget: float = 0.08       # [s] wall time of one search
+
+    def __post_init__(self) -> None:
+        if min(self.cell_xy, self.cell_z, self.time_budget) <= 0 or self.heading_bins < 1:
+            raise PlanningError('search settings: cells, heading_bins and time_budget must '
+                                'be > 0')
+        if not self.coast_times or min(self.coast_times) <= 0:
+            raise PlanningError('search settings: coast_times must be non-empty and > 0 s')
+        if self.heuristic_weight < 0 or self.centreline_weight < 0 or self.maneuver_penalty < 0:
+            raise PlanningError('search settings: weights and penalties must be >= 0')
+
+
+@dataclass(frozen=True)
+class Workspace:
+    """What the search must avoid: known obstacles + bumper [m], corridor and altitude band.
+
+    y_min, y_max, x_min: corridor in the world NED frame [m] (no x_max: the goal line lies on
+    it); z_min, z_max: NED z band [m] (z = -altitude).
+    """
+
+    obstacles: ObstacleSet
+    bumper: float
+    y_min: float
+    y_max: float
+    x_min: float
+    z_min: float
+    z_max: float
+
+
+@dataclass(frozen=True)
+class TrimStart:
+    """Start in trim `trim` at world position (3,) NED [m] and heading [rad]."""
+
+    trim: int
+    position: np.ndarray
+    heading: float
+
+
+@dataclass(frozen=True)
+class ManeuverStart:
+    """Start inside maneuver `maneuver` at library sample `sample`; origin (3,) [m] and heading
+    [rad] place the maneuver's frame in the world (a spliced connection target)."""
+
+    maneuver: int
+    sample: int
+    origin: np.ndarray
+    heading: float
+    t_ab: float = 0.0
+
+
+@dataclass(frozen=True)
+class SearchResult:
+    """A plan fragment from the start to the goal line, with search statistics."""
+
+    segments: tuple[PlanSegment, ...]
+    end_position: np.ndarray   # (3,) NED [m]
+    end_heading: float         # [rad]
+    cost: float                # [s]
+    expansions: int
+    planning_time: float       # [s] by the search's clock
+
+
+@dataclass(frozen=True)
+class EdgeSet:
+    """Edges leaving one trim, in the frame of the node (position 0, heading 0).
+
+    kind (E,) TRIM or MANEUVER; primitive (E,) trim or maneuver id; first/last (E,) samples;
+    duration (E,) [s]; end (E, 4) [dx, dy, dz, dpsi]; end_trim (E,); samples (S, 3) [m];
+    sample_edge (S,) the edge of each sample (edges are contiguous, in order); reach: largest
+    horizontal distance of any sample [m].
+    """
+
+    kind: np.ndarray
+    primitive: np.ndarray
+    first: np.ndarray
+    last: np.ndarray
+    duration: np.ndarray
+    end: np.ndarray
+    end_trim: np.ndarray
+    samples: np.ndarray
+    sample_edge: np.ndarray
+    reach: float
+
+
+def _edge_set(edges: list[tuple[int, int, int, int, float, np.ndarray, np.ndarray, int]]
+              ) -> EdgeSet:
+    """Pack (kind, primitive, first, last, duration, positions (n, 3), end (4,), end_trim)."""
+    samples = [np.asarray(e[5], float) for e in edges]
+    sample_edge = [np.full(len(p), e) for e, p in enumerate(samples)]
+    column = list(zip(*edges, strict=True))
+    stacked = np.concatenate(samples)
+    return EdgeSet(
+        kind=np.array(column[0]), primitive=np.array(column[1]), first=np.array(column[2]),
+        last=np.array(column[3]), duration=np.array(column[4], float),
+        end=np.array(column[6], float).reshape(-1, 4), end_trim=np.array(column[7]),
+        samples=stacked, sample_edge=np.concatenate(sample_edge),
+        reach=float(np.hypot(stacked[:, 0], stacked[:, 1]).max()))
+
+
+class PrimitiveTable:
+    """Every edge's footprint per trim, precomputed once for a library and a set of coast
+    times (see EdgeSet); v_max [m/s] the largest horizontal speed of any primitive sample."""
+
+    def __init__(self, library: Library, coast_times: tuple[float, ...]) -> None:
+        self.library = library
+        self.coast_times = tuple(coast_times)
+        dt = library.sample_period
+        speeds = []
+        self.edges: list[EdgeSet] = []
+        for trim in library.trims:
+            edges = []
+            for coast in coast_times:
+                n = int(round(coast / dt))
+                position, heading = trim.motion(np.arange(n + 1) * dt)
+                edges.append((TRIM, trim.id, 0, n, n * dt, position,
+                              np.r_[position[-1], heading[-1]], trim.id))
+            for m in library.maneuvers_from(trim.id):
+                edges.append((MANEUVER, m.id, 0, m.samples - 1, m.duration, m.position,
+                              np.r_[m.position[-1], m.heading[-1]], m.end_trim))
+            self.edges.append(_edge_set(edges))
+            speeds.append(math.hypot(*trim.velocity[:2]))
+        for m in library.maneuvers:
+            step = np.diff(m.position[:, :2], axis=0)
+            if len(step):
+                speeds.append(float(np.hypot(step[:, 0], step[:, 1]).max() / dt))
+        self.v_max = max(speeds)
+
+    def rest_of_maneuver(self, maneuver: int, sample: int) -> EdgeSet:
+        """The forced first edge of a ManeuverStart: samples `sample`..last, maneuver frame."""
+        m = self.library.maneuvers[maneuver]
+        return _edge_set([(MANEUVER, m.id, sample, m.samples - 1,
+                           float(m.time[-1] - m.time[sample]), m.position[sample:],
+                           np.r_[m.position[-1], m.heading[-1]], m.end_trim)])
+
+
+def _wrap(angle):
+    return np.mod(angle + np.pi, 2 * np.pi) - np.pi
+
+
+class HybridAStar:
+    """The search (module docstring). Reuse one instance: the primitive table is built once."""
+
+    def __init__(self, library: Library, settings: SearchSettings = SearchSettings(),
+                 table: PrimitiveTable | None = None) -> None:
+        self.library = library
+        self.settings = settings
+        if table is None or table.coast_times != tuple(settings.coast_times):
+            table = PrimitiveTable(library, settings.coast_times)
+        self.table = table
+        # Compile (or load from numba's cache) the kernel now, not inside the first search.
+        empty = PackedObstacles(ObstacleSet())
+        self._invalid(table.edges[0], empty, Workspace(ObstacleSet(), 0.0, -1.0, 1.0, 0.0, -1.0,
+                                                       1.0), 0.0, 0.0, 0.0, 0.0)
+
+    @staticmethod
+    def _point_valid(point: np.ndarray, obstacles: PackedObstacles, space: Workspace) -> bool:
+        inside = (space.y_min <= point[1] <= space.y_max and point[0] >= space.x_min
+                  and space.z_min <= point[2] <= space.z_max)
+        return inside and obstacles.path_hits(point[np.newaxis], space.bumper)[0] is None
+
+    def _invalid(self, edges: EdgeSet, obstacles: PackedObstacles, space: Workspace,
+                 x: float, y: float, z: float, psi: float) -> np.ndarray:
+        """Per edge (E,): leaves the corridor / band or collides (collision.edges_invalid)."""
+        return edges_invalid(edges.samples, edges.sample_edge, len(edges.kind), x, y, z, psi,
+                             obstacles.centers, obstacles.radii, obstacles.starts,
+                             obstacles.ends, space.bumper, space.y_min, space.y_max,
+                             space.x_min, space.z_min, space.z_max)
+
+    def _keys(self, x, y, z, psi, trim) -> np.ndarray:
+        st = self.settings
+        ix = np.floor(np.asarray(x) / st.cell_xy).astype(np.int64) + (1 << 15)
+        iy = np.floor(np.asarray(y) / st.cell_xy).astype(np.int64) + (1 << 15)
+        iz = np.floor(np.asarray(z) / st.cell_z).astype(np.int64) + (1 << 15)
+        ih = np.mod(np.floor(np.asarray(psi) / (2 * np.pi) * st.heading_bins + 0.5),
+                    st.heading_bins).astype(np.int64)
+        n_trims = len(self.library.trims)
+        return (((ix * (1 << 16) + iy) * (1 << 16) + iz) * st.heading_bins + ih) * n_trims + trim
+
+    def search(self, start: TrimStart | ManeuverStart, workspace: Workspace, x_goal: float,
+               start_time: float = 0.0, clock: Callable[[], float] = time.perf_counter,
+               cancel: Callable[[], bool] | None = None) -> SearchResult:
+        """Plan from `start` to the line x >= x_goal [m]; segments start at plan time
+        `start_time` [s]. Raises StartInCollisionError, NoPathError or SearchTimeoutError."""
+        st = self.settings
+        t0 = clock()
+        deadline = t0 + st.time_budget
+        obstacles = PackedObstacles(workspace.obstacles)
+        centre = 0.5 * (workspace.y_min + workspace.y_max)
+        half_width = max(0.5 * (workspace.y_max - workspace.y_min), 1e-9)
+        h_scale = st.heuristic_weight / self.table.v_max
+        # Node arrays: pose, trim, g, parent, edge (kind, primitive, first, last, duration).
+        px, py, pz, ppsi, ptrim, pg, parent, edge, pkey = [], [], [], [], [], [], [], [], []
+
+        def add(x, y, z, psi, trim, g, par, e, key=None):
+            if key is None:
+                key = int(self._keys(x, y, z, psi, trim))
+            pkey.append(key)
+            px.append(x)
+            py.append(y)
+            pz.append(z)
+            ppsi.append(psi)
+            ptrim.append(trim)
+            pg.append(g)
+            parent.append(par)
+            edge.append(e)
+            return len(px) - 1
+
+        if isinstance(start, TrimStart):
+            pos = np.asarray(start.position, float)
+            first_point = pos
+            add(pos[0], pos[1], pos[2], float(start.heading), start.trim, 0.0, -1, None)
+            forced = None
+        else:
+            forced = self.table.rest_of_maneuver(start.maneuver, start.sample)
+            o = np.asarray(start.origin, float)
+            c, s = math.cos(start.heading), math.sin(start.heading)
+            rel = forced.samples[0]
+            first_point = np.array([o[0] + c * rel[0] - s * rel[1],
+                                    o[1] + s * rel[0] + c * rel[1], o[2] + rel[2]])
+        if not self._point_valid(first_point, obstacles, workspace):
+            raise StartInCollisionError(
+                f'start ({first_point[0]:.1f}, {first_point[1]:.1f}, {first_point[2]:.1f}) m '
+                f'is within {workspace.bumper} m of an obstacle or outside the corridor / '
+                'altitude band')
+        if forced is not None:
+            if self._invalid(forced, obstacles, workspace, o[0], o[1], o[2],
+                             float(start.heading))[0]:
+                raise NoPathError(f'the rest of maneuver {start.maneuver} from sample '
+                                  f'{start.sample} collides or leaves the corridor')
+            dx, dy, dz, dpsi = forced.end[0]
+            end_y = o[1] + s * dx + c * dy
+            g = float(forced.duration[0]) * (1 + st.centreline_weight * abs(end_y - centre)
+                                             / half_width)
+            add(o[0] + c * dx - s * dy, end_y, o[2] + dz, float(_wrap(start.heading + dpsi)),
+                int(forced.end_trim[0]), g, -1,
+                ('forced', start.maneuver, start.sample, int(forced.last[0]), start))
+        root = len(px) - 1
+        heap = [(pg[root] + h_scale * max(0.0, x_goal - px[root]), -pg[root], root)]
+        best_g: dict[int, float] = {}
+        closed: set[int] = set()
+        expansions = 0
+        while heap:
+            _, _, node = heapq.heappop(heap)
+            key = pkey[node]
+            if key in closed:
+                continue
+            closed.add(key)
+            if px[node] >= x_goal and edge[node] is not None:
+                return self._result(node, px, py, pz, ppsi, pg, parent, edge, start_time,
+                                    expansions, clock() - t0)
+            if clock() > deadline or (cancel is not None and cancel()):
+                raise SearchTimeoutError(f'search stopped after {expansions} expansions '
+                                         f'({clock() - t0:.3f} s)')
+            if expansions >= st.max_expansions:
+                raise SearchTimeoutError(f'expansion budget of {st.max_expansions} exhausted')
+            expansions += 1
+            x, y, z, psi = px[node], py[node], pz[node], ppsi[node]
+            edges = self.table.edges[ptrim[node]]
+            valid = np.flatnonzero(~self._invalid(edges, obstacles, workspace, x, y, z, psi))
+            if not len(valid):
+                continue
+            end = edges.end[valid]
+            c, s = math.cos(psi), math.sin(psi)
+            ex = x + c * end[:, 0] - s * end[:, 1]
+            ey = y + s * end[:, 0] + c * end[:, 1]
+            ez = z + end[:, 2]
+            epsi = _wrap(psi + end[:, 3])
+            trims = edges.end_trim[valid]
+            cost = (edges.duration[valid] * (1 + st.centreline_weight * np.abs(ey - centre)
+                                             / half_width)
+                    + st.maneuver_penalty * (edges.kind[valid] != TRIM))
+            g = pg[node] + cost
+            f = g + h_scale * np.maximum(0.0, x_goal - ex)
+            keys = self._keys(ex, ey, ez, epsi, trims).tolist()
+            for k, e in enumerate(valid.tolist()):
+                key = keys[k]
+                gk = float(g[k])
+                if key in closed or gk >= best_g.get(key, math.inf):
+                    continue
+                best_g[key] = gk
+                child = add(float(ex[k]), float(ey[k]), float(ez[k]), float(epsi[k]),
+                            int(trims[k]), gk, node,
+                            (int(edges.kind[e]), int(edges.primitive[e]), int(edges.first[e]),
+                             int(edges.last[e]), float(edges.duration[e])), key)
+                heapq.heappush(heap, (float(f[k]), -gk, child))
+        raise NoPathError(f'no path to x = {x_goal:.1f} m: all {expansions} reachable nodes '
+                          'expanded')
+
+    def _result(self, node, px, py, pz, ppsi, pg, parent, edge, start_time, expansions,
+                elapsed) -> SearchResult:
+        chain = []
+        while node >= 0 and edge[node] is not None:
+            chain.append(node)
+            node = parent[node]
+        chain.reverse()
+        segments: list[PlanSegment] = []
+        t = start_time
+        for child in chain:
+            e = edge[child]
+            par = parent[child]
+            if e[0] == 'forced':
+                s = e[4]
+                seg = maneuver_segment(self.library, e[1], e[2], e[3], t, s.origin, s.heading,
+                                       s.t_ab)
+            elif e[0] == TRIM:
+                origin = np.array([px[par], py[par], pz[par]])
+                prev = segments[-1] if segments else None
+                if prev is not None and prev.is_trim and prev.primitive_id == e[1]:
+                    # consecutive holds of one trim are one segment
+                    seg = trim_segment(self.library, e[1], prev.start_time,
+                                       prev.duration + e[4], prev.origin, prev.heading)
+                    segments.pop()
+                else:
+                    seg = trim_segment(self.library, e[1], t, e[4], origin, ppsi[par])
+            else:
+                seg = maneuver_segment(self.library, e[1], e[2], e[3], t,
+                                       np.array([px[par], py[par], pz[par]]), ppsi[par])
+            segments.append(seg)
+            t = seg.end_time
+        last = chain[-1] if chain else node
+        return SearchResult(segments=tuple(segments),
+                            end_position=np.array([px[last], py[last], pz[last]]),
+                            end_heading=ppsi[last], cost=pg[last], expansions=expansions,
+                            planning_time=elapsed)
