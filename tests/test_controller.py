@@ -136,6 +136,9 @@ def test_outer_loop_on_a_circle_keeps_reference_roll_and_corrects_an_offset():
     expected = np.arctan(V**2 / 80.0 / G) + np.arctan(4 * 0.75**2 * V**2 * 6.0 / l1**2 / G)
     assert out.tracking.cross_track_error == pytest.approx(-6.0, abs=0.05)
     assert out.targets[0] == pytest.approx(expected, abs=0.01)
+    # The heading target turns towards the look-ahead point by asin(6 / L1).
+    assert float(np.angle(np.exp(1j * (out.targets[2] - point.state[4])))) == pytest.approx(
+        np.arcsin(6.0 / l1), abs=0.01)
 
 
 def test_outer_loop_vertical_law_pitches_up_below_the_path():
@@ -147,7 +150,10 @@ def test_outer_loop_vertical_law_pitches_up_below_the_path():
     assert out.tracking.vertical_error == pytest.approx(-10.0)
     # Pure L1 (lambda = 1): the pitch-rate feed-forward is K V^2 10 / L1^2 / V, no roll change.
     assert out.rate_feed_forward[1] == pytest.approx(4 * 0.75**2 * V * 10 / l1**2, rel=1e-6)
+    # ... and the pitch target aims at the look-ahead point: theta_ref + asin(10 / L1).
+    assert out.targets[1] == pytest.approx(0.03 + np.arcsin(10 / l1))
     assert out.targets[0] == pytest.approx(0.0, abs=1e-12)
+    assert out.targets[2] == pytest.approx(0.0, abs=1e-12)
 
 
 # --- blend ---
@@ -169,7 +175,7 @@ def test_blend_is_monotone_and_bounded(a, b):
 
 def test_blend_weight_reported_from_the_path_distance():
     ref = straight_reference()
-    s = ControllerSettings()
+    s = ControllerSettings(blend_low=2.0, blend_high=15.0)
     for offset, weight in ((1.0, 0.0), (8.5, 0.5), (30.0, 1.0)):
         out = outer_loop(s, 2.0, flight([2.0 * V, offset, -100.0], 0.0), ref)
         assert out.tracking.cross_track_error == pytest.approx(offset)

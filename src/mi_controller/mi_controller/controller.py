@@ -18,31 +18,36 @@ Position guidance (Park, Deyst & How 2004). The aircraft is matched to the close
 reference path within `path_window` of the plan time. With L1 = damping * period * V / pi
 (clamped to [l1_min, l1_max], so the look-ahead point stays inside the 100 m sensing radius) and
 K = 4 damping^2, a correction acceleration a = -K V^2 / L1 sin(eta), eta = asin(e / L1) + angle
-error (clamped to +-90 deg), is computed in two planes:
+error (clamped to +-90 deg), and an aim angle -asin(e / L1) (the direction of the look-ahead point
+on the path's tangent) are computed in two planes:
 - lateral: e the cross-track offset (positive right of the path), the angle error course minus
-  path course, V the groundspeed; it becomes a roll correction atan(a / g) about the reference roll
+  path course, V the groundspeed; a becomes a roll correction atan(a / g) about the reference roll
   (no 1/cos(theta) as in ArduPilot: the reference already carries the pitch of climbs and loops,
-  and 1/cos(theta) diverges in them), and it fades with cos(path flight-path angle), since course
-  and cross-track lose meaning where the path is vertical;
+  and 1/cos(theta) diverges in them) and a heading-rate feed-forward; the aim angle (clamped to
+  max_heading_aim) shifts the heading target. Both fade with cos(path flight-path angle), since
+  course and cross-track lose meaning where the path is vertical;
 - vertical: e the height above the path point, the angle error flight-path angle minus path
-  flight-path angle, V the inertial speed; it becomes a pitch-rate correction a / V.
+  flight-path angle, V the inertial speed; a becomes a pitch-rate feed-forward a / V and the aim
+  angle (clamped to max_climb_aim) shifts the pitch target.
 The path's curvature enters through the reference roll, pitch and body rates of the primitive
 (feed-forward), so L1 only corrects. An along-track error (reference ahead of the aircraft at
 plan time) raises the speed target by along_track_gain * error, at most max_speed_correction.
 
 Blend (Fig. 4). The weight of L1 guidance is lambda(e) = smoothstep((e - blend_low) /
 (blend_high - blend_low)) = s^2 (3 - 2 s), s clamped to [0, 1], of the distance e [m] from the
-aircraft to the matched path point (defaults 2 m and 15 m): monotone, C1, exactly 0 below
-blend_low and exactly 1 above blend_high. The along-track part of the position error is left out
-of e because lateral and vertical guidance cannot remove it (the speed target does). The targets:
+aircraft to the matched path point (defaults 1 m, about a wingspan, and 10 m, a fifth of L1):
+monotone, C1, exactly 0 below blend_low and exactly 1 above blend_high. The along-track part of
+the position error is left out of e because lateral and vertical guidance cannot remove it (the
+speed target does). The targets fed to eq. 2:
 
     phi_d = phi_ref + lambda * roll correction
-    theta_d = theta + (1 - lambda) (theta_ref - theta)
-    psi_d = psi + (1 - lambda) wrap(psi_ref - psi)
-    [p q r]_ff = [p q r]_ref + lambda * M3(phi, theta) [0, vertical rate, lateral a / V]
+    theta_d = theta_ref + lambda * climb aim
+    psi_d = psi_ref + lambda * heading aim
+    [p q r]_ff = [p q r]_ref + lambda * M3(phi, theta) [0, pitch rate, heading rate]
 
-so lambda = 0 is pure eq. 2 state feedback on the reference, and lambda = 1 leaves pitch and
-heading to the L1 laws (each a feedback on the velocity direction) fed through the same eq. 2.
+so lambda = 0 is pure eq. 2 state feedback on the reference, and lambda = 1 is L1 guidance, its
+attitude targets fed through the same eq. 2. The residual position error at rest lies between
+blend_low and where lambda becomes effective (about 1.5 m with the defaults).
 
 Inner loop. PI on the rate errors, plus the reference controls as feed-forward:
     elevator = ff - (kp_q e_q + I_q)          (positive elevator pitches nose down)
@@ -74,10 +79,10 @@ class ControllerSettings:
 
     sample_period: float = 0.01     # [s] time between `command` calls (the FDM step)
     # Eq. 2 diagonal gain K_p [1/s].
-    gain_roll: float = 4.0
-    gain_pitch: float = 3.0
-    gain_heading: float = 1.0
-    gain_speed: float = 0.5
+    gain_roll: float = 6.0
+    gain_pitch: float = 4.0
+    gain_heading: float = 3.0
+    gain_speed: float = 1.0
     # L1 guidance.
     l1_period: float = 10.0         # [s]
     l1_damping: float = 0.75        # [-]
@@ -85,10 +90,12 @@ class ControllerSettings:
     l1_max: float = 95.0            # [m] inside the 100 m sensing radius
     max_roll_correction: float = 0.7854  # [rad] 45 deg
     max_pitch_rate_correction: float = 0.5  # [rad/s]
+    max_heading_aim: float = 0.7854  # [rad] 45 deg, as ArduPilot's eta1 clamp
+    max_climb_aim: float = 0.3491    # [rad] 20 deg
     # Blend and path matching.
     position_feedback: bool = True  # False: pure eq. 2 on the reference states (lambda = 0)
-    blend_low: float = 2.0          # [m]
-    blend_high: float = 15.0        # [m]
+    blend_low: float = 1.0          # [m]
+    blend_high: float = 10.0        # [m]
     path_window: float = 5.0        # [s] closest-point search around the plan time
     along_track_gain: float = 0.2   # [1/s]
     max_speed_correction: float = 3.0  # [m/s]
@@ -99,7 +106,7 @@ class ControllerSettings:
     roll_rate_ki: float = 0.2
     yaw_rate_kp: float = 0.2
     yaw_rate_ki: float = 0.2
-    sideslip_gain: float = 1.0      # [1/s] yaw rate asked per rad of sideslip
+    sideslip_gain: float = 5.0      # [1/s] yaw rate asked per rad of sideslip
     throttle_kp: float = 0.34       # [1 per m/s^2]: 1 / (thrust-to-weight 0.3 * g)
     throttle_ki: float = 0.1        # [1 per m/s]
     surface_limit: float = 0.4363   # [rad] ControlSurfaces.msg limits
@@ -122,6 +129,9 @@ class ControllerSettings:
                                   f'{self.blend_low} m and {self.blend_high} m')
         if not self.throttle_min < self.throttle_max:
             raise ControllerError('throttle_min must be below throttle_max')
+
+
+DEFAULT_SETTINGS = ControllerSettings()
 
 
 @dataclass(frozen=True)
@@ -269,9 +279,14 @@ def outer_loop(settings: ControllerSettings, t: float, aircraft: FlightState,
         pitch_rate = float(np.clip(a_vertical / max(speed, 1.0), -s.max_pitch_rate_correction,
                                    s.max_pitch_rate_correction))
         heading_rate = GRAVITY * np.tan(roll_correction) / max(groundspeed, 1.0)
+        heading_aim = lateral_fade * float(np.clip(
+            -np.arcsin(np.clip(cross_track / l1_lateral, -1.0, 1.0)), -s.max_heading_aim,
+            s.max_heading_aim))
+        climb_aim = float(np.clip(-np.arcsin(np.clip(height / l1_vertical, -1.0, 1.0)),
+                                  -s.max_climb_aim, s.max_climb_aim))
         phi_d = phi_d + weight * roll_correction
-        theta_d = theta + (1.0 - weight) * (theta_d - theta)
-        psi_d = psi + (1.0 - weight) * float(wrap_angle(psi_d - psi))
+        theta_d = theta_d + weight * climb_aim
+        psi_d = psi_d + weight * heading_aim
         rate_ff += weight * (m[:3, :3] @ np.array([0.0, pitch_rate, heading_rate]))
         along = ref.velocity @ position_error / max(ref.speed, 1e-6)
         u_d = u_d + float(np.clip(s.along_track_gain * along, -s.max_speed_correction,
@@ -302,7 +317,7 @@ class PrimitiveTracker:
     # Sign from "more of the tracked quantity" to the control: elevator and rudder act inversely.
     _SIGNS = np.array([-1.0, 1.0, -1.0, 1.0])
 
-    def __init__(self, settings: ControllerSettings = ControllerSettings()) -> None:
+    def __init__(self, settings: ControllerSettings = DEFAULT_SETTINGS) -> None:
         self.settings = settings
         s = settings
         self._kp = np.array([s.pitch_rate_kp, s.roll_rate_kp, s.yaw_rate_kp, s.throttle_kp])
