@@ -12,10 +12,11 @@ Conventions (core frame: x north, y east, metres):
   collisions.
 - Generation: 3 circles with radius uniform in [30, 100] m and 4 walls with length uniform in
   [60, 200] m. A circle's centre and a wall's midpoint are uniform over the corridor, a wall's
-  direction uniform in [0, pi). A draw is rejected and redrawn when any part of the obstacle comes
-  closer than `start_clearance` (100 m, the sensing range) to the start, so the start is free and
-  the sensor sees nothing there. Obstacles may overlap each other, and a field is not guaranteed to
-  be passable (the paper's planner fails on some fields too). Ids: circles 0.., then walls.
+  direction uniform in [0, pi). When any part of the obstacle comes closer than `start_clearance`
+  (100 m, the sensing range) to the start, its position is redrawn (size and direction kept), so
+  the start is free and the sensor sees nothing there. Obstacles may overlap each other, and a
+  field is not guaranteed to be passable (the paper's planner fails on some fields too).
+  Ids: circles 0, 1, 2, then walls 3 to 6.
 
 File format (YAML, `FORMAT_VERSION` 1): top-level keys `format: mi_obstacle_field`, `version`,
 `length`, `width`, `start_altitude`, `seed` (int or null) and `obstacles`, a list of
@@ -27,7 +28,7 @@ ids and other versions with a `FieldError` naming the file and the key.
 import math
 import numbers
 import os
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -50,7 +51,7 @@ _OBSTACLE_KEYS = {
 
 @dataclass(frozen=True)
 class FieldSettings:
-    """How `generate_field` draws a field; lengths [m], angles [rad]. Defaults: the paper's."""
+    """How `generate_field` draws a field; lengths [m]. Defaults: the paper's counts and sizes."""
 
     length: float = 750.0             # [m] start line x = 0 to goal line x = length
     width: float = 400.0              # [m] corridor y in [-width/2, width/2]
@@ -131,35 +132,39 @@ def _start_distance(obstacle: Obstacle) -> float:
     return float(ObstacleSet([obstacle]).min_clearance(np.zeros((1, 2)))[0])
 
 
-def _draw(settings: FieldSettings, rng: np.random.Generator, make) -> Obstacle:
-    """Draw with `make(x, y)` at a uniform corridor point until the start is clear."""
+def _place(settings: FieldSettings, rng: np.random.Generator,
+           shape: Callable[[float, float], Obstacle]) -> Obstacle:
+    """`shape(x, y)` at uniform corridor points until it keeps the start clearance."""
     for _ in range(settings.max_draws):
         x = rng.uniform(0.0, settings.length)
         y = rng.uniform(-settings.width / 2, settings.width / 2)
-        obstacle = make(x, y)
+        obstacle = shape(x, y)
         if _start_distance(obstacle) >= settings.start_clearance:
             return obstacle
     raise FieldError(f'field settings: no obstacle placement keeps {settings.start_clearance} m '
                      f'from the start after {settings.max_draws} draws')
 
 
+def _circle(obstacle_id: int, radius: float) -> Callable[[float, float], Circle]:
+    return lambda x, y: Circle(obstacle_id, x, y, radius)
+
+
+def _wall(obstacle_id: int, length: float, angle: float) -> Callable[[float, float], Segment]:
+    dx, dy = length / 2 * math.cos(angle), length / 2 * math.sin(angle)
+    return lambda x, y: Segment(obstacle_id, x - dx, y - dy, x + dx, y + dy)
+
+
 def generate_field(rng: np.random.Generator, settings: FieldSettings = FieldSettings(),
                    seed: int | None = None) -> Field:
     """A random field drawn from rng (module docstring); `seed` is only recorded in the field."""
-    obstacles: list[Obstacle] = []
-    for i in range(settings.circle_count):
+    obstacles = []
+    for k in range(settings.circle_count):
         radius = rng.uniform(settings.circle_radius_min, settings.circle_radius_max)
-        obstacles.append(_draw(settings, rng, lambda x, y, r=radius, k=i: Circle(k, x, y, r)))
-    for j in range(settings.segment_count):
-        half = rng.uniform(settings.segment_length_min, settings.segment_length_max) / 2
+        obstacles.append(_place(settings, rng, _circle(k, radius)))
+    for k in range(settings.circle_count, settings.circle_count + settings.segment_count):
+        length = rng.uniform(settings.segment_length_min, settings.segment_length_max)
         angle = rng.uniform(0.0, math.pi)
-        dx, dy = half * math.cos(angle), half * math.sin(angle)
-
-        def wall(x: float, y: float, k: int = settings.circle_count + j,
-                 dx: float = dx, dy: float = dy) -> Segment:
-            return Segment(k, x - dx, y - dy, x + dx, y + dy)
-
-        obstacles.append(_draw(settings, rng, wall))
+        obstacles.append(_place(settings, rng, _wall(k, length, angle)))
     return Field(settings.length, settings.width, settings.start_altitude, tuple(obstacles), seed)
 
 
