@@ -1,0 +1,103 @@
+"""FDM speed: steps/s and real-time factor at 100 Hz, ours in-process beside JSBSim's c172x.
+
+Run: .venv/bin/python bench/fdm_speed.py [--seconds S]
+Targets (issue 3 point 8): in-process >= 500x real time at 100 Hz and at least JSBSim's steps/s.
+Each measurement excludes a warm-up (numba compilation or JSBSim initialisation, plus a few
+simulated seconds) and then times a wall-clock window of about --seconds.
+"""
+
+import argparse
+import time
+
+import numpy as np
+
+from mi_fdm.simulator import Simulator, fly
+from mi_fdm.trim import trim
+
+RATE = 100.0  # [Hz]
+DT = 1.0 / RATE
+
+
+def simulator_step(seconds: float) -> float:
+    """Steps/s of Simulator.step() called from Python with fixed controls at the 22 m/s trim."""
+    t = trim(22.0)
+    sim = Simulator(dt=DT)
+    sim.reset(t.state, t.controls)
+    command = t.controls.copy()
+    for _ in range(500):  # warm-up: 5 simulated seconds
+        sim.step(command)
+    steps, chunk = 0, 10_000
+    start = time.perf_counter()
+    while time.perf_counter() - start < seconds:
+        sim.reset(t.state, t.controls)
+        for _ in range(chunk):
+            sim.step(command)
+        steps += chunk
+    return steps / (time.perf_counter() - start)
+
+
+def batch(seconds: float) -> float:
+    """Steps/s of `fly` (one numba call for a whole open-loop sequence of 60 s at 100 Hz)."""
+    t = trim(22.0)
+    commands = np.tile(t.controls, (6000, 1))
+    fly(t.state, t.controls, commands[:500])  # warm-up
+    steps = 0
+    start = time.perf_counter()
+    while time.perf_counter() - start < seconds:
+        fly(t.state, t.controls, commands)
+        steps += len(commands)
+    return steps / (time.perf_counter() - start)
+
+
+def jsbsim_c172x(seconds: float) -> float:
+    """Steps/s of JSBSim's c172x trimmed level at 100 kt, dt 1/100 s, no real-time pacing."""
+    import jsbsim
+
+    fdm = jsbsim.FGFDMExec(jsbsim.get_default_root_dir())
+    fdm.set_debug_level(0)
+    if not fdm.load_model('c172x'):
+        raise RuntimeError('JSBSim could not load c172x')
+    fdm.set_dt(DT)
+    fdm['ic/h-sl-ft'] = 3000.0
+    fdm['ic/vc-kts'] = 100.0
+    fdm['ic/psi-true-deg'] = 0.0
+    fdm.run_ic()
+    fdm['propulsion/set-running'] = -1
+    fdm['fcs/mixture-cmd-norm'] = 1.0
+    fdm['simulation/do_simple_trim'] = 1  # steady level flight, like our trim case
+    for _ in range(500):  # warm-up: 5 simulated seconds
+        fdm.run()
+    steps, chunk = 0, 1000
+    start = time.perf_counter()
+    while time.perf_counter() - start < seconds:
+        for _ in range(chunk):
+            fdm.run()
+        steps += chunk
+    return steps / (time.perf_counter() - start)
+
+
+# DDS lockstep loop (FDM node + controller node over DDS): its measurement is added here by the
+# node owner.
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument('--seconds', type=float, default=3.0, help='timing window per case [s]')
+    args = parser.parse_args()
+    results = {
+        'mi_fdm Simulator.step() from Python': simulator_step(args.seconds),
+        'mi_fdm fly() batch (numba)': batch(args.seconds),
+        'JSBSim c172x FGFDMExec.run()': jsbsim_c172x(args.seconds),
+    }
+    reference = results['JSBSim c172x FGFDMExec.run()']
+    print(f'FDM speed at {RATE:g} Hz (dt {DT:g} s), {args.seconds:g} s timing window per case')
+    print(f'{"case":40} {"steps/s":>12} {"x real time":>12} {"/ JSBSim":>9}')
+    for name, rate in results.items():
+        print(f'{name:40} {rate:12,.0f} {rate / RATE:12,.0f} {rate / reference:9.2f}')
+    step = results['mi_fdm Simulator.step() from Python']
+    print(f'targets: >= 500x real time: {"met" if step / RATE >= 500 else "NOT met"}; '
+          f'>= JSBSim: {"met" if step >= reference else "NOT met"}')
+
+
+if __name__ == '__main__':
+    main()
