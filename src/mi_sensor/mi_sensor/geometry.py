@@ -15,7 +15,8 @@ the 49 m radius of a 45 deg bank turn at 22 m/s, far below any bumper.
 
 `ObstacleSet` packs the obstacles into arrays once (again only after `add`) and keeps a bounding
 box per obstacle, so a query first drops the obstacles whose box, grown by the bumper, misses the
-box of the query points.
+box of the query points. Collision tests compare squared distances (no square roots), and
+`first_collisions` checks many paths (e.g. every primitive leaving a search node) in one call.
 """
 
 import math
