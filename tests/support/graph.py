@@ -4,8 +4,9 @@ Use the `graph` fixture (exported by tests/conftest.py)::
 
     def test_something(graph):
         proc = graph.start(graph.mi('bag', 'record', str(out), '--all'), 'recorder')
-        graph.wait_for_subscribers('/state', 1)          # DDS matching, no blind sleeps
+        graph.wait_for_subscribers('/state', 1)          # graph discovery, no blind sleeps
         sub = graph.collect('/state', AircraftState)     # raw=True for the CDR bytes
+        graph.wait_for_match(sub)                        # matched in DDS: nothing delayed
         graph.spin_until(lambda: len(sub) >= 3, 10, 'three states')
         assert proc.stop() == 0                          # SIGINT, then SIGKILL after a timeout
 
@@ -25,7 +26,8 @@ import signal
 import subprocess
 import sys
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -123,6 +125,19 @@ class NodeProcess:
                 f'stderr:\n{tail(self.stderr().splitlines()[-30:])}')
 
 
+class Received(list):
+    """(message, receive_ns) pairs of a test subscription, with the `subscription` itself."""
+
+    subscription: object = None
+
+    @property
+    def topic_name(self) -> str:
+        return self.subscription.topic_name
+
+    def get_publisher_count(self) -> int:
+        return self.subscription.get_publisher_count()
+
+
 @dataclass
 class Graph:
     """One test's ROS graph: a domain, the processes started in it and a lazy test-side node."""
@@ -214,16 +229,27 @@ class Graph:
         self.spin_until(lambda: self.node.count_subscribers(topic) >= count, timeout,
                         f'{count} subscriber(s) on {topic}')
 
-    def collect(self, topic: str, msg_class: type, qos=None, raw: bool = False) -> list:
+    def wait_for_match(self, endpoint, count: int = 1, timeout: float = 15.0) -> None:
+        """Wait until a test-side publisher or subscription is matched in DDS itself.
+
+        Stronger than the graph counts: a subscription matched here receives the very first
+        message of the matched publisher without a retransmission delay.
+        """
+        matched = (endpoint.get_publisher_count if hasattr(endpoint, 'get_publisher_count')
+                   else endpoint.get_subscription_count)
+        self.spin_until(lambda: matched() >= count, timeout,
+                        f'{count} match(es) on {endpoint.topic_name}')
+
+    def collect(self, topic: str, msg_class: type, qos=None, raw: bool = False) -> Received:
         """Subscribe the test node; returns a list that fills with (message, receive_ns) pairs.
 
         raw=True delivers the CDR bytes; receive_ns is rmw's receive time (system clock).
-        Default QoS: reliable, volatile, depth 1000.
+        Default QoS: reliable, volatile, depth 1000. Pass the result to `wait_for_match`.
         """
         from rclpy.qos import QoSProfile
 
-        received = []
-        self.node.create_subscription(
+        received = Received()
+        received.subscription = self.node.create_subscription(
             msg_class, topic, lambda msg, info: received.append((msg, info['received_timestamp'])),
             qos or QoSProfile(depth=1000), raw=raw)
         return received
@@ -239,19 +265,26 @@ class Graph:
             self._node = None
 
 
-@pytest.fixture
-def graph(tmp_path: Path, request: pytest.FixtureRequest):
-    """A Graph in a domain of its own; on failure the processes' output is printed."""
+@contextmanager
+def graph_session(log_dir: Path) -> Iterator[Graph]:
+    """A Graph in a domain of its own, closed on exit (for module-scoped fixtures)."""
     lease = DomainLease()
-    graph = Graph(lease.domain_id, tmp_path / 'logs')
+    graph = Graph(lease.domain_id, log_dir)
     try:
         yield graph
     finally:
         graph.close()
         lease.release()
+
+
+@pytest.fixture
+def graph(tmp_path: Path, request: pytest.FixtureRequest) -> Iterator[Graph]:
+    """A Graph for one test; on failure the processes' output is printed."""
+    with graph_session(tmp_path / 'logs') as session:
+        yield session
         report = getattr(request.node, 'rep_call', None)
         if report is not None and report.failed:
-            for process in graph.processes:
+            for process in session.processes:
                 print(process.describe())
 
 

@@ -10,6 +10,7 @@ nothing is lost to discovery. With `clock`, rosgraph_msgs/Clock carries the bag 
 
 from __future__ import annotations
 
+import itertools
 import sys
 import time
 from collections.abc import Sequence
@@ -65,7 +66,7 @@ class BagPlayer(Node):
         missing = wanted - {t.name for t in info.topics}
         if missing:
             raise BagError(f'bag {info.path} has no topic {sorted(missing)[0]}')
-        self._publishers = {}
+        self._outputs = {}
         for topic in info.topics:
             if wanted and topic.name not in wanted:
                 continue
@@ -73,34 +74,34 @@ class BagPlayer(Node):
             if qos.durability == DurabilityPolicy.TRANSIENT_LOCAL:
                 # late joiners get what the original publisher kept, not the whole replay
                 qos.depth = max([q.depth for q in topic.offered_qos] + [1])
-            self._publishers[topic.name] = self.create_publisher(
+            self._outputs[topic.name] = self.create_publisher(
                 message_class(topic.msgtype), topic.name, qos)
-        self._clock = (self.create_publisher(Clock, CLOCK_TOPIC, QoSProfile(depth=10))
+        self._clock_output = (self.create_publisher(Clock, CLOCK_TOPIC, QoSProfile(depth=10))
                        if settings.clock else None)
-        self.counts = dict.fromkeys(self._publishers, 0)
+        self.counts = dict.fromkeys(self._outputs, 0)
 
     @property
     def topics(self) -> tuple[str, ...]:
-        return tuple(self._publishers)
+        return tuple(self._outputs)
 
     def all_matched(self) -> bool:
-        return all(p.get_subscription_count() > 0 for p in self._publishers.values())
+        return all(p.get_subscription_count() > 0 for p in self._outputs.values())
 
     def publish_clock(self, bag_ns: int) -> None:
-        if self._clock is not None:
+        if self._clock_output is not None:
             msg = Clock()
             msg.clock.sec, msg.clock.nanosec = divmod(bag_ns, _NS_PER_S)
-            self._clock.publish(msg)
+            self._clock_output.publish(msg)
 
     def publish(self, topic: str, data: bytes) -> None:
-        self._publishers[topic].publish(data)
+        self._outputs[topic].publish(data)
         self.counts[topic] += 1
 
     def wait_for_acks(self, timeout: float) -> bool:
         deadline = time.monotonic() + timeout
         return all(p.wait_for_all_acked(Duration(nanoseconds=max(
             int((deadline - time.monotonic()) * _NS_PER_S), 0)))
-            for p in self._publishers.values())
+            for p in self._outputs.values())
 
 
 def play(settings: PlayerSettings, args: Sequence[str] | None = None) -> dict[str, int]:
@@ -129,8 +130,12 @@ def play(settings: PlayerSettings, args: Sequence[str] | None = None) -> dict[st
 
 def _play_once(player: BagPlayer, settings: PlayerSettings, info: BagInfo, stopped) -> None:
     clock_period_ns = int(_NS_PER_S / settings.clock_frequency)
+    messages = read_messages(info.path, player.topics)
+    first = next(messages, None)  # opening the bag takes time: start the schedule after it
+    if first is None:
+        return
     wall0 = time.monotonic_ns()
-    for topic, _, stamp, data in read_messages(info.path, player.topics):
+    for topic, _, stamp, data in itertools.chain([first], messages):
         target = wall0 + int((stamp - info.start_ns) / settings.rate)
         while (remaining := target - time.monotonic_ns()) > 0:
             if stopped():
