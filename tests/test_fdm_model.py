@@ -315,3 +315,11 @@ def test_observation_of_a_banked_eastbound_state():
     assert_allclose(o.position_ned, [0.0, 0.0, -50.0])
     assert np.linalg.norm(o.velocity_ned) == pytest.approx(va)
     assert o.velocity_ned[1] > 19.0  # heading east
+
+
+def test_reset_refuses_controls_outside_the_actuator_limits():
+    sim = Simulator()
+    with pytest.raises(InvalidCommandError, match='outside the actuator limits'):
+        sim.reset(_state(h=100.0), [0.5, 0.0, 0.0, 0.5])
+    with pytest.raises(InvalidCommandError, match='not finite'):
+        sim.reset(_state(h=math.nan), [0.0, 0.0, 0.0, 0.5])

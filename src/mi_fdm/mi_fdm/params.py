@@ -43,7 +43,9 @@ class DriftParams:
     CL_alpha: float = 4.6  # [1/rad] EPP-FPV JSBSim slope ~4.6 (wing + tail, flight-test tuned)
     CL_q: float = 1.5  # [-] tail lift from pitch rate, -Cm_q c / l_t with l_t = 0.35 m = 1.7 c
     CL_de: float = 0.10  # [1/rad] tail lift per elevator, -Cm_de c / l_t (same tail arm)
-    CD0: float = 0.008  # [-] forced by the paper: 22 m/s cruise, T/W 0.3, X_u -0.183 (CD*S 0.0017)
+    # CD0 is about half of a clean foam airframe's (0.015-0.04), but the paper's own figures leave
+    # no choice: level 22 m/s with T/W 0.3 and its X_u = -0.183 1/s mean CD*S ~ 0.0017 m^2.
+    CD0: float = 0.008  # [-] CD*S 0.00144 m^2: level flight to 28.8 m/s, X_u -0.173
     CD_flat_plate: float = 2.0  # [-] flat-plate normal force at 90 deg (Hoerner); post-stall drag
     stall_alpha0: float = 0.2705  # [rad] centre 15.5 deg: CL peaks 1.04 at 12.9 deg (EPP-FPV: 13)
     stall_sharpness: float = 50.0  # [1/rad] Beard & McLain sigmoid rate M (Aerosonde 50)

@@ -158,11 +158,16 @@ class Simulator:
         self._clamped_count = 0
 
     def reset(self, state: np.ndarray, controls: np.ndarray) -> None:
-        """Start from a 13-state and actual controls (4,); time and step index go to zero."""
+        """Start from a 13-state and actual controls (4,) within limits; time and step go to 0."""
         x = np.array(state, dtype=np.float64).reshape(13)
         c = np.array(controls, dtype=np.float64).reshape(4)
         if not (np.all(np.isfinite(x)) and np.all(np.isfinite(c))):
             raise InvalidCommandError('reset state or controls not finite')
+        p = self.params
+        low = np.array([-p.elevator_limit, -p.aileron_limit, -p.rudder_limit, p.throttle_min])
+        high = np.array([p.elevator_limit, p.aileron_limit, p.rudder_limit, p.throttle_max])
+        if np.any(c < low) or np.any(c > high):
+            raise InvalidCommandError(f'reset controls {c.tolist()} outside the actuator limits')
         x[6:10] /= np.linalg.norm(x[6:10])
         self._x[:] = x
         self._c[:] = c
