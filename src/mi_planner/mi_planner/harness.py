@@ -1,0 +1,175 @@
+"""In-process closed loop without ROS: fly a field with the sensor and the Replanner (Algorithm 1).
+
+Each step of `dt`: the tracker advances the aircraft along the current plan's reference, the
+aircraft's path piece is checked against the TRUE obstacles (no bumper), the range sensor updates
+the known obstacles from the new position, and the Replanner decides (kept / re-planned /
+interrupted / failed). The flight ends at the goal line (success), at a collision, when the plan
+runs out with no new plan, or at `max_time`.
+
+The tracker is pluggable (`Tracker`): `KinematicTracker` is perfect tracking, the paper's Monte
+Carlo setting (Sec. IV.C), where the aircraft is exactly on the reference. An FDM-in-the-loop
+tracker (flight model + controller, by their packages) implements the same `step`: given the
+reference trajectory, the plan time at the start of the step and dt, advance its own aircraft
+state by dt and return the actual pose. The Replanner keeps planning on the reference (plan
+time), as the paper's planner does; the sensor and the collision check use the actual pose, and
+the outcome records the position error between the two.
+"""
+
+import math
+import time as _time
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+
+from mi_planner.collision import PackedObstacles
+from mi_planner.connections import ConnectionLibrary
+from mi_planner.errors import PlanningError
+from mi_planner.hybrid_astar import SearchSettings
+from mi_planner.interruption import (
+    Decision,
+    DecisionKind,
+    Replanner,
+    ReplannerSettings,
+    corridor_of,
+)
+from mi_planner.library import Library
+from mi_planner.plan import Plan, Trajectory
+from mi_sensor.field import Field
+from mi_sensor.sensor import RangeSensor, SensorSettings
+
+
+@dataclass(frozen=True)
+class AircraftPose:
+    """World position (3,) NED [m] and heading [rad, clockwise from north]."""
+
+    position: np.ndarray
+    heading: float
+
+
+class Tracker(Protocol):
+    """What flies the aircraft along a reference between two decisions."""
+
+    def step(self, trajectory: Trajectory, plan_time: float, dt: float) -> AircraftPose:
+        """Advance the aircraft by dt [s] tracking `trajectory`, starting at plan time
+        `plan_time` [s]; return the actual pose at the end of the step."""
+        ...
+
+
+class KinematicTracker:
+    """Perfect tracking: the aircraft is at the reference (linear interpolation in time)."""
+
+    def step(self, trajectory: Trajectory, plan_time: float, dt: float) -> AircraftPose:
+        return reference_pose(trajectory, plan_time + dt)
+
+
+def reference_pose(trajectory: Trajectory, plan_time: float) -> AircraftPose:
+    """The reference pose at plan time [s], interpolated between samples (held at the ends)."""
+    t = trajectory.time
+    position = np.array([np.interp(plan_time, t, trajectory.position[:, i]) for i in range(3)])
+    return AircraftPose(position, float(np.interp(plan_time, t, trajectory.heading)))
+
+
+@dataclass(frozen=True)
+class HarnessSettings:
+    """Closed-loop settings: dt [s] (a multiple of the library sample period), max_time [s]."""
+
+    dt: float = 0.1
+    max_time: float = 150.0
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """One flight. distance: x reached [m] (progress along the field, clipped to [0, length];
+    the paper's 'distance travelled before a collision'); path_length: length flown [m];
+    planning_times: wall time [s] of every decision that searched; path (N, 3) NED [m] flown;
+    plans: every plan in force, in order; decisions: every step that was not KEPT."""
+
+    success: bool
+    reason: str
+    distance: float
+    path_length: float
+    flight_time: float
+    collided_with: tuple[int, ...]
+    interruptions: int
+    replans: int
+    failures: int
+    mean_position_error: float
+    planning_times: np.ndarray
+    path: np.ndarray
+    plans: tuple[Plan, ...]
+    decisions: tuple[Decision, ...]
+
+
+def straight_level_trim(library: Library) -> int:
+    """Id of the trim with the least |turn rate| + |flight-path angle| (the cruise trim)."""
+    return min(library.trims, key=lambda t: abs(t.turn_rate) + abs(t.flight_path_angle)).id
+
+
+def fly(field: Field, library: Library, connections: ConnectionLibrary | None,
+        settings: ReplannerSettings | None = None,
+        search_settings: SearchSettings | None = None,
+        sensor_settings: SensorSettings | None = None,
+        harness: HarnessSettings = HarnessSettings(), tracker: Tracker | None = None,
+        clock: Callable[[], float] = _time.perf_counter) -> Outcome:
+    """Fly `field` from its start (origin, heading north, start altitude, cruise trim) to its
+    goal line; see the module docstring. None settings: the defaults."""
+    settings = settings or ReplannerSettings()
+    steps_per_sample = harness.dt / library.sample_period
+    if harness.dt <= 0 or abs(steps_per_sample - round(steps_per_sample)) > 1e-6:
+        raise PlanningError(f'harness dt {harness.dt} s must be a positive multiple of the '
+                            f'library sample period {library.sample_period} s')
+    tracker = tracker or KinematicTracker()
+    sensor = RangeSensor(field, sensor_settings or SensorSettings())
+    truth = PackedObstacles(field.obstacle_set())
+    replanner = Replanner(library, connections if settings.interruption else None,
+                          corridor_of(field), settings, search_settings, clock)
+    position = np.array([0.0, 0.0, -field.start_altitude])
+    sensor.update(position)
+    first = replanner.start(0.0, straight_level_trim(library), position, 0.0, sensor.known)
+    decisions = [first]
+    path = [position]
+    plans = [] if first.plan is None else [first.plan]
+    errors = []
+    t = 0.0
+    reason, success, collided = 'time limit', False, ()
+    if first.plan is None:
+        reason = first.reason
+    while first.plan is not None and t < harness.max_time - 1e-9:
+        plan, trajectory = replanner.plan, replanner.trajectory
+        plan_time = t - plan.start_time
+        if plan_time + harness.dt > trajectory.time[-1] + 1e-9:
+            reason = 'plan ran out'
+            break
+        pose = tracker.step(trajectory, plan_time, harness.dt)
+        errors.append(float(np.linalg.norm(
+            pose.position - reference_pose(trajectory, plan_time + harness.dt).position)))
+        t += harness.dt
+        index, ids = truth.path_hits(np.vstack([path[-1], pose.position]), 0.0)
+        if index is not None:
+            reason, collided = 'collision', tuple(ids)
+            break
+        path.append(pose.position)
+        if pose.position[0] >= field.length:
+            reason, success = 'goal', True
+            break
+        sensor.update(pose.position)
+        decision = replanner.step(t, sensor.known, sensor.revision)
+        if decision.kind is not DecisionKind.KEPT:
+            decisions.append(decision)
+            if decision.success:
+                plans.append(decision.plan)
+    flown = np.array(path)
+    kinds = [d.kind for d in decisions[1:]]  # the initial plan is not a re-plan
+    return Outcome(
+        success=success, reason=reason,
+        distance=float(np.clip(flown[:, 0].max(), 0.0, field.length)),
+        path_length=float(np.linalg.norm(np.diff(flown, axis=0), axis=1).sum()),
+        flight_time=t, collided_with=collided,
+        interruptions=kinds.count(DecisionKind.INTERRUPTED),
+        replans=kinds.count(DecisionKind.REPLANNED_FROM_TRIM),
+        failures=kinds.count(DecisionKind.FAILED),
+        mean_position_error=float(np.mean(errors)) if errors else math.nan,
+        planning_times=np.array([d.planning_time for d in decisions]),
+        path=flown, plans=tuple(plans), decisions=tuple(decisions))

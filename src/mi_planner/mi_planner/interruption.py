@@ -1,0 +1,374 @@
+"""Re-planning with Maneuver Interruption: Algorithm 1 of the paper (Sec. III.C) around Hybrid A*.
+
+Each step (`Replanner.step`) gets the known obstacles (already updated by the sensor: lines 2-3 of
+Algorithm 1) and decides, in this order:
+
+1. Is the remaining trajectory of the current plan cut, i.e. within the bumper of a known
+   obstacle (line 5: S.trajectory and O intersect)?
+2. If cut and the aircraft is in a TRIM segment: re-plan from the current trim state (the plain
+   Maneuver Automaton can always do that) -> REPLANNED_FROM_TRIM.
+3. If cut, the aircraft is in a maneuver, interruption is on and the time since the last switch
+   exceeds t_h (line 5): Algorithm 1, lines 6-13. The queue holds the connections out of the
+   current maneuver at samples from the current one onwards whose prefix (the current maneuver
+   from now to the switch sample) is itself collision-free; each popped connection C starts a
+   Hybrid A* from C's target sample, placed by the splice at the source sample's world pose
+   (the rest of the target maneuver is the search's forced first edge). The first success
+   replaces the plan -> INTERRUPTED.
+4. Otherwise, if cut and in a maneuver (interruption off, within t_h, or no connection worked):
+   the Maneuver Automaton's only option, re-planning from the end of the current maneuver, if
+   the rest of it is clear -> REPLANNED_FROM_TRIM; else the plan is kept -> FAILED. With
+   interruption off this is the baseline Maneuver Automaton.
+5. Not cut, but the plan ends less than `replan_distance` ahead of the aircraft (in x) short of
+   the goal: extend it by re-planning from the current trim, or from the end of the current
+   maneuver -> REPLANNED_FROM_TRIM (FAILED keeps the still valid plan).
+
+Priority order of the queue (`priority`): 'earliest' (default) pops the earliest switch sample
+first, ties by the smallest t_ab: the sooner the aircraft leaves a maneuver that is heading into
+an obstacle, the more room the new plan has, and every later switch sample only shortens the
+remaining distance; t_ab then picks the smoothest of the switches at that sample. 't_ab' pops the
+smallest eq. 1 distance first (smallest state discontinuity, ties by the earlier sample).
+
+Plans are searched to x_goal = min(goal line, aircraft x + horizon); unknown space is free. Times
+are sim times [s]; a new plan starts (plan time 0) at the decision time. A failed re-plan is
+retried when the known obstacles change or after `retry_interval`.
+"""
+
+import enum
+import math
+import time as _time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from mi_planner.collision import PackedObstacles
+from mi_planner.connections import ConnectionLibrary
+from mi_planner.errors import LibraryError, PlanningError
+from mi_planner.hybrid_astar import (
+    HybridAStar,
+    ManeuverStart,
+    SearchResult,
+    SearchSettings,
+    TrimStart,
+    Workspace,
+)
+from mi_planner.library import Library, rotate_z
+from mi_planner.plan import (
+    Plan,
+    PlanSegment,
+    Trajectory,
+    maneuver_segment,
+    sample_plan,
+    segment_end_pose,
+)
+from mi_sensor.field import Field
+from mi_sensor.geometry import ObstacleSet
+
+PRIORITY_EARLIEST = 'earliest'
+PRIORITY_T_AB = 't_ab'
+
+
+class DecisionKind(enum.Enum):
+    """What a step did with the plan."""
+
+    KEPT = 'kept'
+    REPLANNED_FROM_TRIM = 'replanned_from_trim'
+    INTERRUPTED = 'interrupted'
+    FAILED = 'failed'
+
+
+@dataclass(frozen=True)
+class ReplannerSettings:
+    """Algorithm 1 settings; lengths [m], times [s]."""
+
+    interruption: bool = True      # False: the baseline Maneuver Automaton
+    t_h: float = 2.0               # [s] least time between switches (about the 2.5 s t_ab
+    #                                bound: the controller settles before the next jump)
+    bumper: float = 10.0           # [m] obstacle inflation for tracking errors
+    priority: str = PRIORITY_EARLIEST
+    horizon: float = 250.0         # [m] plan to x + horizon (beyond the 100 m sensing range)
+    replan_distance: float = 150.0  # [m] extend when the plan ends closer than this ahead
+    max_connections: int = 40      # connections popped per decision at most
+    decision_budget: float = 0.1   # [s] wall time of one decision's searches
+    retry_interval: float = 0.5    # [s] wait before retrying a failed re-plan, same obstacles
+    altitude_min: float = 20.0     # [m] above the ground (NED z <= -altitude_min)
+    altitude_max: float = 150.0    # [m]
+
+    def __post_init__(self) -> None:
+        if self.priority not in (PRIORITY_EARLIEST, PRIORITY_T_AB):
+            raise PlanningError(f'replanner settings: priority must be {PRIORITY_EARLIEST!r} or '
+                                f'{PRIORITY_T_AB!r}, got {self.priority!r}')
+        if min(self.t_h, self.bumper, self.retry_interval) < 0:
+            raise PlanningError('replanner settings: t_h, bumper and retry_interval must be >= 0')
+        if min(self.horizon, self.replan_distance, self.decision_budget) <= 0:
+            raise PlanningError('replanner settings: horizon, replan_distance and '
+                                'decision_budget must be > 0')
+        if self.altitude_max <= self.altitude_min:
+            raise PlanningError('replanner settings: altitude_max must exceed altitude_min')
+
+
+@dataclass(frozen=True)
+class Corridor:
+    """The field's bounds in the core frame [m]: goal line x = goal_x, start line x = x_min,
+    y in [y_min, y_max] (mi_sensor.field conventions)."""
+
+    goal_x: float
+    x_min: float
+    y_min: float
+    y_max: float
+
+
+@dataclass(frozen=True)
+class Decision:
+    """The outcome of one step, with what an InterruptionEvent message carries.
+
+    plan: the plan in force after the step (None only when the initial plan failed);
+    from_maneuver/from_sample: maneuver flown and the switch sample, to_maneuver/to_sample the
+    connection's target (None unless an interruption was attempted or made); switch_time: sim
+    time [s] of the switch; planning_time: wall time of the step's searches [s]; obstacle_ids:
+    obstacles that cut the plan.
+    """
+
+    kind: DecisionKind
+    time: float
+    plan: Plan | None
+    reason: str
+    plan_id_before: int = 0
+    plan_id_after: int = 0
+    from_maneuver: int | None = None
+    from_sample: int | None = None
+    to_maneuver: int | None = None
+    to_sample: int | None = None
+    t_ab: float = 0.0
+    switch_time: float | None = None
+    connections_tried: int = 0
+    planning_time: float = 0.0
+    obstacle_ids: tuple[int, ...] = ()
+
+    @property
+    def success(self) -> bool:
+        return self.kind in (DecisionKind.REPLANNED_FROM_TRIM, DecisionKind.INTERRUPTED)
+
+
+class Replanner:
+    """Holds the current plan and runs the decision of the module docstring every step."""
+
+    def __init__(self, library: Library, connections: ConnectionLibrary | None,
+                 corridor: Corridor, settings: ReplannerSettings = ReplannerSettings(),
+                 search_settings: SearchSettings | None = None,
+                 clock: Callable[[], float] = _time.perf_counter,
+                 planner: HybridAStar | None = None) -> None:
+        if settings.interruption and connections is None:
+            raise PlanningError('maneuver interruption needs a connection library')
+        if connections is not None and connections.library_id != library.library_id:
+            raise LibraryError(f'connection library is for primitive library '
+                               f'{connections.library_id}, not {library.library_id}')
+        self.library = library
+        self.connections = connections
+        self.corridor = corridor
+        self.settings = settings
+        self.clock = clock
+        self.planner = planner or HybridAStar(library, search_settings or SearchSettings())
+        self._plan: Plan | None = None
+        self._trajectory: Trajectory | None = None
+        self._next_id = 1
+        self._last_switch = -math.inf
+        self._cut_cache: tuple | None = None
+        self._failed: tuple[float, int | None] | None = None
+
+    @property
+    def plan(self) -> Plan | None:
+        return self._plan
+
+    @property
+    def trajectory(self) -> Trajectory | None:
+        """The current plan sampled (plan times since plan.start_time)."""
+        return self._trajectory
+
+    def _workspace(self, obstacles: ObstacleSet) -> Workspace:
+        s, c = self.settings, self.corridor
+        return Workspace(obstacles=obstacles, bumper=s.bumper, y_min=c.y_min, y_max=c.y_max,
+                         x_min=c.x_min, z_min=-s.altitude_max, z_max=-s.altitude_min)
+
+    def _install(self, segments: list[PlanSegment], now: float) -> Plan:
+        end, _ = segment_end_pose(segments[-1], self.library)
+        plan = Plan(segments=tuple(segments), start_time=now, library_id=self.library.library_id,
+                    sample_period=self.library.sample_period,
+                    reaches_goal=bool(end[0] >= self.corridor.goal_x), plan_id=self._next_id)
+        self._next_id += 1
+        self._plan = plan
+        self._trajectory = sample_plan(plan, self.library)
+        self._cut_cache = None
+        self._failed = None
+        return plan
+
+    def _search(self, start: TrimStart | ManeuverStart, workspace: Workspace, x_now: float,
+                start_time: float, deadline: float) -> SearchResult:
+        x_goal = min(self.corridor.goal_x, x_now + self.settings.horizon)
+        return self.planner.search(start, workspace, x_goal, start_time=start_time,
+                                   clock=self.clock, cancel=lambda: self.clock() > deadline)
+
+    def start(self, now: float, trim: int, position: np.ndarray, heading: float,
+              obstacles: ObstacleSet) -> Decision:
+        """Plan from trim `trim` at world position (3,) NED [m] / heading [rad] at sim time now."""
+        t0 = self.clock()
+        try:
+            result = self._search(TrimStart(trim, np.asarray(position, float), heading),
+                                  self._workspace(obstacles), float(position[0]), 0.0,
+                                  t0 + self.settings.decision_budget)
+        except PlanningError as error:
+            return Decision(DecisionKind.FAILED, now, None, f'no initial plan: {error}',
+                            planning_time=self.clock() - t0)
+        plan = self._install(list(result.segments), now)
+        return Decision(DecisionKind.REPLANNED_FROM_TRIM, now, plan, 'initial plan',
+                        plan_id_after=plan.plan_id, planning_time=self.clock() - t0)
+
+    def _cut(self, k: int, obstacles: ObstacleSet, revision: int | None
+             ) -> tuple[int | None, tuple[int, ...]]:
+        """First trajectory index >= k within the bumper of a known obstacle, and their ids."""
+        key = (self._plan.plan_id, revision)
+        if revision is None or self._cut_cache is None or self._cut_cache[0] != key:
+            first, ids = PackedObstacles(obstacles).path_hits(self._trajectory.position[k:],
+                                                              self.settings.bumper)
+            self._cut_cache = (key, None if first is None else k + first, tuple(ids))
+        _, first, ids = self._cut_cache
+        if first is None or first < k:
+            return None, ()
+        return first, ids
+
+    def step(self, now: float, obstacles: ObstacleSet, revision: int | None = None
+             ) -> Decision:
+        """One decision at sim time now [s] with the known obstacles (module docstring).
+
+        revision: a number that changes whenever `obstacles` does (RangeSensor.revision); it
+        lets the step skip re-checking an unchanged plan. None: always check.
+        """
+        if self._plan is None:
+            raise PlanningError('no plan: call start() first')
+        plan, traj = self._plan, self._trajectory
+        k = traj.index_at(now - plan.start_time)
+        segment = plan.segments[int(traj.segment[k])]
+        sample = int(traj.sample[k])
+        cut, ids = self._cut(k, obstacles, revision)
+        base = dict(time=now, plan=plan, plan_id_before=plan.plan_id,
+                    plan_id_after=plan.plan_id, obstacle_ids=ids)
+        x_now = float(traj.position[k, 0])
+        short = (not plan.reaches_goal
+                 and float(traj.position[-1, 0]) - x_now < self.settings.replan_distance)
+        if cut is None and not short:
+            return Decision(DecisionKind.KEPT, reason='plan clear', **base)
+        if self._failed is not None and self._failed[1] == revision and revision is not None \
+                and now - self._failed[0] < self.settings.retry_interval:
+            return Decision(DecisionKind.KEPT, reason='re-plan failed recently; retrying later',
+                            **base)
+        t0 = self.clock()
+        deadline = t0 + self.settings.decision_budget
+        workspace = self._workspace(obstacles)
+        why = 'plan cut by obstacles' if cut is not None else 'plan horizon short'
+        tried = 0
+        if segment.is_trim:
+            start = TrimStart(segment.primitive_id, traj.position[k], float(traj.heading[k]))
+            try:
+                result = self._search(start, workspace, x_now, 0.0, deadline)
+                new = self._install(list(result.segments), now)
+                return self._done(DecisionKind.REPLANNED_FROM_TRIM, base, new, t0,
+                                  f'{why}: re-planned from trim {segment.name}')
+            except PlanningError as error:
+                return self._fail(base, t0, revision, f'{why}: no plan from the trim ({error})')
+        last = segment.last_sample
+        # Samples of the current maneuver from now to its end that are clear of obstacles.
+        clear_until = last if cut is None else min(last, sample + (cut - k) - 1)
+        if (cut is not None and self.settings.interruption
+                and now - self._last_switch > self.settings.t_h):
+            decision, tried = self._interrupt(segment, sample, clear_until, workspace, x_now,
+                                              now, deadline, base, t0)
+            if decision is not None:
+                return decision
+        if clear_until < last:
+            return self._fail(base, t0, revision,
+                              f'{why}: the rest of maneuver {segment.name} collides and no '
+                              f'connection gave a plan', tried, segment, sample)
+        prefix = maneuver_segment(self.library, segment.primitive_id, sample, last, 0.0,
+                                  segment.origin, segment.heading)
+        end, end_heading = segment_end_pose(prefix, self.library)
+        try:
+            result = self._search(TrimStart(segment.end_trim, end, end_heading), workspace,
+                                  x_now, prefix.duration, deadline)
+        except PlanningError as error:
+            return self._fail(base, t0, revision, f'{why}: no plan from the end of maneuver '
+                              f'{segment.name} ({error})', tried, segment, sample)
+        segments = ([prefix] if prefix.duration > 0 else []) + list(result.segments)
+        new = self._install(segments, now)
+        return self._done(DecisionKind.REPLANNED_FROM_TRIM, base, new, t0,
+                          f'{why}: re-planned from the end of maneuver {segment.name}',
+                          connections_tried=tried)
+
+    def _queue(self, maneuver: int, sample: int, clear_until: int) -> np.ndarray:
+        """Connection rows out of `maneuver` at samples sample..clear_until, in priority order."""
+        c = self.connections
+        rows = c.leaving(maneuver, sample)
+        rows = rows[c.from_sample[rows] <= clear_until]
+        rows = rows[~((c.to_maneuver[rows] == maneuver)
+                      & (c.to_sample[rows] == c.from_sample[rows]))]
+        if self.settings.priority == PRIORITY_EARLIEST:
+            order = np.lexsort((c.t_ab[rows], c.from_sample[rows]))
+        else:
+            order = np.lexsort((c.from_sample[rows], c.t_ab[rows]))
+        return rows[order][:self.settings.max_connections]
+
+    def _interrupt(self, segment: PlanSegment, sample: int, clear_until: int,
+                   workspace: Workspace, x_now: float, now: float, deadline: float, base: dict,
+                   t0: float) -> tuple[Decision | None, int]:
+        """Algorithm 1 lines 6-13: the first connection whose search succeeds, or None."""
+        c, lib = self.connections, self.library
+        m = lib.maneuvers[segment.primitive_id]
+        tried = 0
+        for row in self._queue(segment.primitive_id, sample, clear_until):
+            if self.clock() > deadline:
+                break
+            tried += 1
+            i, b, j = int(c.from_sample[row]), int(c.to_maneuver[row]), int(c.to_sample[row])
+            # Frame of b in the world: the current frame composed with the splice.
+            origin = np.empty(3)
+            origin[:2] = segment.origin[:2] + rotate_z(segment.heading, c.translation[row, :2])
+            origin[2] = segment.origin[2] + c.translation[row, 2]
+            heading = segment.heading + float(c.yaw[row])
+            switch_after = float(m.time[i] - m.time[sample])
+            start = ManeuverStart(b, j, origin, heading, float(c.t_ab[row]))
+            try:
+                result = self._search(start, workspace, x_now, switch_after, deadline)
+            except PlanningError:
+                continue
+            prefix = ([maneuver_segment(lib, m.id, sample, i, 0.0, segment.origin,
+                                        segment.heading)] if i > sample else [])
+            new = self._install(prefix + list(result.segments), now)
+            self._last_switch = now + switch_after
+            decision = self._done(
+                DecisionKind.INTERRUPTED, base, new, t0,
+                f'plan cut by obstacles: switched from {m.name}[{i}] to '
+                f'{lib.maneuvers[b].name}[{j}] (t_ab {c.t_ab[row]:.2f} s)',
+                from_maneuver=m.id, from_sample=i, to_maneuver=b, to_sample=j,
+                t_ab=float(c.t_ab[row]), switch_time=now + switch_after, connections_tried=tried)
+            return decision, tried
+        return None, tried
+
+    def _done(self, kind: DecisionKind, base: dict, plan: Plan, t0: float, reason: str,
+              **fields) -> Decision:
+        return Decision(kind, reason=reason, planning_time=self.clock() - t0,
+                        **{**base, 'plan': plan, 'plan_id_after': plan.plan_id}, **fields)
+
+    def _fail(self, base: dict, t0: float, revision: int | None, reason: str, tried: int = 0,
+              segment: PlanSegment | None = None, sample: int | None = None) -> Decision:
+        self._failed = (base['time'], revision)
+        extra = {}
+        if tried and segment is not None:
+            extra = dict(from_maneuver=segment.primitive_id, from_sample=sample)
+        return Decision(DecisionKind.FAILED, reason=reason, planning_time=self.clock() - t0,
+                        connections_tried=tried, **base, **extra)
+
+
+def corridor_of(field: Field) -> Corridor:
+    """The Corridor of an mi_sensor.field.Field."""
+    x_min, y_min, x_max, y_max = field.corridor
+    return Corridor(goal_x=x_max, x_min=x_min, y_min=y_min, y_max=y_max)
+
