@@ -4,8 +4,9 @@ The paper (Sec. III.A) weighs the eq. 1 state distance by w_i = t_i / x0_i, t_i 
 from a nominal offset x0_i back to an equilibrium. Measured here by simulation: the Drift starts
 in the level trim at `airspeed` with one state offset by x0_i (all others at trim, the position on
 the reference), and the tracker holds that trim (a straight level reference). Offsets in alpha
-and beta rotate the body velocity at constant airspeed; u adds to the forward body velocity;
-phi, theta, psi rotate the attitude with the body velocity; p, q, r add to the body rates.
+and beta rotate the body velocity at constant airspeed; u adds to the forward body velocity
+(alpha = atan(w / u) moves slightly with it); phi, theta, psi rotate the attitude with the body
+velocity; p, q, r add to the body rates.
 
 Criterion: the settling time is the last time any of the nine state errors (reference minus
 aircraft, angles wrapped) lies outside its band, band_i = `band_fraction` * x0_i, over a run of
