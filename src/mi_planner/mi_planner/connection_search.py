@@ -1,0 +1,196 @@
+"""The naive search of eq. 1 (paper Sec. III.A, IV.C): every close pair of maneuver samples.
+
+t_ab = ||w * (x_a - x_b)|| over the eq. 1 state x = [alpha beta phi theta psi u p q r] of two
+samples of different maneuvers; a pair with t_ab < threshold is a connection in both directions,
+a -> b and b -> a. Candidates are every `stride`-th sample of every maneuver (0, k, 2k, ...).
+
+Heading psi: by default it does not enter t_ab (the splice rotates b's frame so the headings
+match, so psi is a symmetry variable, like position). With `literal=True` it enters as in eq. 1,
+as the difference of the two samples' headings relative to their maneuver starts, wrapped to
+(-pi, pi].
+
+Two implementations with one result: `indexed_pairs` (scipy cKDTree on w-scaled states, a
+periodic box along psi in the literal case) and `brute_force_pairs` (chunked pairwise NumPy, the
+benchmark's baseline and the tests' reference). Both end in `pair_distance`, so the same pairs
+get bit-identical t_ab.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from mi_fdm.frames import wrap_angle
+from mi_planner.connections import (
+    INDEX_DTYPE,
+    ConnectionLibrary,
+    ConnectionSettings,
+    from_pairs,
+)
+from mi_planner.errors import LibraryError
+from mi_planner.library import PSI, STATE_NAMES, Library
+from mi_planner.weights import ConnectionWeights
+
+# Tree query radius margin, so a pair whose t_ab is just below the threshold is never lost to
+# the tree's own rounding; `pair_distance` then decides exactly.
+_RADIUS_MARGIN = 1e-9
+_LINEAR = tuple(k for k in range(len(STATE_NAMES)) if k != PSI)
+_PAIR_CHUNK = 1 << 22
+
+
+@dataclass(frozen=True)
+class SamplePoints:
+    """The candidate samples: maneuver id (n,), sample index (n,), eq. 1 state (n, 9)."""
+
+    maneuver: np.ndarray
+    sample: np.ndarray
+    state: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.maneuver)
+
+
+@dataclass(frozen=True)
+class DirectedPairs:
+    """Connections as point indices into SamplePoints: source (K,), target (K,), t_ab (K,) [s]."""
+
+    source: np.ndarray
+    target: np.ndarray
+    t_ab: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.source)
+
+    def keys(self, points: SamplePoints) -> np.ndarray:
+        """One int64 per pair, (source, target) packed, for set comparisons."""
+        return self.source.astype(np.int64) * len(points) + self.target
+
+
+def sample_points(library: Library, stride: int = 1) -> SamplePoints:
+    """Every `stride`-th sample (0, k, 2k, ...) of every maneuver of `library`."""
+    picks = [np.arange(0, m.samples, stride) for m in library.maneuvers]
+    if not picks:
+        return SamplePoints(np.zeros(0, INDEX_DTYPE), np.zeros(0, INDEX_DTYPE), np.zeros((0, 9)))
+    maneuver = np.concatenate([np.full(len(p), m.id) for p, m in zip(picks, library.maneuvers,
+                                                                         strict=True)])
+    state = np.concatenate([np.asarray(m.state, float)[p].reshape(-1, len(STATE_NAMES))
+                            for p, m in zip(picks, library.maneuvers, strict=True)])
+    return SamplePoints(maneuver.astype(INDEX_DTYPE), np.concatenate(picks).astype(INDEX_DTYPE),
+                        state)
+
+
+def pair_distance(points: SamplePoints, weights: ConnectionWeights, literal: bool,
+                  source: np.ndarray, target: np.ndarray) -> np.ndarray:
+    """t_ab (K,) [s] of eq. 1 between points `source` and `target` (psi only when `literal`).
+
+    Symmetric bit for bit, t(a, b) == t(b, a) (each pair is evaluated as (lower, higher) index).
+    Works through the pairs in chunks, so the memory beyond the result stays bounded.
+    """
+    w = weights.w
+    axes = list(_LINEAR) + ([PSI] if literal else [])
+    columns = np.ascontiguousarray(points.state.T)
+    t = np.empty(len(source))
+    for start in range(0, len(source), _PAIR_CHUNK):
+        a, b = source[start:start + _PAIR_CHUNK], target[start:start + _PAIR_CHUNK]
+        p, q = np.minimum(a, b), np.maximum(a, b)
+        total = np.zeros(len(p))
+        for k in axes:
+            d = columns[k][p] - columns[k][q]
+            if k == PSI:
+                d = wrap_angle(d)
+            d *= w[k]
+            total += d * d
+        t[start:start + _PAIR_CHUNK] = np.sqrt(total)
+    return t
+
+
+def _finish(points: SamplePoints, weights: ConnectionWeights, settings: ConnectionSettings,
+            source: np.ndarray, target: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The candidate pairs with t_ab < threshold, and their t_ab."""
+    t = pair_distance(points, weights, settings.literal, source, target)
+    keep = t < settings.threshold
+    return source[keep].astype(np.int64), target[keep].astype(np.int64), t[keep]
+
+
+def _tree_coordinates(points: SamplePoints, weights: ConnectionWeights, literal: bool,
+                      radius: float) -> tuple[np.ndarray, np.ndarray | None]:
+    """w-scaled coordinates and, in the literal case, the periodic box that wraps psi."""
+    w = weights.w
+    lin = list(_LINEAR)
+    coords = points.state[:, lin] * w[lin]
+    if not literal or w[PSI] == 0 or len(points) == 0:
+        return coords, None
+    period = 2 * np.pi * w[PSI]
+    psi = np.mod(points.state[:, PSI], 2 * np.pi) * w[PSI]
+    psi[psi >= period] -= period
+    # cKDTree's box is periodic in every axis: shift the linear axes into [0, span) and make the
+    # box wider than span + radius there, so nothing wraps except psi.
+    coords -= coords.min(axis=0)
+    box = np.append(coords.max(axis=0) + 2 * radius + 1.0, period)
+    return np.column_stack([coords, psi]), box
+
+
+def indexed_pairs(points: SamplePoints, weights: ConnectionWeights,
+                  settings: ConnectionSettings) -> DirectedPairs:
+    """Every directed pair of points of different maneuvers with t_ab < threshold (cKDTree)."""
+    radius = settings.threshold * (1 + _RADIUS_MARGIN)
+    coords, box = _tree_coordinates(points, weights, settings.literal, radius)
+    tree = cKDTree(coords, boxsize=box)
+    pairs = tree.query_pairs(radius, output_type='ndarray')
+    p, q = pairs[:, 0], pairs[:, 1]
+    other = points.maneuver[p] != points.maneuver[q]
+    p, q, t = _finish(points, weights, settings, p[other], q[other])
+    return DirectedPairs(np.concatenate([p, q]), np.concatenate([q, p]), np.concatenate([t, t]))
+
+
+def brute_force_pairs(points: SamplePoints, weights: ConnectionWeights,
+                      settings: ConnectionSettings, sources: np.ndarray | None = None,
+                      chunk_elements: int = 4_000_000) -> DirectedPairs:
+    """The pairs of `indexed_pairs` by chunked pairwise NumPy (sources: a subset of points).
+
+    Memory: about 24 * chunk_elements bytes at a time.
+    """
+    n = len(points)
+    sources = np.arange(n) if sources is None else np.asarray(sources, dtype=np.int64)
+    w = weights.w
+    radius2 = (settings.threshold * (1 + _RADIUS_MARGIN)) ** 2
+    scaled = points.state * w
+    rows = max(1, chunk_elements // max(n, 1))
+    found_source, found_target = [], []
+    for start in range(0, len(sources), rows):
+        chunk = sources[start:start + rows]
+        d2 = np.zeros((len(chunk), n))
+        for k in _LINEAR:
+            diff = scaled[chunk, k, None] - scaled[None, :, k]
+            d2 += diff * diff
+        if settings.literal:
+            diff = wrap_angle(points.state[chunk, PSI, None] - points.state[None, :, PSI])
+            diff *= w[PSI]
+            d2 += diff * diff
+        d2[points.maneuver[chunk, None] == points.maneuver[None, :]] = np.inf
+        i, j = np.nonzero(d2 <= radius2)
+        found_source.append(chunk[i])
+        found_target.append(j)
+    empty = np.zeros(0, np.int64)
+    source = np.concatenate(found_source) if found_source else empty
+    target = np.concatenate(found_target) if found_target else empty
+    return DirectedPairs(*_finish(points, weights, settings, source, target))
+
+
+def find_connections(library: Library, weights: ConnectionWeights,
+                     settings: ConnectionSettings | None = None,
+                     brute_force: bool = False) -> ConnectionLibrary:
+    """The connection library of `library` by eq. 1 (cKDTree, or the brute-force baseline).
+
+    Memory: ROW_BYTES (40) bytes per connection in the result, about three times that while
+    it is built.
+    """
+    settings = ConnectionSettings() if settings is None else settings
+    if len(library.maneuvers) < 2:
+        raise LibraryError('a connection search needs at least two maneuvers')
+    points = sample_points(library, settings.stride)
+    search = brute_force_pairs if brute_force else indexed_pairs
+    pairs = search(points, weights, settings)
+    return from_pairs(library.library_id, library, points.maneuver[pairs.source],
+                      points.sample[pairs.source], points.maneuver[pairs.target],
+                      points.sample[pairs.target], pairs.t_ab, settings, weights)
