@@ -150,6 +150,22 @@ class Decision:
         return self.kind in (DecisionKind.REPLANNED_FROM_TRIM, DecisionKind.INTERRUPTED)
 
 
+def connection_queue(connections: ConnectionLibrary, maneuver: int, sample: int,
+                     clear_until: int, priority: str, limit: int) -> np.ndarray:
+    """Rows of the connections out of `maneuver` at samples sample..clear_until, in the
+    priority order of the module docstring, at most `limit`; self-connections to the same
+    sample are dropped."""
+    c = connections
+    rows = c.leaving(maneuver, sample)
+    rows = rows[c.from_sample[rows] <= clear_until]
+    rows = rows[~((c.to_maneuver[rows] == maneuver) & (c.to_sample[rows] == c.from_sample[rows]))]
+    if priority == PRIORITY_EARLIEST:
+        order = np.lexsort((c.t_ab[rows], c.from_sample[rows]))
+    else:
+        order = np.lexsort((c.from_sample[rows], c.t_ab[rows]))
+    return rows[order][:limit]
+
+
 class Replanner:
     """Holds the current plan and runs the decision of the module docstring every step."""
 
@@ -185,6 +201,17 @@ class Replanner:
         """The current plan sampled (plan times since plan.start_time)."""
         return self._trajectory
 
+    def set_plan(self, plan: Plan) -> None:
+        """Make `plan` (built elsewhere, same library) the current plan."""
+        if plan.library_id != self.library.library_id:
+            raise LibraryError(f'plan is for library {plan.library_id}, not '
+                               f'{self.library.library_id}')
+        self._plan = plan
+        self._trajectory = sample_plan(plan, self.library)
+        self._next_id = max(self._next_id, plan.plan_id + 1)
+        self._cut_cache = None
+        self._failed = None
+
     def _workspace(self, obstacles: ObstacleSet) -> Workspace:
         s, c = self.settings, self.corridor
         return Workspace(obstacles=obstacles, bumper=s.bumper, y_min=c.y_min, y_max=c.y_max,
@@ -195,11 +222,7 @@ class Replanner:
         plan = Plan(segments=tuple(segments), start_time=now, library_id=self.library.library_id,
                     sample_period=self.library.sample_period,
                     reaches_goal=bool(end[0] >= self.corridor.goal_x), plan_id=self._next_id)
-        self._next_id += 1
-        self._plan = plan
-        self._trajectory = sample_plan(plan, self.library)
-        self._cut_cache = None
-        self._failed = None
+        self.set_plan(plan)
         return plan
 
     def _search(self, start: TrimStart | ManeuverStart, workspace: Workspace, x_now: float,
@@ -303,19 +326,6 @@ class Replanner:
                           f'{why}: re-planned from the end of maneuver {segment.name}',
                           connections_tried=tried)
 
-    def _queue(self, maneuver: int, sample: int, clear_until: int) -> np.ndarray:
-        """Connection rows out of `maneuver` at samples sample..clear_until, in priority order."""
-        c = self.connections
-        rows = c.leaving(maneuver, sample)
-        rows = rows[c.from_sample[rows] <= clear_until]
-        rows = rows[~((c.to_maneuver[rows] == maneuver)
-                      & (c.to_sample[rows] == c.from_sample[rows]))]
-        if self.settings.priority == PRIORITY_EARLIEST:
-            order = np.lexsort((c.t_ab[rows], c.from_sample[rows]))
-        else:
-            order = np.lexsort((c.from_sample[rows], c.t_ab[rows]))
-        return rows[order][:self.settings.max_connections]
-
     def _interrupt(self, segment: PlanSegment, sample: int, clear_until: int,
                    workspace: Workspace, x_now: float, now: float, deadline: float, base: dict,
                    t0: float) -> tuple[Decision | None, int]:
@@ -323,7 +333,8 @@ class Replanner:
         c, lib = self.connections, self.library
         m = lib.maneuvers[segment.primitive_id]
         tried = 0
-        for row in self._queue(segment.primitive_id, sample, clear_until):
+        for row in connection_queue(c, segment.primitive_id, sample, clear_until,
+                                    self.settings.priority, self.settings.max_connections):
             if self.clock() > deadline:
                 break
             tried += 1

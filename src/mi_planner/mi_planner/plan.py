@@ -164,8 +164,12 @@ def sample_plan(plan: Plan, library: Library) -> Trajectory:
         time = segment.start_time + np.arange(n) * library.sample_period
         parts.append((time, position[:n], heading[:n], state[:n], controls[:n],
                       np.full(n, index), samples[:n]))
-    columns = [np.concatenate(c) for c in zip(*parts, strict=True)]
-    return Trajectory(*columns, sample_period=library.sample_period)
+    time, position, heading, state, controls, segment, sample = (
+        np.concatenate(c) for c in zip(*parts, strict=True))
+    heading = np.unwrap(heading)  # segment frames are placed with wrapped headings
+    state[:, PSI] = heading
+    return Trajectory(time, position, heading, state, controls, segment, sample,
+                      library.sample_period)
 
 
 def junction_gaps(plan: Plan, library: Library) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
