@@ -282,3 +282,21 @@ def test_reference_validation():
     with pytest.raises(ControllerError, match='at least 2'):
         Reference(time=[0.0], position=np.zeros((1, 3)), state=np.zeros((1, 9)),
                   controls=np.zeros((1, 4)))
+
+
+def test_mi_controller_fly_command_writes_png_and_csv(tmp_path):
+    from mi_bringup.cli import main
+    from mi_controller import commands
+    from mi_controller.scenarios import SCENARIOS
+
+    assert commands.SCENARIO_CHOICES == SCENARIOS
+    png, csv = tmp_path / 'fly.png', tmp_path / 'fly.csv'
+    assert main(['controller', 'fly', '--scenario', 'line', '--duration', '2',
+                 '--out', str(png), '--csv', str(csv)]) == 0
+    assert png.read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
+    table = np.loadtxt(csv, delimiter=',', skiprows=1)
+    assert table.shape == (201, 32)
+    # Starts 20 m right of and 10 m below the path: position error hypot(20, 10) at t = 0.
+    assert table[0, 29] == pytest.approx(np.hypot(20.0, 10.0), abs=1e-3)
+    assert main(['controller', 'fly', '--scenario', 'line', '--duration', '-1',
+                 '--out', str(png)]) == 2

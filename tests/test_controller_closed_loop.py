@@ -10,7 +10,13 @@ import numpy as np
 import pytest
 
 from mi_controller.controller import DEFAULT_SETTINGS
-from mi_controller.scenarios import fly_closed_loop, reference_start, trim_transition_reference
+from mi_controller.scenarios import (
+    TURN_BANK,
+    build_scenario,
+    fly_closed_loop,
+    reference_start,
+    trim_transition_reference,
+)
 from mi_controller.settling import STATE_NAMES, offset_state, settling_time
 from mi_fdm.simulator import observe_state
 from mi_fdm.trim import trim
@@ -24,7 +30,7 @@ SETTLING_BOUNDS = dict(alpha=0.5, beta=2.0, phi=1.5, theta=1.5, psi=6.0, u=3.0, 
 @pytest.fixture(scope='module')
 def trims():
     return dict(level=trim(22.0),
-                right30=trim(22.0, turn_rate=G * np.tan(np.radians(30)) / 22.0))
+                right30=trim(22.0, turn_rate=G * np.tan(TURN_BANK) / 22.0))
 
 
 @pytest.mark.parametrize('index', range(9), ids=STATE_NAMES)
@@ -45,15 +51,14 @@ def test_offset_state_moves_only_the_named_state(trims):
         assert np.max(np.abs(others)) < 1e-9
 
 
-def _fly(reference, first_trim, offset, duration):
-    start = reference_start(reference)
-    start[:3] += offset
-    return fly_closed_loop(reference, start, first_trim.controls, duration, DEFAULT_SETTINGS)
+def _fly(name):
+    scenario = build_scenario(name)
+    return fly_closed_loop(scenario.reference, scenario.state, scenario.controls,
+                           scenario.duration, DEFAULT_SETTINGS)
 
 
-def test_tracks_a_straight_line_from_an_offset(trims):
-    ref = trim_transition_reference(trims['level'], trims['level'], 0.0, 0.0, 40.0)
-    run = _fly(ref, trims['level'], np.array([0.0, 20.0, 10.0]), 40.0)  # 20 m right, 10 m low
+def test_tracks_a_straight_line_from_an_offset():
+    run = _fly('line')  # starts 20 m right of and 10 m below the path
     late = run.time >= 20.0
     assert run.position_error.max() <= np.hypot(20.0, 10.0) + 0.5
     assert run.time[run.position_error > 5.0].max() < 6.0  # inside 5 m within 6 s
@@ -62,10 +67,8 @@ def test_tracks_a_straight_line_from_an_offset(trims):
     assert np.abs(run.state_error[late][:, 2:5]).max() < np.radians(1.0)
 
 
-def test_tracks_a_coordinated_turn_from_an_offset(trims):
-    turn = trims['right30']
-    ref = trim_transition_reference(turn, turn, 0.0, 0.0, 40.0)
-    run = _fly(ref, turn, np.array([0.0, -15.0, 5.0]), 40.0)  # 15 m outside, 5 m low
+def test_tracks_a_coordinated_turn_from_an_offset():
+    run = _fly('turn')  # 30 deg right turn, starts 15 m outside and 5 m below
     late = run.time >= 20.0
     assert run.position_error[late].mean() < 1.5  # measured 1.07 m
     assert run.position_error[late].max() < 2.0  # measured 1.14 m
@@ -73,9 +76,7 @@ def test_tracks_a_coordinated_turn_from_an_offset(trims):
 
 
 def test_tracks_a_trim_to_trim_transition(trims):
-    # Level 22 m/s, then a 2 s blend into the 30 deg right turn at t = 5 s.
-    ref = trim_transition_reference(trims['level'], trims['right30'], 5.0, 2.0, 40.0)
-    run = _fly(ref, trims['level'], np.zeros(3), 40.0)
+    run = _fly('transition')  # level, then a 2 s blend at t = 5 s into the 30 deg right turn
     assert run.position_error.mean() < 0.5  # measured 0.22 m
     assert run.position_error.max() < 1.5  # measured 0.79 m
     assert run.eq1[-1, 2] == pytest.approx(trims['right30'].phi, abs=np.radians(0.5))
@@ -84,6 +85,7 @@ def test_tracks_a_trim_to_trim_transition(trims):
 
 def test_closed_loop_is_deterministic(trims):
     ref = trim_transition_reference(trims['level'], trims['right30'], 0.5, 0.5, 2.0)
-    a = _fly(ref, trims['level'], np.array([0.0, 3.0, 0.0]), 2.0)
-    b = _fly(ref, trims['level'], np.array([0.0, 3.0, 0.0]), 2.0)
+    start = reference_start(ref)
+    start[1] += 3.0
+    a, b = (fly_closed_loop(ref, start, trims['level'].controls, 2.0) for _ in range(2))
     np.testing.assert_array_equal(a.states, b.states)

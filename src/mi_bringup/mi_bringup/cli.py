@@ -14,6 +14,7 @@ from mi_fdm.errors import MiError
 # Packages whose `commands` module contributes a sub-command group, in help order.
 COMMAND_MODULES = (
     'mi_fdm.commands',
+    'mi_controller.commands',
     'mi_bringup.commands',
     'mi_sensor.commands',
 )

@@ -14,6 +14,7 @@ import numpy as np
 
 from mi_controller.controller import (
     DEFAULT_SETTINGS,
+    GRAVITY,
     ControllerSettings,
     FlightState,
     PrimitiveTracker,
@@ -24,7 +25,7 @@ from mi_controller.reference import Reference
 from mi_fdm.frames import euler_to_quat
 from mi_fdm.params import DRIFT, DriftParams
 from mi_fdm.simulator import Observation, Simulator, body_to_ned
-from mi_fdm.trim import Trim
+from mi_fdm.trim import Trim, trim
 
 START_POSITION = (0.0, 0.0, -100.0)  # [m] NED: the field origin at 100 m altitude
 
@@ -145,3 +146,43 @@ def fly_closed_loop(reference: Reference, state: np.ndarray, controls: np.ndarra
             break
         simulator.step(command)
     return ClosedLoopRun(**{name: np.array(values) for name, values in rows.items()})
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A closed-loop test flight: reference, initial FDM state (13,) and actual controls (4,)."""
+
+    name: str
+    reference: Reference
+    state: np.ndarray
+    controls: np.ndarray
+    duration: float  # [s]
+
+
+SCENARIOS = ('line', 'turn', 'transition')
+TURN_BANK = 0.5236  # [rad] 30 deg right bank of the turn trim
+
+
+def build_scenario(name: str, duration: float = 40.0, airspeed: float = 22.0,
+                   params: DriftParams = DRIFT) -> Scenario:
+    """The named closed-loop flight at `airspeed` [m/s] (trims from mi_fdm.trim).
+
+    line: level trim, starting 20 m right of and 10 m below the path; turn: the 30 deg right
+    turn trim, starting 15 m outside (left) of and 5 m below the circle; transition: level trim,
+    then a 2 s blend at t = 5 s into the 30 deg right turn, starting on the path.
+    """
+    level = trim(airspeed, params=params)
+    turn = trim(airspeed, turn_rate=GRAVITY * np.tan(TURN_BANK) / airspeed, params=params)
+    if name == 'line':
+        first, second, switch, ramp, offset = level, level, 0.0, 0.0, (0.0, 20.0, 10.0)
+    elif name == 'turn':
+        first, second, switch, ramp, offset = turn, turn, 0.0, 0.0, (0.0, -15.0, 5.0)
+    elif name == 'transition':
+        first, second, switch, ramp, offset = level, turn, 5.0, 2.0, (0.0, 0.0, 0.0)
+    else:
+        raise ControllerError(f'unknown scenario {name!r}; choose one of {", ".join(SCENARIOS)}')
+    reference = trim_transition_reference(first, second, switch, ramp, duration)
+    state = reference_start(reference)
+    state[:3] += offset
+    return Scenario(name=name, reference=reference, state=state, controls=first.controls.copy(),
+                    duration=duration)
