@@ -1,0 +1,221 @@
+"""Algorithm 1 (mi_planner.interruption) on constructed scenarios with the synthetic library."""
+
+import itertools
+
+import numpy as np
+import pytest
+from support.synthetic_library import STRAIGHT, brute_force_connections, synthetic_library
+
+from mi_planner.errors import PlanningError
+from mi_planner.harness import reference_pose
+from mi_planner.hybrid_astar import HybridAStar
+from mi_planner.interruption import (
+    PRIORITY_EARLIEST,
+    PRIORITY_T_AB,
+    Corridor,
+    DecisionKind,
+    Replanner,
+    ReplannerSettings,
+    connection_queue,
+)
+from mi_planner.plan import Plan, junction_gaps, maneuver_segment, sample_plan, trim_segment
+from mi_sensor.geometry import Circle, ObstacleSet
+
+CORRIDOR = Corridor(goal_x=750.0, x_min=0.0, y_min=-200.0, y_max=200.0)
+START = np.array([0.0, 0.0, -50.0])
+DT = 0.1
+
+
+@pytest.fixture(scope='module')
+def library():
+    return synthetic_library()
+
+
+@pytest.fixture(scope='module')
+def connections(library):
+    return brute_force_connections(library)
+
+
+@pytest.fixture(scope='module')
+def planner(library):
+    return HybridAStar(library)
+
+
+def fake_clock():
+    """1 us per reading: decisions do not depend on the machine's speed."""
+    ticks = itertools.count()
+    return lambda: next(ticks) * 1e-6
+
+
+def replanner(library, connections, planner, **changes) -> Replanner:
+    return Replanner(library, connections, CORRIDOR, ReplannerSettings(**changes),
+                     clock=fake_clock(), planner=planner)
+
+
+def long_maneuver_plan(library, name: str, now: float, position, heading: float,
+                       plan_id: int = 1) -> Plan:
+    """Fly maneuver `name` from the pose, then straight for 20 s."""
+    m = next(m for m in library.maneuvers if m.name == name)
+    first = maneuver_segment(library, m.id, 0, m.samples - 1, 0.0, position, heading)
+    end = first.origin + np.r_[np.cos(heading) * m.position[-1, 0]
+                               - np.sin(heading) * m.position[-1, 1],
+                               np.sin(heading) * m.position[-1, 0]
+                               + np.cos(heading) * m.position[-1, 1], m.position[-1, 2]]
+    rest = trim_segment(library, STRAIGHT, first.end_time, 20.0, end,
+                        heading + m.heading[-1])
+    return Plan((first, rest), now, library.library_id, library.sample_period, False, plan_id)
+
+
+def sidestep_scenario(library):
+    """The aircraft flies a 7.3 s sidestep; at t = 1 s a column appears on its path at 5 s."""
+    plan = long_maneuver_plan(library, 'sidestep_right_1.5s', 0.0, START, 0.0)
+    m = library.maneuvers[plan.segments[0].primitive_id]
+    column = Circle(7, *m.position[50, :2], 12.0)
+    return plan, m, column
+
+
+def clear(obstacles: ObstacleSet, path: np.ndarray, bumper: float) -> bool:
+    return (not obstacles.collides(path, bumper).any()
+            and not obstacles.swept_collides(path, bumper).any())
+
+
+def test_switches_through_a_connection_when_the_maneuver_is_cut(library, connections, planner):
+    plan, m, column = sidestep_scenario(library)
+    mi = replanner(library, connections, planner)
+    mi.set_plan(plan)
+    assert mi.step(0.5, ObstacleSet(), revision=0).kind is DecisionKind.KEPT
+    known = ObstacleSet([column])
+    decision = mi.step(1.0, known, revision=1)
+    assert decision.kind is DecisionKind.INTERRUPTED
+    assert decision.obstacle_ids == (7,)
+    assert decision.from_maneuver == m.id and decision.from_sample >= 10
+    assert decision.to_maneuver != m.id and decision.connections_tried >= 1
+    assert decision.plan_id_after != decision.plan_id_before == plan.plan_id
+    new = mi.plan
+    assert new.start_time == 1.0
+    # prefix of the current maneuver up to the switch sample, then the connection target
+    first, second = new.segments[0], new.segments[1]
+    if decision.from_sample > 10:
+        assert (first.primitive_id, first.first_sample, first.last_sample) == (
+            m.id, 10, decision.from_sample)
+    else:
+        second = first
+    assert (second.primitive_id, second.first_sample) == (decision.to_maneuver,
+                                                          decision.to_sample)
+    assert second.t_ab == pytest.approx(decision.t_ab) and decision.t_ab < 1.0
+    assert decision.switch_time == pytest.approx(1.0 + (decision.from_sample - 10) * DT)
+    jumps, turns, _ = junction_gaps(new, library)
+    assert jumps.max() < 1e-6 and turns.max() < 1e-9
+    # the new plan starts where the aircraft is and is clear of the column with the bumper
+    np.testing.assert_allclose(mi.trajectory.position[0], reference_pose(
+        sample_plan(plan, library), 1.0).position, atol=1e-9)
+    assert clear(known, mi.trajectory.position, 10.0)
+
+
+def test_baseline_cannot_leave_the_maneuver_and_collides(library, connections, planner):
+    plan, m, column = sidestep_scenario(library)
+    ma = replanner(library, None, planner, interruption=False)
+    ma.set_plan(plan)
+    decision = ma.step(1.0, ObstacleSet([column]), revision=1)
+    assert decision.kind is DecisionKind.FAILED
+    assert decision.plan.plan_id == plan.plan_id and decision.connections_tried == 0
+    # flying on, the kept plan runs into the column
+    truth = ObstacleSet([column])
+    path = np.array([reference_pose(ma.trajectory, t).position for t in np.arange(0, 8, DT)])
+    assert truth.first_collision(path) is not None
+
+
+def fly_until(mi: Replanner, known: ObstacleSet, t0: float, t1: float) -> np.ndarray:
+    """Perfect tracking from t0 to t1 with fixed known obstacles; the flown path (N, 3)."""
+    path = []
+    for t in np.arange(t0, t1, DT):
+        mi.step(float(t), known, revision=1)
+        path.append(reference_pose(mi.trajectory, t - mi.plan.start_time).position)
+    return np.array(path)
+
+
+def test_interruption_flies_past_the_column(library, connections, planner):
+    plan, m, column = sidestep_scenario(library)
+    mi = replanner(library, connections, planner)
+    mi.set_plan(plan)
+    path = fly_until(mi, ObstacleSet([column]), 1.0, 12.0)
+    assert path[-1, 0] > column.cx + column.radius
+    assert ObstacleSet([column]).first_collision(path) is None
+
+
+def test_no_second_switch_within_t_h(library, connections, planner):
+    plan, m, column = sidestep_scenario(library)
+    mi = replanner(library, connections, planner, t_h=2.0)
+    mi.set_plan(plan)
+    first = mi.step(1.0, ObstacleSet([column]), revision=1)
+    assert first.kind is DecisionKind.INTERRUPTED
+    switch = first.switch_time
+
+    def cut_long_maneuver(now: float, plan_id: int) -> ObstacleSet:
+        """Put the aircraft into a fresh long maneuver at `now` and a column across it."""
+        pose = reference_pose(mi.trajectory, now - mi.plan.start_time)
+        new = long_maneuver_plan(library, 'sidestep_left_1.5s', now, pose.position,
+                                 pose.heading, plan_id)
+        mi.set_plan(new)
+        ahead = reference_pose(mi.trajectory, 5.0).position
+        return ObstacleSet([column, Circle(8, ahead[0], ahead[1], 12.0)])
+
+    early = switch + 0.5  # within t_h of the switch
+    decision = mi.step(early + DT, cut_long_maneuver(early, 100), revision=2)
+    assert decision.kind is DecisionKind.FAILED and decision.connections_tried == 0
+    late = switch + 2.5  # t_h has passed
+    decision = mi.step(late + DT, cut_long_maneuver(late, 200), revision=3)
+    assert decision.kind is DecisionKind.INTERRUPTED
+
+
+def test_trim_segment_replans_from_the_current_trim(library, connections, planner):
+    straight = trim_segment(library, STRAIGHT, 0.0, 30.0, START, 0.0)
+    plan = Plan((straight,), 0.0, library.library_id, library.sample_period, False, 1)
+    for interruption in (True, False):
+        r = replanner(library, connections if interruption else None, planner,
+                      interruption=interruption)
+        r.set_plan(plan)
+        known = ObstacleSet([Circle(3, 120.0, 0.0, 20.0)])
+        decision = r.step(2.0, known, revision=1)
+        assert decision.kind is DecisionKind.REPLANNED_FROM_TRIM
+        assert decision.obstacle_ids == (3,)
+        np.testing.assert_allclose(r.trajectory.position[0], [44.0, 0.0, -50.0], atol=1e-9)
+        assert clear(known, r.trajectory.position, 10.0)
+
+
+@pytest.mark.parametrize('priority', [PRIORITY_EARLIEST, PRIORITY_T_AB])
+def test_priority_order(library, connections, planner, priority):
+    m = next(m for m in library.maneuvers if m.name == 'sidestep_right_1.5s')
+    rows = connection_queue(connections, m.id, 10, 40, priority, 10**6)
+    assert len(rows) > 20
+    c = connections
+    assert np.all((c.from_maneuver[rows] == m.id) & (c.from_sample[rows] >= 10)
+                  & (c.from_sample[rows] <= 40))
+    everything = c.leaving(m.id, 10)
+    assert len(rows) == np.count_nonzero(c.from_sample[everything] <= 40)
+    primary, secondary = ((c.from_sample[rows], c.t_ab[rows]) if priority == PRIORITY_EARLIEST
+                          else (c.t_ab[rows], c.from_sample[rows]))
+    assert np.all(np.diff(primary) >= 0)
+    ties = np.diff(primary) == 0
+    assert np.all(np.diff(secondary)[ties] >= 0)
+    # the decision pops the queue in that order: the connection used is the last one tried
+    plan, _, column = sidestep_scenario(library)
+    mi = replanner(library, connections, planner, priority=priority)
+    mi.set_plan(plan)
+    decision = mi.step(1.0, ObstacleSet([column]), revision=1)
+    assert decision.kind is DecisionKind.INTERRUPTED
+    # the switch sample must be reached before the path comes within the bumper of the column
+    path = sample_plan(plan, library).position[10:]
+    clear_until = 10 + ObstacleSet([column]).first_collision(path, 10.0) - 1
+    queue = connection_queue(connections, m.id, 10, clear_until, priority, 40)
+    assert np.all(c.from_sample[queue] <= clear_until)
+    used = queue[decision.connections_tried - 1]
+    assert (c.from_sample[used], c.to_maneuver[used], c.to_sample[used]) == (
+        decision.from_sample, decision.to_maneuver, decision.to_sample)
+
+
+def test_settings_are_validated():
+    with pytest.raises(PlanningError):
+        ReplannerSettings(priority='random')
+    with pytest.raises(PlanningError):
+        ReplannerSettings(horizon=0.0)
