@@ -1,0 +1,103 @@
+"""The in-process kinematic closed loop (mi_planner.harness) on paper-like and built fields."""
+
+import itertools
+
+import numpy as np
+import pytest
+from support.synthetic_library import brute_force_connections, synthetic_library
+
+from mi_planner.harness import AircraftPose, HarnessSettings, fly, reference_pose
+from mi_planner.interruption import DecisionKind, ReplannerSettings
+from mi_sensor.field import Field, field_from_seed
+from mi_sensor.geometry import Circle, Segment
+
+
+@pytest.fixture(scope='module')
+def library():
+    return synthetic_library()
+
+
+@pytest.fixture(scope='module')
+def connections(library):
+    return brute_force_connections(library)
+
+
+def fake_clock():
+    ticks = itertools.count()
+    return lambda: next(ticks) * 1e-6
+
+
+def run(field, library, connections, interruption=True, **kwargs):
+    return fly(field, library, connections if interruption else None,
+               ReplannerSettings(interruption=interruption), clock=fake_clock(), **kwargs)
+
+
+def test_open_field_is_crossed(library, connections):
+    field = Field(750.0, 400.0, 50.0, ())
+    outcome = run(field, library, connections)
+    assert outcome.success and outcome.reason == 'goal'
+    assert outcome.distance == 750.0
+    assert outcome.interruptions == 0 and outcome.failures == 0
+    # straight at 22 m/s: about 34 s, path length ~ distance
+    assert outcome.flight_time == pytest.approx(750.0 / 22.0, abs=0.3)
+    assert outcome.path_length == pytest.approx(outcome.path[-1, 0], rel=1e-3)
+    assert outcome.replans >= 2  # the 250 m horizon is extended along the way
+
+
+def test_deterministic_for_a_seed(library, connections):
+    field = field_from_seed(1)
+    a = run(field, library, connections)
+    b = run(field, library, connections)
+    np.testing.assert_array_equal(a.path, b.path)
+    assert [d.kind for d in a.decisions] == [d.kind for d in b.decisions]
+    assert (a.success, a.distance, a.interruptions) == (b.success, b.distance, b.interruptions)
+
+
+@pytest.mark.parametrize('seed', [1, 2, 4])
+def test_flown_path_respects_the_truth(library, connections, seed):
+    field = field_from_seed(seed)
+    for interruption in (True, False):
+        outcome = run(field, library, connections, interruption)
+        truth = field.obstacle_set()
+        assert truth.first_collision(outcome.path) is None  # collisions end the flight first
+        assert np.all(np.abs(outcome.path[:, 1]) <= field.width / 2)
+        if outcome.reason == 'collision':
+            assert outcome.collided_with
+            assert outcome.distance < field.length
+
+
+def constructed_field() -> Field:
+    """A wall across the centreline at 230 m, seen only once the aircraft is committed."""
+    return Field(750.0, 400.0, 50.0, (Segment(0, 230.0, -150.0, 230.0, 60.0),
+                                      Circle(1, 420.0, 120.0, 40.0)))
+
+
+def test_interruption_at_least_as_good(library, connections):
+    for field in (constructed_field(), field_from_seed(1), field_from_seed(6)):
+        with_mi = run(field, library, connections, True)
+        without = run(field, library, connections, False)
+        assert with_mi.distance >= without.distance
+        assert with_mi.success or not without.success
+    # on these two paper-like fields the baseline dies in a maneuver, interruption crosses
+    for seed in (1, 6):
+        with_mi = run(field_from_seed(seed), library, connections, True)
+        without = run(field_from_seed(seed), library, connections, False)
+        assert with_mi.success and with_mi.interruptions >= 1
+        assert not without.success and without.reason == 'collision'
+        assert any(d.kind is DecisionKind.FAILED for d in without.decisions)
+
+
+class OffsetTracker:
+    """A stand-in for FDM-in-the-loop: flies 3 m east of the reference."""
+
+    def step(self, trajectory, plan_time, dt):
+        pose = reference_pose(trajectory, plan_time + dt)
+        return AircraftPose(pose.position + [0.0, 3.0, 0.0], pose.heading)
+
+
+def test_tracker_is_pluggable(library, connections):
+    outcome = run(Field(750.0, 400.0, 50.0, ()), library, connections, tracker=OffsetTracker(),
+                  harness=HarnessSettings(max_time=5.0))
+    assert outcome.reason == 'time limit'
+    assert outcome.mean_position_error == pytest.approx(3.0)
+    np.testing.assert_allclose(outcome.path[1:, 1], 3.0, atol=1e-6)
