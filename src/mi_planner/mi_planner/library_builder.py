@@ -91,7 +91,7 @@ class BuilderSettings:
     """Settings of the library build (times [s], distances [m])."""
 
     sample_period: float = 0.1          # library sample spacing
-    ramps: tuple[float, ...] = (1.0, 2.5)  # transition ramp durations, one maneuver each
+    ramps: tuple[float, ...] = (1.0, 2.5, 4.0)  # transition ramp durations, one maneuver each
     lead_time: float = 0.5              # start trim held before the first ramp
     settle_time: float = 0.5            # end state must stay within tolerance this long
     max_settle: float = 20.0            # give up when not settled this long after the design end
