@@ -3,7 +3,9 @@
 For each rate step a fresh recorder process (`mi bag record --topics /state`) and a publisher
 process (this file with --publish: reliable, volatile, depth 100, one pre-serialized
 AircraftState, absolute schedule) run for STEP seconds; the bag's message count is compared with
-the count the publisher sent. The zero-loss rate is the highest step below the first lossy one.
+the count the publisher sent. After RATES the rate doubles until a step loses messages or the
+publisher falls short of its target; the zero-loss rate is the last step before that, and one
+more step runs at twice it.
 
     .venv/bin/python bench/bag_throughput.py [--step-seconds 3] [--rates 100 200 ...]
 """
@@ -23,8 +25,10 @@ from support.graph import Graph, graph_session  # noqa: E402
 
 from mi_bringup.bag_io import read_info  # noqa: E402
 
-RATES = (100, 200, 500, 1000, 2000, 5000, 10000, 20000)  # [Hz]
+RATES = (100, 500, 1000, 2000, 5000, 10000, 20000)  # [Hz]
 TOPIC = '/state'
+MAX_RATE = 400_000  # [Hz] end of the doubling after RATES
+PUBLISHER_SHORTFALL = 0.95  # a step whose publisher reached less than this is not counted
 
 
 def publish(rate: float, seconds: float) -> None:
@@ -60,17 +64,26 @@ def publish(rate: float, seconds: float) -> None:
 
 
 def run_step(graph: Graph, bag: Path, rate: float, seconds: float) -> tuple[int, int, float]:
-    """(sent, recorded, achieved publish rate [Hz]) of one step."""
+    """(sent, recorded, achieved publish rate [Hz]) of one step, recorded into `bag`."""
     recorder = graph.start(graph.mi('bag', 'record', str(bag), '--topics', TOPIC),
-                           f'recorder_{rate}')
+                           f'recorder_{bag.name}')
     publisher = graph.start([sys.executable, __file__, '--publish', str(rate), str(seconds)],
-                            f'publisher_{rate}')
+                            f'publisher_{bag.name}')
     if publisher.wait(seconds + 60) != 0:
         raise RuntimeError(publisher.describe())
     result = json.loads(publisher.stdout().strip().splitlines()[-1])
     if recorder.stop(timeout=30) != 0:
         raise RuntimeError(recorder.describe())
     return result['sent'], read_info(bag).message_count, result['sent'] / result['seconds']
+
+
+def _ramp(rates: list[float]):
+    """The given rates [Hz], then doubling the last one until MAX_RATE."""
+    yield from rates
+    rate = rates[-1]
+    while rate * 2 <= MAX_RATE:
+        rate *= 2
+        yield rate
 
 
 def main() -> None:
@@ -85,19 +98,24 @@ def main() -> None:
         return
 
     rows = []
-    zero_loss = 0.0
+    zero_loss, limited = 0.0, False
     with tempfile.TemporaryDirectory() as tmp, graph_session(Path(tmp) / 'logs') as graph:
-        def step(rate: float) -> int:
+        def step(rate: float) -> tuple[int, float]:
             sent, recorded, achieved = run_step(graph, Path(tmp) / f'bag_{len(rows)}', rate,
                                                 args.step_seconds)
             rows.append((rate, achieved, sent, recorded, sent - recorded))
-            return sent - recorded
+            print(f'{rate:.0f} Hz: sent {sent}, recorded {recorded}', file=sys.stderr)
+            return sent - recorded, achieved
 
-        for rate in args.rates:
-            if step(rate) > 0:
+        for rate in _ramp(list(args.rates)):
+            lost, achieved = step(rate)
+            if lost:
+                break
+            if achieved < PUBLISHER_SHORTFALL * rate:
+                limited = True  # one Python publisher cannot go faster
                 break
             zero_loss = rate
-        if zero_loss:
+        if zero_loss and not limited:
             step(2 * zero_loss)
 
     print(f'{"target Hz":>10} {"achieved Hz":>12} {"sent":>8} {"recorded":>9} {"lost":>7} '
@@ -107,7 +125,10 @@ def main() -> None:
               f'{100 * lost / max(sent, 1):>7.2f}')
     print(f'sustained zero-loss AircraftState rate: {zero_loss:.0f} Hz '
           f'(steps of {args.step_seconds:g} s)')
-    if zero_loss:
+    if limited:
+        print(f'the publisher could not reach {rows[-1][0]:.0f} Hz (sent at '
+              f'{rows[-1][1]:.0f} Hz, lost {rows[-1][4]}): the recorder was not the limit')
+    elif zero_loss:
         rate, _, sent, _, lost = rows[-1]
         print(f'loss at 2x ({rate:.0f} Hz): {lost} of {sent} ({100 * lost / max(sent, 1):.2f} %)')
 

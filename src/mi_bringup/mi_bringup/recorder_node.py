@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
-from rclpy.subscription import MessageInfo
+from rclpy.subscription import MessageInfo, Subscription
 
 from mi_bringup.bag_io import BagError, BagWriter
 from mi_bringup.conversions import matching_qos, message_class, qos_to_bag
@@ -58,6 +58,7 @@ class BagRecorder(Node):
         self._writer = writer
         self._wanted = frozenset(_absolute(t) for t in settings.topics)
         self._skipped: set[str] = set()
+        self._subscriptions_by_topic: dict[str, Subscription] = {}
         self.total = 0
         self._discovery_timer = self.create_timer(settings.discovery_period,
                                                   self._discovery_callback)
@@ -100,15 +101,27 @@ class BagRecorder(Node):
             return
         qos = matching_qos(offered, self.settings.queue_depth)
         callback = functools.partial(self._message_callback, topic)
-        self.create_subscription(msg_class, topic, callback, qos, raw=True)
+        self._subscriptions_by_topic[topic] = self.create_subscription(
+            msg_class, topic, callback, qos, raw=True)
         self.get_logger().info(f'recording {topic} ({msgtype}, {qos.reliability.name.lower()}, '
                                f'{qos.durability.name.lower()})')
 
     def _message_callback(self, topic: str, data: bytes, info: MessageInfo) -> None:
+        self._write(topic, data, info)
+        # Take what else is queued on this topic right here: one executor pass per message
+        # costs more than the write itself and caps the recordable rate.
+        subscription = self._subscriptions_by_topic[topic]
+        with subscription.handle:
+            for _ in range(self.settings.queue_depth):
+                taken = subscription.handle.take_message(subscription.msg_type, True)
+                if taken is None:
+                    break
+                self._write(topic, *taken)
+
+    def _write(self, topic: str, data: bytes, info: MessageInfo) -> None:
         if self.full():
             return
-        stamp = info['received_timestamp'] or time.time_ns()
-        self._writer.write(topic, stamp, data)
+        self._writer.write(topic, info['received_timestamp'] or time.time_ns(), data)
         self.total += 1
 
 
