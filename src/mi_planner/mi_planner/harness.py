@@ -83,7 +83,7 @@ class HarnessSettings:
 class Outcome:
     """One flight. distance: x reached [m] (progress along the field, clipped to [0, length];
     the paper's 'distance travelled before a collision'); path_length: length flown [m];
-    planning_times: wall time [s] of every decision that searched; path (N, 3) NED [m] flown;
+    planning_times: wall time [s] of every decision that ran a search; path (N, 3) NED [m] flown;
     plans: every plan in force, in order; decisions: every step that was not KEPT."""
 
     success: bool
@@ -171,5 +171,5 @@ def fly(field: Field, library: Library, connections: ConnectionLibrary | None,
         replans=kinds.count(DecisionKind.REPLANNED_FROM_TRIM),
         failures=kinds.count(DecisionKind.FAILED),
         mean_position_error=float(np.mean(errors)) if errors else math.nan,
-        planning_times=np.array([d.planning_time for d in decisions]),
+        planning_times=np.array([d.planning_time for d in decisions if d.searches]),
         path=flown, plans=tuple(plans), decisions=tuple(decisions))

@@ -67,7 +67,7 @@ class SearchSettings:
     centreline_weight: float = 0.5  # extra cost per second at the corridor edge
     maneuver_penalty: float = 0.2   # [s] per maneuver edge: prefer fewer primitives
     max_expansions: int = 3000
-    time_budget: float = 0.08       # [s] wall time of one search
+    time_budget: float = 0.05       # [s] wall time of one search
 
     def __post_init__(self) -> None:
         if min(self.cell_xy, self.cell_z, self.time_budget) <= 0 or self.heading_bins < 1:

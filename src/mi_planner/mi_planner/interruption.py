@@ -89,7 +89,7 @@ class ReplannerSettings:
     horizon: float = 250.0         # [m] plan to x + horizon (beyond the 100 m sensing range)
     replan_distance: float = 150.0  # [m] extend when the plan ends closer than this ahead
     max_connections: int = 40      # connections popped per decision at most
-    decision_budget: float = 0.1   # [s] wall time of one decision's searches
+    decision_budget: float = 0.08  # [s] wall time of one decision's searches (p99 target 0.1)
     retry_interval: float = 0.5    # [s] wait before retrying a failed re-plan, same obstacles
     altitude_min: float = 20.0     # [m] above the ground (NED z <= -altitude_min)
     altitude_max: float = 150.0    # [m]
@@ -125,7 +125,8 @@ class Decision:
     plan: the plan in force after the step (None only when the initial plan failed);
     from_maneuver/from_sample: maneuver flown and the switch sample, to_maneuver/to_sample the
     connection's target (None unless an interruption was attempted or made); switch_time: sim
-    time [s] of the switch; planning_time: wall time of the step's searches [s]; obstacle_ids:
+    time [s] of the switch; searches: Hybrid A* runs in the step; planning_time: wall time of
+    the step's searches [s]; obstacle_ids:
     obstacles that cut the plan.
     """
 
@@ -142,6 +143,7 @@ class Decision:
     t_ab: float = 0.0
     switch_time: float | None = None
     connections_tried: int = 0
+    searches: int = 0
     planning_time: float = 0.0
     obstacle_ids: tuple[int, ...] = ()
 
@@ -191,6 +193,7 @@ class Replanner:
         self._last_switch = -math.inf
         self._cut_cache: tuple | None = None
         self._failed: tuple[float, int | None] | None = None
+        self._searches = 0
 
     @property
     def plan(self) -> Plan | None:
@@ -228,6 +231,7 @@ class Replanner:
     def _search(self, start: TrimStart | ManeuverStart, workspace: Workspace, x_now: float,
                 start_time: float, deadline: float) -> SearchResult:
         x_goal = min(self.corridor.goal_x, x_now + self.settings.horizon)
+        self._searches += 1
         return self.planner.search(start, workspace, x_goal, start_time=start_time,
                                    clock=self.clock, cancel=lambda: self.clock() > deadline)
 
@@ -235,16 +239,18 @@ class Replanner:
               obstacles: ObstacleSet) -> Decision:
         """Plan from trim `trim` at world position (3,) NED [m] / heading [rad] at sim time now."""
         t0 = self.clock()
+        self._searches = 0
         try:
             result = self._search(TrimStart(trim, np.asarray(position, float), heading),
                                   self._workspace(obstacles), float(position[0]), 0.0,
                                   t0 + self.settings.decision_budget)
         except PlanningError as error:
             return Decision(DecisionKind.FAILED, now, None, f'no initial plan: {error}',
-                            planning_time=self.clock() - t0)
+                            searches=1, planning_time=self.clock() - t0)
         plan = self._install(list(result.segments), now)
         return Decision(DecisionKind.REPLANNED_FROM_TRIM, now, plan, 'initial plan',
-                        plan_id_after=plan.plan_id, planning_time=self.clock() - t0)
+                        plan_id_after=plan.plan_id, searches=1,
+                        planning_time=self.clock() - t0)
 
     def _cut(self, k: int, obstacles: ObstacleSet, revision: int | None
              ) -> tuple[int | None, tuple[int, ...]]:
@@ -285,6 +291,7 @@ class Replanner:
             return Decision(DecisionKind.KEPT, reason='re-plan failed recently; retrying later',
                             **base)
         t0 = self.clock()
+        self._searches = 0
         deadline = t0 + self.settings.decision_budget
         workspace = self._workspace(obstacles)
         why = 'plan cut by obstacles' if cut is not None else 'plan horizon short'
@@ -366,6 +373,7 @@ class Replanner:
     def _done(self, kind: DecisionKind, base: dict, plan: Plan, t0: float, reason: str,
               **fields) -> Decision:
         return Decision(kind, reason=reason, planning_time=self.clock() - t0,
+                        searches=self._searches,
                         **{**base, 'plan': plan, 'plan_id_after': plan.plan_id}, **fields)
 
     def _fail(self, base: dict, t0: float, revision: int | None, reason: str, tried: int = 0,
@@ -375,7 +383,7 @@ class Replanner:
         if tried and segment is not None:
             extra = dict(from_maneuver=segment.primitive_id, from_sample=sample)
         return Decision(DecisionKind.FAILED, reason=reason, planning_time=self.clock() - t0,
-                        connections_tried=tried, **base, **extra)
+                        connections_tried=tried, searches=self._searches, **base, **extra)
 
 
 def corridor_of(field: Field) -> Corridor:
