@@ -1,0 +1,106 @@
+"""`mi connections ...`: build the eq. 1 connection library of a primitive library, inspect one."""
+
+import argparse
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+
+from mi_fdm.fileio import FileExistsRefusedError
+from mi_planner.connections import ConnectionSettings, load_connections, save_connections
+from mi_planner.library import STATE_NAMES, load_library
+from mi_planner.weights import ConnectionWeights, WeightsError
+
+DEFAULTS = ConnectionSettings()
+# Angles are shown in degrees, and their weights per degree.
+_ANGLES = {'alpha', 'beta', 'phi', 'theta', 'psi', 'p', 'q', 'r'}
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    group = subparsers.add_parser('connections',
+                                  help='eq. 1 maneuver connections of a primitive library')
+    commands = group.add_subparsers(dest='command', required=True)
+
+    build = commands.add_parser('build', help='naive search of every connection (eq. 1)')
+    build.add_argument('library', type=Path, help='primitive library file (mi library build)')
+    build.add_argument('--out', type=Path, required=True, help='connection file to write')
+    build.add_argument('--threshold', type=float, default=DEFAULTS.threshold,
+                       help=f'[s] connect when t_ab < threshold (default {DEFAULTS.threshold})')
+    build.add_argument('--stride', type=int, default=DEFAULTS.stride,
+                       help='candidate samples: every K-th of each maneuver (default 1: all)')
+    build.add_argument('--literal', action='store_true',
+                       help='psi enters t_ab as in eq. 1 (default: psi is a splice symmetry)')
+    build.add_argument('--weights-from', type=Path, default=None, metavar='FILE',
+                       help='reuse the measured weights of an existing connection file '
+                            '(default: measure them by closed-loop settling, ~10 s)')
+    build.add_argument('--overwrite', action='store_true', help='replace an existing --out')
+    build.set_defaults(handler=_build)
+
+    info = commands.add_parser('info', help='counts, settings, weights of a connection file')
+    info.add_argument('file', type=Path)
+    info.add_argument('--library', type=Path, default=None,
+                      help='also check that the file belongs to this primitive library')
+    info.set_defaults(handler=_info)
+
+
+def _build(args: argparse.Namespace) -> int:
+    from mi_planner.connection_search import find_connections
+    from mi_planner.weights import measure_weights
+
+    settings = ConnectionSettings(threshold=args.threshold, stride=args.stride,
+                                  literal=args.literal)
+    if args.out.exists() and not args.overwrite:
+        raise FileExistsRefusedError(f'{args.out} exists; pass --overwrite to replace it')
+    library = load_library(args.library)
+    if args.weights_from is None:
+        weights = measure_weights()
+    else:
+        weights = load_connections(args.weights_from).weights
+        if weights is None:
+            raise WeightsError(f'{args.weights_from} holds no weights')
+    start = time.perf_counter()
+    connections = find_connections(library, weights, settings)
+    elapsed = time.perf_counter() - start
+    save_connections(args.out, connections, overwrite=args.overwrite)
+    print(f'{len(connections)} connections among {len(library.maneuvers)} maneuvers '
+          f'(t_ab < {settings.threshold:g} s, stride {settings.stride}, '
+          f'{"literal psi" if settings.literal else "psi as symmetry"}) in {elapsed:.2f} s, '
+          f'{connections.nbytes / 1e6:.1f} MB -> {args.out}')
+    return 0
+
+
+def _info(args: argparse.Namespace) -> int:
+    library_id = None if args.library is None else load_library(args.library).library_id
+    c = load_connections(args.file, library_id=library_id)
+    s = c.settings
+    print(f'{args.file}: {len(c)} connections ({c.nbytes / 1e6:.1f} MB in memory)')
+    print(f'  primitive library {c.library_id}'
+          + ('' if library_id is None else ' (matches --library)'))
+    pruned = '' if c.full_count is None else f', pruned from {c.full_count}'
+    print(f'  t_ab < {s.threshold:g} s, stride {s.stride}, '
+          f'psi {"literal (eq. 1)" if s.literal else "as splice symmetry"}{pruned}')
+    if len(c):
+        per = np.bincount(c.from_maneuver)
+        per = per[per > 0]
+        print(f'  from {len(per)} maneuvers: per maneuver min {per.min()}, '
+              f'median {int(np.median(per))}, max {per.max()}')
+        q = np.percentile(c.t_ab, [0, 50, 100])
+        print(f'  t_ab [s]: min {q[0]:.3f}, median {q[1]:.3f}, max {q[2]:.3f}; '
+              f'utility total {float(c.utility.sum()):g}')
+    if c.weights is not None:
+        _print_weights(c.weights)
+    return 0
+
+
+def _print_weights(weights: ConnectionWeights) -> None:
+    print(f'  weights from {weights.source}: {weights.criterion}')
+    print(f'  {"state":>6} {"x0":>13} {"t_x0 [s]":>9} {"w":>16}')
+    for name, x0, t, w in zip(STATE_NAMES, weights.x0, weights.settling_time, weights.w,
+                              strict=True):
+        if name in _ANGLES:
+            unit = 'deg/s' if name in ('p', 'q', 'r') else 'deg'
+            shown, per = math.degrees(x0), f'{w * math.pi / 180:.4f} s/{unit}'
+        else:
+            unit, shown, per = 'm/s', x0, f'{w:.4f} s/(m/s)'
+        print(f'  {name:>6} {shown:7.2f} {unit:<5} {t:9.2f} {per:>16}')
