@@ -101,3 +101,23 @@ def test_tracker_is_pluggable(library, connections):
     assert outcome.reason == 'time limit'
     assert outcome.mean_position_error == pytest.approx(3.0)
     np.testing.assert_allclose(outcome.path[1:, 1], 3.0, atol=1e-6)
+
+
+def test_plan_fly_command(library, connections, tmp_path, capsys):
+    from mi_bringup.cli import main
+    from mi_planner.connections import save_connections
+    from mi_planner.library import save_library
+
+    save_library(tmp_path / 'lib.npz', library)
+    save_connections(tmp_path / 'con.npz', connections)
+    out = tmp_path / 'fly.png'
+    assert main(['plan', 'fly', '--field-seed', '6', '--library', str(tmp_path / 'lib.npz'),
+                 '--connections', str(tmp_path / 'con.npz'), '--out', str(out)]) == 0
+    assert out.read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
+    assert 'crossed' in capsys.readouterr().out
+    # no library file: one clear line, no fallback to any other library
+    assert main(['plan', 'fly', '--field-seed', '6', '--library', str(tmp_path / 'none.npz'),
+                 '--out', str(tmp_path / 'x.png')]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count('\n') == 0 and 'no primitive library' in err
+    assert not (tmp_path / 'x.png').exists()

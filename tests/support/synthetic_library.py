@@ -22,7 +22,7 @@ import math
 import numpy as np
 
 from mi_fdm.frames import euler_to_quat
-from mi_planner.connections import ConnectionLibrary, splice
+from mi_planner.connections import ConnectionLibrary, ConnectionSettings, from_pairs
 from mi_planner.library import KIND_MANEUVER, Library, Maneuver, Trim
 
 AIRSPEED = 22.0         # [m/s]
@@ -198,11 +198,7 @@ def brute_force_connections(library: Library, t_ab_max: float = T_AB_MAX, stride
             ok = (owner != a) & (t_ab < t_ab_max) & (index < last)
             best = np.flatnonzero(ok)[np.argsort(t_ab[ok], kind='stable')[:per_source]]
             rows += [(a, i, int(owner[b]), int(index[b]), float(t_ab[b])) for b in best]
-    rows.sort(key=lambda r: (r[0], r[1], r[4]))
     arr = np.array([r[:4] for r in rows], dtype=np.int64).reshape(-1, 4)
-    splices = [splice(library, *r[:4]) for r in rows]
-    return ConnectionLibrary(
-        library_id=library.library_id, from_maneuver=arr[:, 0], from_sample=arr[:, 1],
-        to_maneuver=arr[:, 2], to_sample=arr[:, 3], t_ab=np.array([r[4] for r in rows]),
-        translation=np.array([s[0] for s in splices]).reshape(-1, 3),
-        yaw=np.array([s[1] for s in splices]), utility=np.zeros(len(rows)))
+    return from_pairs(library.library_id, library, arr[:, 0], arr[:, 1], arr[:, 2], arr[:, 3],
+                      np.array([r[4] for r in rows]),
+                      ConnectionSettings(threshold=t_ab_max, stride=stride), None)

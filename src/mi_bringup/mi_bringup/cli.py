@@ -19,6 +19,7 @@ COMMAND_MODULES = (
     'mi_sensor.commands',
     'mi_planner.library_commands',
     'mi_planner.connection_commands',
+    'mi_planner.commands',
 )
 
 

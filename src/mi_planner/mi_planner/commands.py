@@ -1,0 +1,113 @@
+"""`mi plan ...`: fly the kinematic closed loop (Algorithm 1 + Hybrid A*) on one obstacle field.
+
+Needs the real primitive library (`mi library build`) and, with interruption, its connection
+library (`mi connections build`); there is no fallback to a test library. matplotlib is imported
+inside the handler only.
+"""
+
+import argparse
+from pathlib import Path
+
+import numpy as np
+
+from mi_planner.errors import LibraryError
+from mi_planner.library_commands import DEFAULT_LIBRARY
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    group = subparsers.add_parser('plan', help='fly the re-planning loop on an obstacle field')
+    commands = group.add_subparsers(dest='command', required=True)
+    fly = commands.add_parser('fly', help='kinematic closed loop on one field, plotted to PNG')
+    source = fly.add_mutually_exclusive_group(required=True)
+    source.add_argument('--field-seed', type=int, help='paper-like random field of this seed')
+    source.add_argument('--field', type=Path, help='field YAML file (mi field ...)')
+    fly.add_argument('--no-interruption', action='store_true',
+                     help='baseline Maneuver Automaton: re-plan only from trims')
+    fly.add_argument('--library', type=Path, default=DEFAULT_LIBRARY,
+                     help=f'primitive library (default {DEFAULT_LIBRARY})')
+    fly.add_argument('--connections', type=Path, default=None,
+                     help='connection library of --library (needed unless --no-interruption)')
+    fly.add_argument('--out', type=Path, required=True, help='PNG to write')
+    fly.add_argument('--overwrite', action='store_true', help='replace an existing --out')
+    fly.set_defaults(handler=_fly)
+
+
+def _fly(args: argparse.Namespace) -> int:
+    from mi_planner.connections import load_connections
+    from mi_planner.harness import fly
+    from mi_planner.interruption import ReplannerSettings
+    from mi_planner.library import load_library
+    from mi_sensor.field import field_from_seed, load_field
+
+    if not args.library.is_file():
+        raise LibraryError(f'{args.library}: no primitive library; build one with '
+                           '`mi library build` or pass --library FILE')
+    interruption = not args.no_interruption
+    if interruption and args.connections is None:
+        raise LibraryError('maneuver interruption needs --connections FILE (build it with '
+                           '`mi connections build`), or pass --no-interruption')
+    library = load_library(args.library)
+    connections = (load_connections(args.connections, library.library_id)
+                   if interruption else None)
+    field = field_from_seed(args.field_seed) if args.field is None else load_field(args.field)
+    outcome = fly(field, library, connections, ReplannerSettings(interruption=interruption))
+    _plot(field, outcome, interruption, args.out, args.overwrite, library)
+    times = outcome.planning_times * 1e3
+    print(f'{"crossed" if outcome.success else outcome.reason}: {outcome.distance:.0f} m of '
+          f'{field.length:.0f} m in {outcome.flight_time:.1f} s; {outcome.interruptions} '
+          f'interruptions, {outcome.replans} re-plans, {outcome.failures} failed decisions; '
+          f'planning median {np.median(times):.1f} ms, max {times.max():.1f} ms '
+          f'-> {args.out}')
+    return 0
+
+
+def _plot(field, outcome, interruption: bool, out: Path, overwrite: bool, library) -> None:
+    import matplotlib
+
+    matplotlib.use('Agg')
+    from matplotlib import pyplot as plt
+    from matplotlib.patches import Circle as CirclePatch
+
+    from mi_fdm.fileio import atomic_write
+    from mi_planner.harness import reference_pose
+    from mi_planner.interruption import DecisionKind
+    from mi_planner.plan import sample_plan
+    from mi_sensor.geometry import Circle
+
+    # east to the right, north up, as a map
+    figure, axes = plt.subplots(figsize=(6, 9))
+    x_min, y_min, x_max, y_max = field.corridor
+    axes.plot([y_min, y_max, y_max, y_min, y_min], [x_min, x_min, x_max, x_max, x_min],
+              color='tab:blue', lw=0.8, label='corridor')
+    for obstacle in field.obstacles:
+        if isinstance(obstacle, Circle):
+            axes.add_patch(CirclePatch((obstacle.cy, obstacle.cx), obstacle.radius,
+                                       color='tab:red', alpha=0.5))
+        else:
+            axes.plot([obstacle.y0, obstacle.y1], [obstacle.x0, obstacle.x1], color='tab:red',
+                      lw=2.5)
+    for k, plan in enumerate(outcome.plans):
+        p = sample_plan(plan, library).position
+        axes.plot(p[:, 1], p[:, 0], color='tab:orange', lw=0.8, alpha=0.5,
+                  label='plans' if k == 0 else None)
+    axes.plot(outcome.path[:, 1], outcome.path[:, 0], color='k', lw=1.5, label='flown')
+    switches = [d for d in outcome.decisions if d.kind is DecisionKind.INTERRUPTED]
+    for k, d in enumerate(switches):
+        at = reference_pose(sample_plan(d.plan, library),
+                            d.switch_time - d.plan.start_time).position
+        axes.plot(at[1], at[0], 's', mfc='none', mec='tab:purple', ms=10,
+                  label='interruption' if k == 0 else None)
+    axes.set_xlabel('east y [m]')
+    axes.set_ylabel('north x [m]')
+    axes.set_aspect('equal')
+    axes.set_xlim(y_min - 50, y_max + 50)
+    axes.set_ylim(x_min - 50, x_max + 50)
+    name = f'seed {field.seed}' if field.seed is not None else 'field'
+    axes.set_title(f'{name}, interruption {"on" if interruption else "off"}: '
+                   f'{"crossed" if outcome.success else outcome.reason} at '
+                   f'{outcome.distance:.0f} m, {outcome.interruptions} interruptions',
+                   fontsize='small')
+    axes.legend(loc='lower right', fontsize='small')
+    figure.tight_layout()
+    atomic_write(out, lambda stream: figure.savefig(stream, format='png', dpi=100), overwrite)
+    plt.close(figure)
