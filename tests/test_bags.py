@@ -161,8 +161,8 @@ def test_info_lists_topics_types_counts_and_duration(graph, recording):
     assert process.returncode == 0, process.describe()
     lines = [line.split() for line in process.stdout().splitlines()]
     assert ['messages:', str(TOTAL)] in lines
-    assert ['duration:', f'{(N - 1) / RATE:.3f}', 's'] in lines or any(
-        line[0] == 'duration:' and abs(float(line[1]) - (N - 1) / RATE) < 0.1 for line in lines)
+    (duration,) = [float(line[1]) for line in lines if line[0] == 'duration:']
+    assert abs(duration - (N - 1) / RATE) < 0.1  # first to last receive stamp
     listed = {(line[0], line[1], int(line[2])) for line in lines if line[0] in TOPICS}
     assert listed == {(t, y, N if t in dict(STREAMS) else 1) for t, y in TOPICS.items()}
 
@@ -304,3 +304,8 @@ def test_damaged_bag_gives_one_line_error(graph, tmp_path, recording, damage, co
     process = graph.run(graph.mi('bag', command, str(bag)), command)
     line = _one_line_error(process)
     assert expected in line and str(bag) in line
+
+
+def test_play_of_a_topic_not_in_the_bag_gives_one_line_error(graph, recording):
+    process = graph.run(graph.mi('bag', 'play', str(recording[0]), '--topics', '/nope'), 'play')
+    assert 'has no topic /nope' in _one_line_error(process)

@@ -23,6 +23,8 @@ setup(
     entry_points={
         'console_scripts': [
             'mi = mi_bringup.cli:main',
+            'mi_bag_recorder = mi_bringup.recorder_node:main',
+            'mi_bag_player = mi_bringup.player_node:main',
         ],
     },
 )

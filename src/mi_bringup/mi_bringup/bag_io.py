@@ -29,7 +29,8 @@ STORAGE = 'mcap'
 SERIALIZATION = 'cdr'
 PROJECT_INTERFACES = 'mi_interfaces'
 # Files a bag directory may hold; anything else means the directory is not a bag and is kept.
-_BAG_FILE_SUFFIXES = ('.yaml', '.mcap', '.db3', '.tmp', '.zstd')
+_BAG_FILE_NAMES = ('metadata.yaml', 'metadata.yaml.tmp')
+_BAG_FILE_SUFFIXES = ('.mcap', '.db3', '.zstd')
 
 
 class BagError(MiError):
@@ -57,6 +58,11 @@ class BagInfo:
     start_ns: int
     duration_ns: int
     topics: tuple[TopicInfo, ...]
+
+
+def absolute_topic(name: str) -> str:
+    """Topic name with its leading slash (`state` -> `/state`), as the graph and bags list it."""
+    return name if name.startswith('/') else f'/{name}'
 
 
 def interface_msg_dir(package: str = PROJECT_INTERFACES) -> Path:
@@ -92,7 +98,8 @@ def _remove_bag_dir(path: Path) -> None:
     """Delete an existing bag directory; refuse when it holds anything a bag does not."""
     if not path.is_dir():
         raise BagError(f'{path} exists and is not a directory; not overwriting it')
-    foreign = [p.name for p in path.iterdir() if p.is_dir() or p.suffix not in _BAG_FILE_SUFFIXES]
+    foreign = [p.name for p in path.iterdir() if p.is_dir() or not (
+        p.name in _BAG_FILE_NAMES or p.suffix in _BAG_FILE_SUFFIXES)]
     if foreign:
         raise BagError(f'{path} does not look like a bag directory (holds {foreign[0]!r}); '
                        'not overwriting it')
@@ -110,7 +117,8 @@ class BagWriter:
         self.path = Path(path)
         if self.path.exists() or self.path.is_symlink():
             if not overwrite:
-                raise BagError(f'{self.path} exists already; choose another path or overwrite')
+                raise BagError(f'{self.path} exists already; choose a new path or overwrite it '
+                               '(mi bag record --overwrite)')
             _remove_bag_dir(self.path)
         self._typestore = typestore or project_typestore()
         self._writer = Writer(self.path, version=METADATA_VERSION,

@@ -55,6 +55,8 @@ def _record(args: argparse.Namespace) -> int:
     print(f'recorded {sum(counts.values())} messages into {args.output}')
     for topic, count in sorted(counts.items()):
         print(f'  {topic}: {count}')
+    for topic in sorted(set(settings.topics) - set(counts)):
+        print(f'  {topic}: never published while recording')
     return 0
 
 

@@ -22,7 +22,7 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile
 from rosgraph_msgs.msg import Clock
 
-from mi_bringup.bag_io import BagError, BagInfo, read_info, read_messages
+from mi_bringup.bag_io import BagError, BagInfo, absolute_topic, read_info, read_messages
 from mi_bringup.conversions import matching_qos, message_class
 from mi_bringup.ros_runtime import ros_session, settings_from_parameters
 
@@ -50,6 +50,7 @@ class PlayerSettings:
     queue_depth: int = 1000
 
     def __post_init__(self) -> None:
+        object.__setattr__(self, 'topics', tuple(absolute_topic(t) for t in self.topics))
         if not self.rate > 0:
             raise BagError(f'rate must be > 0, got {self.rate}')
         if not self.clock_frequency > 0:
@@ -62,7 +63,7 @@ class BagPlayer(Node):
     def __init__(self, settings: PlayerSettings, info: BagInfo, **kwargs) -> None:
         super().__init__('mi_bag_player', **kwargs)
         self.settings = settings
-        wanted = {t if t.startswith('/') else f'/{t}' for t in settings.topics}
+        wanted = set(settings.topics)
         missing = wanted - {t.name for t in info.topics}
         if missing:
             raise BagError(f'bag {info.path} has no topic {sorted(missing)[0]}')

@@ -20,7 +20,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.subscription import MessageInfo, Subscription
 
-from mi_bringup.bag_io import BagError, BagWriter
+from mi_bringup.bag_io import BagError, BagWriter, absolute_topic
 from mi_bringup.conversions import matching_qos, message_class, qos_to_bag
 from mi_bringup.ros_runtime import ros_session, settings_from_parameters
 
@@ -44,9 +44,8 @@ class RecorderSettings:
     discovery_period: float = 0.25
     queue_depth: int = 1000
 
-
-def _absolute(topic: str) -> str:
-    return topic if topic.startswith('/') else f'/{topic}'
+    def __post_init__(self) -> None:
+        object.__setattr__(self, 'topics', tuple(absolute_topic(t) for t in self.topics))
 
 
 class BagRecorder(Node):
@@ -56,7 +55,7 @@ class BagRecorder(Node):
         super().__init__('mi_bag_recorder', **kwargs)
         self.settings = settings
         self._writer = writer
-        self._wanted = frozenset(_absolute(t) for t in settings.topics)
+        self._wanted = frozenset(settings.topics)
         self._skipped: set[str] = set()
         self._subscriptions_by_topic: dict[str, Subscription] = {}
         self.total = 0
