@@ -13,6 +13,7 @@ from support.connections_fixtures import make_library, make_trims, stand_in_sett
 from mi_bringup import cli
 from mi_planner.connection_search import (
     brute_force_pairs,
+    count_bound,
     find_connections,
     indexed_pairs,
     sample_points,
@@ -109,6 +110,13 @@ def test_threshold_is_respected_and_tighter_thresholds_give_subsets(library, con
     assert np.all(tight.t_ab < 1.0)
     full = as_dict(connections)
     assert as_dict(tight) == {k: t for k, t in full.items() if t < 1.0}
+
+
+def test_a_search_that_would_find_too_many_is_refused_before_it_runs(library, connections):
+    bound = count_bound(sample_points(library), WEIGHTS, ConnectionSettings())
+    assert len(connections) <= bound
+    with pytest.raises(LibraryError, match=f'up to {bound} connections .* limit of 100'):
+        find_connections(library, WEIGHTS, max_connections=100)
 
 
 def test_no_connection_within_one_maneuver_and_both_directions_present(connections):

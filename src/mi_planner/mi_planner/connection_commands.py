@@ -8,7 +8,12 @@ from pathlib import Path
 import numpy as np
 
 from mi_fdm.fileio import FileExistsRefusedError
-from mi_planner.connections import ConnectionSettings, load_connections, save_connections
+from mi_planner.connections import (
+    MAX_CONNECTIONS,
+    ConnectionSettings,
+    load_connections,
+    save_connections,
+)
 from mi_planner.library import STATE_NAMES, load_library
 from mi_planner.weights import ConnectionWeights, WeightsError
 
@@ -34,6 +39,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     build.add_argument('--weights-from', type=Path, default=None, metavar='FILE',
                        help='reuse the measured weights of an existing connection file '
                             '(default: measure them by closed-loop settling, ~10 s)')
+    build.add_argument('--max-connections', type=int, default=MAX_CONNECTIONS,
+                       help='refuse a search that may find more (default %(default)s, '
+                            '40 B each stored, up to ~180 B each while searching)')
     build.add_argument('--overwrite', action='store_true', help='replace an existing --out')
     build.set_defaults(handler=_build)
 
@@ -60,7 +68,8 @@ def _build(args: argparse.Namespace) -> int:
         if weights is None:
             raise WeightsError(f'{args.weights_from} holds no weights')
     start = time.perf_counter()
-    connections = find_connections(library, weights, settings)
+    connections = find_connections(library, weights, settings,
+                                   max_connections=args.max_connections)
     elapsed = time.perf_counter() - start
     save_connections(args.out, connections, overwrite=args.overwrite)
     print(f'{len(connections)} connections among {len(library.maneuvers)} maneuvers '

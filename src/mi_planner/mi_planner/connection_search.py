@@ -23,6 +23,7 @@ from scipy.spatial import cKDTree
 from mi_fdm.frames import wrap_angle
 from mi_planner.connections import (
     INDEX_DTYPE,
+    MAX_CONNECTIONS,
     ConnectionLibrary,
     ConnectionSettings,
     from_pairs,
@@ -130,12 +131,27 @@ def _tree_coordinates(points: SamplePoints, weights: ConnectionWeights, literal:
     return np.column_stack([coords, psi]), box
 
 
+def _tree(points: SamplePoints, weights: ConnectionWeights,
+          settings: ConnectionSettings) -> tuple[cKDTree, float]:
+    radius = settings.threshold * (1 + _RADIUS_MARGIN)
+    coords, box = _tree_coordinates(points, weights, settings.literal, radius)
+    return cKDTree(coords, boxsize=box), radius
+
+
+def count_bound(points: SamplePoints, weights: ConnectionWeights,
+                settings: ConnectionSettings) -> int:
+    """An upper bound on the number of connections, cheap (counts, allocates no pairs).
+
+    Counts ordered pairs within the radius, same-maneuver pairs included.
+    """
+    tree, radius = _tree(points, weights, settings)
+    return int(tree.count_neighbors(tree, radius)) - len(points)
+
+
 def indexed_pairs(points: SamplePoints, weights: ConnectionWeights,
                   settings: ConnectionSettings) -> DirectedPairs:
     """Every directed pair of points of different maneuvers with t_ab < threshold (cKDTree)."""
-    radius = settings.threshold * (1 + _RADIUS_MARGIN)
-    coords, box = _tree_coordinates(points, weights, settings.literal, radius)
-    tree = cKDTree(coords, boxsize=box)
+    tree, radius = _tree(points, weights, settings)
     pairs = tree.query_pairs(radius, output_type='ndarray')
     p, q = pairs[:, 0], pairs[:, 1]
     other = points.maneuver[p] != points.maneuver[q]
@@ -179,16 +195,23 @@ def brute_force_pairs(points: SamplePoints, weights: ConnectionWeights,
 
 def find_connections(library: Library, weights: ConnectionWeights,
                      settings: ConnectionSettings | None = None,
-                     brute_force: bool = False) -> ConnectionLibrary:
+                     brute_force: bool = False,
+                     max_connections: int = MAX_CONNECTIONS) -> ConnectionLibrary:
     """The connection library of `library` by eq. 1 (cKDTree, or the brute-force baseline).
 
-    Memory: ROW_BYTES (40) bytes per connection in the result, about three times that while
-    it is built.
+    Memory: ROW_BYTES (40) bytes per connection in the result, and up to about 180 bytes per
+    connection while it is built. Raises LibraryError before searching when `count_bound`
+    exceeds `max_connections`.
     """
     settings = ConnectionSettings() if settings is None else settings
     if len(library.maneuvers) < 2:
         raise LibraryError('a connection search needs at least two maneuvers')
     points = sample_points(library, settings.stride)
+    bound = count_bound(points, weights, settings)
+    if bound > max_connections:
+        raise LibraryError(f'up to {bound} connections (t_ab < {settings.threshold:g} s, '
+                           f'stride {settings.stride}) exceed the limit of {max_connections}: '
+                           'raise the stride, lower the threshold or raise the limit')
     search = brute_force_pairs if brute_force else indexed_pairs
     pairs = search(points, weights, settings)
     return from_pairs(library.library_id, library, points.maneuver[pairs.source],

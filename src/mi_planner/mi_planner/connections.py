@@ -34,6 +34,8 @@ FORMAT_VERSION = 1
 INDEX_DTYPE = np.int32
 VALUE_DTYPE = np.float32
 ROW_BYTES = 4 * 4 + 4 + 3 * 4 + 4 + 4
+# Default cap on a search's result: 50 million connections are 2 GB stored, ~9 GB while built.
+MAX_CONNECTIONS = 50_000_000
 
 # field name -> (dtype, trailing shape)
 _ARRAYS = {
