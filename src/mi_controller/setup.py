@@ -23,6 +23,7 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
+            'mi_controller_node = mi_controller.controller_node:main',
         ],
     },
 )

@@ -147,10 +147,11 @@ class FlightState:
         for name, size in (('position', 3), ('velocity', 3), ('state', 9)):
             value = np.array(getattr(self, name), dtype=float)
             if value.shape != (size,):
-                raise ControllerError(f'flight state {name} has shape {value.shape}, '
+                raise ControllerError(f'FlightState.{name} has shape {value.shape}, '
                                       f'expected ({size},)')
             if not np.all(np.isfinite(value)):
-                raise ControllerError(f'flight state {name} holds non-finite values: {value}')
+                raise ControllerError(f'FlightState.{name} holds non-finite values: '
+                                      f'{value.tolist()}')
             object.__setattr__(self, name, value)
 
 

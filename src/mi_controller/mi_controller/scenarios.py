@@ -186,3 +186,15 @@ def build_scenario(name: str, duration: float = 40.0, airspeed: float = 22.0,
     state[:3] += offset
     return Scenario(name=name, reference=reference, state=state, controls=first.controls.copy(),
                     duration=duration)
+
+
+def level_hold_reference(position: np.ndarray, heading: float, airspeed: float = 22.0,
+                         params: DriftParams = DRIFT) -> Reference:
+    """Level trim at `airspeed` [m/s] straight along `heading` [rad] from `position` (NED [m]).
+
+    Two seconds of samples; past them the reference continues along its end velocity, so it
+    holds the line for ever (what the controller flies before the first plan arrives).
+    """
+    level = trim(airspeed, params=params)
+    return trim_transition_reference(level, level, 0.0, 0.0, 2.0, position=tuple(position),
+                                     heading=heading)

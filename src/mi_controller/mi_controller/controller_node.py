@@ -1,0 +1,111 @@
+"""The controller node: tracks the latest MotionPlan, answering every AircraftState with controls.
+
+Subscribes `plan` (MotionPlan, latched) and `aircraft/state` (AircraftState); publishes
+`controls` (ControlSurfaces, `step` = the state's step, for lockstep pacing) and `tracking_error`
+(TrackingError) once per state. Plan time is the state stamp minus the plan's stamp. Before the
+first plan it holds level flight at `hold_airspeed` along the first state's heading.
+"""
+
+import math
+import sys
+import time
+from dataclasses import dataclass
+
+import rclpy
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+
+from mi_controller import conversions
+from mi_controller.controller import DEFAULT_SETTINGS, PrimitiveTracker
+from mi_controller.scenarios import level_hold_reference
+from mi_fdm.conversions import controls_msg, nanoseconds
+from mi_fdm.errors import MiError
+from mi_fdm.ros_runtime import settings_from_parameters
+from mi_interfaces.msg import AircraftState, ControlSurfaces, MotionPlan, TrackingError
+
+
+@dataclass(frozen=True)
+class ControllerNodeSettings:
+    """ROS parameters of the node itself (the tracker's are those of ControllerSettings)."""
+
+    hold_airspeed: float = 22.0  # [m/s] level flight flown until the first plan
+    frame_id: str = 'map'
+    warn_period: float = 2.0     # [s] wall, minimum spacing of repeated warnings
+
+
+class ControllerNode(Node):
+    """Adapter between PrimitiveTracker and the topics plan, aircraft/state, controls."""
+
+    def __init__(self) -> None:
+        super().__init__('mi_controller')
+        self.settings = settings_from_parameters(self, ControllerNodeSettings())
+        self.tracker = PrimitiveTracker(settings_from_parameters(self, DEFAULT_SETTINGS))
+        self.reference = None
+        self.plan_id = 0
+        self.plan_stamp_ns = 0
+        self._last_warning: dict[str, float] = {}
+        latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        self.controls_pub = self.create_publisher(ControlSurfaces, 'controls', 10)
+        self.tracking_pub = self.create_publisher(TrackingError, 'tracking_error', 10)
+        self.create_subscription(MotionPlan, 'plan', self.plan_callback, latched)
+        self.create_subscription(AircraftState, 'aircraft/state', self.state_callback, 10)
+        self.get_logger().info('tracking plans; holding level flight at '
+                               f'{self.settings.hold_airspeed:g} m/s until the first one')
+
+    def plan_callback(self, msg: MotionPlan) -> None:
+        try:
+            self.reference = conversions.reference_from_msg(msg)
+        except MiError as error:
+            self.warn('plan', f'plan {msg.plan_id} ignored: {error}')
+            return
+        self.plan_id = msg.plan_id
+        self.plan_stamp_ns = nanoseconds(msg.header.stamp)
+        self.get_logger().info(f'plan {msg.plan_id}: {len(msg.samples)} samples, '
+                               f'{self.reference.duration:.1f} s')
+
+    def state_callback(self, msg: AircraftState) -> None:
+        stamp_ns = nanoseconds(msg.header.stamp)
+        try:
+            aircraft = conversions.flight_state_from_msg(msg)
+            if self.reference is None:
+                self.reference = level_hold_reference(
+                    aircraft.position, aircraft.state[4], self.settings.hold_airspeed)
+                self.plan_stamp_ns = stamp_ns
+            t = (stamp_ns - self.plan_stamp_ns) * 1e-9
+            controls, tracking = self.tracker.command(t, aircraft, self.reference)
+        except MiError as error:
+            self.warn('state', f'state {msg.step} not answered: {error}')
+            return
+        self.controls_pub.publish(controls_msg(controls, msg.step, stamp_ns))
+        self.tracking_pub.publish(conversions.tracking_error_msg(
+            tracking, self.plan_id, stamp_ns, self.settings.frame_id))
+
+    def warn(self, key: str, text: str) -> None:
+        """Log a warning at most once per warn_period for each kind of problem."""
+        now = time.monotonic()
+        if now - self._last_warning.get(key, -math.inf) >= self.settings.warn_period:
+            self._last_warning[key] = now
+            self.get_logger().warning(text)
+
+
+def main(args: list[str] | None = None) -> int:
+    rclpy.init(args=args)
+    try:
+        node = ControllerNode()
+    except MiError as error:
+        print(f'mi_controller_node: {error}', file=sys.stderr)
+        rclpy.try_shutdown()
+        return 2
+    try:
+        rclpy.spin(node)
+    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
