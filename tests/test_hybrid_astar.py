@@ -35,7 +35,8 @@ def library():
 
 @pytest.fixture(scope='module')
 def planner(library):
-    return HybridAStar(library)
+    # a generous wall-time budget: results must not depend on how busy the machine is
+    return HybridAStar(library, SearchSettings(time_budget=10.0))
 
 
 def workspace(obstacles, y=200.0) -> Workspace:
@@ -178,12 +179,13 @@ def test_collision_kernel_matches_brute_force(seed, psi):
     rel = np.concatenate([np.cumsum(rng.normal(0, 3, (12, 3)), axis=0) for _ in range(n_edges)])
     sample_edge = np.repeat(np.arange(n_edges), 12)
     obstacles = ObstacleSet(
-        [Circle(i, *rng.uniform(-40, 40, 2), rng.uniform(1, 10)) for i in range(2)]
-        + [Segment(2 + i, *rng.uniform(-40, 40, 4)) for i in range(2)])
+        [Circle(i, *rng.uniform(-60, 60, 2), rng.uniform(1, 10)) for i in range(3)]
+        + [Segment(3 + i, *rng.uniform(-60, 60, 4)) for i in range(3)])
     packed = PackedObstacles(obstacles)
     x, y, z = rng.uniform(-5, 5, 3)
-    bad = edges_invalid(rel, sample_edge, n_edges, x, y, z, psi, packed.centers, packed.radii,
-                        packed.starts, packed.ends, 2.0, -1e9, 1e9, -1e9, -1e9, 1e9)
+    reach = float(np.hypot(rel[:, 0], rel[:, 1]).max())
+    bad = edges_invalid(rel, sample_edge, n_edges, reach, x, y, z, psi, packed.centers,
+                        packed.radii, packed.starts, packed.ends, 2.0, -1e9, 1e9, -1e9, -1e9, 1e9)
     c, s = math.cos(psi), math.sin(psi)
     world = np.column_stack([x + c * rel[:, 0] - s * rel[:, 1], y + s * rel[:, 0] + c * rel[:, 1]])
     expected = [not brute_force_clear(obstacles, world[sample_edge == e], 2.0)

@@ -3,9 +3,10 @@
 A path piece is the straight segment between two consecutive primitive samples (NED, only x north
 and y east matter: the obstacles are vertical columns and walls, mi_sensor.geometry). A piece
 collides when it comes within the bumper distance [m] of an obstacle; checking every piece checks
-every sample too (a sample is an end of a piece). `PackedObstacles.path_hits` uses mi_sensor's
-distance functions; the search's hot loop (`edges_invalid`) is one numba kernel that places a
-node's edges and checks them, stopping at an edge's first bad sample.
+every sample too (a sample is an end of a piece). The hot loops are numba kernels: `first_hit`
+(is a path clear) and `edges_invalid` (place a search node's edges and check them, stopping at an
+edge's first bad sample); which obstacles a colliding path meets is then found with mi_sensor's
+vectorised distance functions.
 """
 
 import math
@@ -67,8 +68,10 @@ class PackedObstacles:
         """First sample index of a polyline (N, 2 or 3) that collides (the end of the first
         colliding piece, 0 when the first sample does) and the ids of every obstacle the path
         comes within bumper [m] of; (None, []) when clear."""
-        p = np.asarray(path, float)[:, :2]
+        p = np.ascontiguousarray(np.asarray(path, float)[:, :2])
         if len(self) == 0 or len(p) == 0:
+            return None, []
+        if first_hit(p, self.centers, self.radii, self.starts, self.ends, bumper) < 0:
             return None, []
         p0 = np.vstack([p[:1], p[:-1]])  # piece 0 is the first sample itself
         ids: list[int] = []
@@ -111,17 +114,35 @@ def _segments_within(ax, ay, bx, by, cx, cy, dx, dy, limit2):
 
 
 @njit(cache=True)
-def edges_invalid(rel, sample_edge, n_edges, x, y, z, psi, centers, radii, starts, ends,
+def edges_invalid(rel, sample_edge, n_edges, reach, x, y, z, psi, centers, radii, starts, ends,
                   bumper, y_min, y_max, x_min, z_min, z_max):
     """Per edge (n_edges,): some sample leaves the corridor / band, or some piece between
     consecutive samples of the edge comes within bumper [m] of a circle or wall.
 
     rel (S, 3): the edges' samples in the node frame, edge by edge; sample_edge (S,) their edge;
-    (x, y, z, psi): the node's world pose [m, rad]; centers (C, 2), radii (C,); starts, ends
-    (W, 2) walls; corridor y in [y_min, y_max], x >= x_min; NED z in [z_min, z_max].
+    reach: largest horizontal distance of any sample from the node [m] (obstacles farther than
+    reach + bumper are skipped); (x, y, z, psi): the node's world pose [m, rad]; centers (C, 2),
+    radii (C,); starts, ends (W, 2) walls; corridor y in [y_min, y_max], x >= x_min; NED z in
+    [z_min, z_max].
     """
     c, s = math.cos(psi), math.sin(psi)
     bad = np.zeros(n_edges, np.bool_)
+    far = reach + bumper
+    circles = np.empty(radii.shape[0], np.int64)
+    n_circles = 0
+    for i in range(radii.shape[0]):
+        if _point_segment_dist2(x, y, centers[i, 0], centers[i, 1], centers[i, 0],
+                                centers[i, 1]) <= (far + radii[i]) ** 2:
+            circles[n_circles] = i
+            n_circles += 1
+    walls = np.empty(starts.shape[0], np.int64)
+    n_walls = 0
+    for i in range(starts.shape[0]):
+        if _point_segment_dist2(x, y, starts[i, 0], starts[i, 1], ends[i, 0],
+                                ends[i, 1]) <= far * far:
+            walls[n_walls] = i
+            n_walls += 1
+    b2 = bumper * bumper
     qx, qy = x, y
     for k in range(rel.shape[0]):
         e = sample_edge[k]
@@ -135,17 +156,37 @@ def edges_invalid(rel, sample_edge, n_edges, x, y, z, psi, centers, radii, start
             continue
         if k == 0 or sample_edge[k - 1] != e:
             qx, qy = wx, wy
-        for i in range(radii.shape[0]):
+        for n in range(n_circles):
+            i = circles[n]
             r = radii[i] + bumper
-            if (_point_segment_dist2(centers[i, 0], centers[i, 1], qx, qy, wx, wy) <= r * r):
+            if _point_segment_dist2(centers[i, 0], centers[i, 1], qx, qy, wx, wy) <= r * r:
                 bad[e] = True
                 break
         if not bad[e]:
-            b2 = bumper * bumper
-            for i in range(starts.shape[0]):
+            for n in range(n_walls):
+                i = walls[n]
                 if _segments_within(qx, qy, wx, wy, starts[i, 0], starts[i, 1], ends[i, 0],
                                     ends[i, 1], b2):
                     bad[e] = True
                     break
         qx, qy = wx, wy
     return bad
+
+
+@njit(cache=True)
+def first_hit(path, centers, radii, starts, ends, bumper):
+    """Index of the first sample of a polyline (N, 2) [m] that is, or whose piece from the
+    previous sample is, within bumper [m] of a circle or wall; -1 when the path is clear."""
+    b2 = bumper * bumper
+    for k in range(path.shape[0]):
+        j = max(k - 1, 0)
+        qx, qy, wx, wy = path[j, 0], path[j, 1], path[k, 0], path[k, 1]
+        for i in range(radii.shape[0]):
+            r = radii[i] + bumper
+            if _point_segment_dist2(centers[i, 0], centers[i, 1], qx, qy, wx, wy) <= r * r:
+                return k
+        for i in range(starts.shape[0]):
+            if _segments_within(qx, qy, wx, wy, starts[i, 0], starts[i, 1], ends[i, 0],
+                                ends[i, 1], b2):
+                return k
+    return -1

@@ -36,7 +36,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mi_planner.collision import PackedObstacles, edges_invalid
+from mi_planner.collision import PackedObstacles, edges_invalid, first_hit
 from mi_planner.errors import PlanningError
 from mi_planner.library import Library
 from mi_planner.plan import MANEUVER, TRIM, PlanSegment, maneuver_segment, trim_segment
@@ -216,10 +216,11 @@ class HybridAStar:
         if table is None or table.coast_times != tuple(settings.coast_times):
             table = PrimitiveTable(library, settings.coast_times)
         self.table = table
-        # Compile (or load from numba's cache) the kernel now, not inside the first search.
+        # Compile (or load from numba's cache) the kernels now, not inside the first search.
         empty = PackedObstacles(ObstacleSet())
         self._invalid(table.edges[0], empty, Workspace(ObstacleSet(), 0.0, -1.0, 1.0, 0.0, -1.0,
                                                        1.0), 0.0, 0.0, 0.0, 0.0)
+        first_hit(np.zeros((1, 2)), empty.centers, empty.radii, empty.starts, empty.ends, 0.0)
 
     @staticmethod
     def _point_valid(point: np.ndarray, obstacles: PackedObstacles, space: Workspace) -> bool:
@@ -230,7 +231,8 @@ class HybridAStar:
     def _invalid(self, edges: EdgeSet, obstacles: PackedObstacles, space: Workspace,
                  x: float, y: float, z: float, psi: float) -> np.ndarray:
         """Per edge (E,): leaves the corridor / band or collides (collision.edges_invalid)."""
-        return edges_invalid(edges.samples, edges.sample_edge, len(edges.kind), x, y, z, psi,
+        return edges_invalid(edges.samples, edges.sample_edge, len(edges.kind), edges.reach,
+                             x, y, z, psi,
                              obstacles.centers, obstacles.radii, obstacles.starts,
                              obstacles.ends, space.bumper, space.y_min, space.y_max,
                              space.x_min, space.z_min, space.z_max)

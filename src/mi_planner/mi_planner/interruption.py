@@ -178,9 +178,10 @@ class Replanner:
                  planner: HybridAStar | None = None) -> None:
         if settings.interruption and connections is None:
             raise PlanningError('maneuver interruption needs a connection library')
-        if connections is not None and connections.library_id != library.library_id:
+        self.library_id = library.library_id  # a content hash: computed once
+        if connections is not None and connections.library_id != self.library_id:
             raise LibraryError(f'connection library is for primitive library '
-                               f'{connections.library_id}, not {library.library_id}')
+                               f'{connections.library_id}, not {self.library_id}')
         self.library = library
         self.connections = connections
         self.corridor = corridor
@@ -206,9 +207,8 @@ class Replanner:
 
     def set_plan(self, plan: Plan) -> None:
         """Make `plan` (built elsewhere, same library) the current plan."""
-        if plan.library_id != self.library.library_id:
-            raise LibraryError(f'plan is for library {plan.library_id}, not '
-                               f'{self.library.library_id}')
+        if plan.library_id != self.library_id:
+            raise LibraryError(f'plan is for library {plan.library_id}, not {self.library_id}')
         self._plan = plan
         self._trajectory = sample_plan(plan, self.library)
         self._next_id = max(self._next_id, plan.plan_id + 1)
@@ -222,7 +222,7 @@ class Replanner:
 
     def _install(self, segments: list[PlanSegment], now: float) -> Plan:
         end, _ = segment_end_pose(segments[-1], self.library)
-        plan = Plan(segments=tuple(segments), start_time=now, library_id=self.library.library_id,
+        plan = Plan(segments=tuple(segments), start_time=now, library_id=self.library_id,
                     sample_period=self.library.sample_period,
                     reaches_goal=bool(end[0] >= self.corridor.goal_x), plan_id=self._next_id)
         self.set_plan(plan)
