@@ -9,6 +9,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from support.synthetic_library import STRAIGHT, synthetic_library
 
+from mi_controller.reference import Reference
 from mi_planner.collision import PackedObstacles, edges_invalid
 from mi_planner.hybrid_astar import (
     HybridAStar,
@@ -160,6 +161,12 @@ def test_start_inside_a_maneuver(library, planner):
     np.testing.assert_allclose(trajectory.position[0],
                                origin + [c * p[0] - s * p[1], s * p[0] + c * p[1], p[2]])
     assert trajectory.position[-1, 0] >= 250.0
+    assert trajectory.index_at(1.5) == 0 and trajectory.index_at(1.5 + 0.35) == 3
+    assert trajectory.sample[trajectory.index_at(1.8)] == 23
+    # the controller's reference takes the sampled arrays as they are
+    reference = Reference(trajectory.time, trajectory.position, trajectory.state,
+                          trajectory.controls)
+    np.testing.assert_allclose(reference.sample(2.0).position, trajectory.position[5])
 
 
 def test_start_inside_a_maneuver_whose_rest_collides(library, planner):

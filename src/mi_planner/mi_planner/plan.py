@@ -92,7 +92,7 @@ class Trajectory:
 
     def index_at(self, plan_time: float) -> int:
         """Index of the sample at or just before plan time [s], clipped to the trajectory."""
-        k = int(np.floor(plan_time / self.sample_period + 1e-6))
+        k = int(np.floor((plan_time - self.time[0]) / self.sample_period + 1e-6))
         return min(max(k, 0), len(self.time) - 1)
 
 
