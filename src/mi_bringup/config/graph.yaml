@@ -1,0 +1,62 @@
+# Parameters of the four nodes of the Maneuver Interruption graph (standard ROS 2 format).
+#
+# Used by `mi launch` (the project's process launcher, pip environment) and by
+# `ros2 launch mi_bringup graph.launch.py` (full ROS 2 install); both start each node with
+# `--ros-args --params-file graph.yaml -r __node:=<section name>`. The section names are the
+# node names of mi_bringup/graph_nodes.py. Values are the nodes' defaults; floats are written
+# with a decimal point (a ROS parameter keeps the type it was declared with).
+# Override one value for a run: `mi launch --set fdm.rate_hz=50.0`.
+# Frames: core NED/FRD, topics ENU/FLU (see README "Frames and units").
+
+mi_fdm:
+  ros__parameters:
+    use_sim_time: false           # the FDM is the clock source (/clock); it runs on wall time
+    rate_hz: 100.0                # [Hz] integration rate (dt = 1 / rate_hz)
+    pacing: realtime              # 'realtime' (wall timer) or 'lockstep' (step on each command)
+    lockstep_timeout: 0.5         # [s] wall time to wait for the answering command (lockstep)
+    initial_airspeed: 22.0        # [m/s] start in level trim at this airspeed
+    initial_altitude: 100.0       # [m] above the ground
+    initial_north: 0.0            # [m] start position, world NED x
+    initial_east: 0.0             # [m] start position, world NED y
+    initial_heading: 0.0          # [rad] clockwise from north
+    max_steps: 0                  # stop integrating after this many steps (0 = never)
+    frame_id: map                 # world frame of /aircraft/state and /aircraft/odom (ENU)
+    child_frame_id: base_link     # body frame (FLU)
+    publish_clock: true           # publish the simulation time on /clock
+    warn_period: 2.0              # [s] wall, least spacing of repeated warnings
+    flightgear_enabled: false     # stream the state to FlightGear (native-FDM UDP, version 24)
+    flightgear_host: 127.0.0.1    # FlightGear's host; a non-loopback host is logged as such
+    flightgear_port: 5550         # [UDP port] fgfs --native-fdm=socket,in,30,,5550,udp
+    flightgear_rate_hz: 30.0      # [Hz] of simulation time, packets sent to FlightGear
+
+mi_sensor_node:
+  ros__parameters:
+    use_sim_time: true            # stamps and the marker period follow the FDM's /clock
+    field_file: ''                # obstacle field YAML (mi sensor field ...); '' = generate
+    field_seed: 0                 # seed of the generated field when field_file is ''
+    frame_id: map                 # frame of /obstacles and /obstacles/markers (ENU)
+    marker_period: 0.5            # [s] least interval of marker updates without news
+    show_unknown: true            # also draw the obstacles not seen yet (faded)
+    sensing_range: 100.0          # [m] horizontal detection radius (paper Sec. IV.A.2)
+    wall_growth_step: 1.0         # [m] least growth of a partly seen wall that counts as news
+    # Generated field (used when field_file is ''); the paper's counts and sizes.
+    length: 750.0                 # [m] start line x = 0 to goal line x = length
+    width: 400.0                  # [m] corridor y in [-width/2, width/2]
+    start_altitude: 50.0          # [m] above ground at the start
+    circle_count: 3
+    circle_radius_min: 30.0       # [m]
+    circle_radius_max: 100.0      # [m]
+    segment_count: 4
+    segment_length_min: 60.0      # [m]
+    segment_length_max: 200.0     # [m]
+    start_clearance: 100.0        # [m] least distance from the start to any obstacle
+    max_draws: 1000               # draws per obstacle before giving up
+
+# Placeholders: the planner's and controller's own parameters join here with their nodes.
+mi_planner:
+  ros__parameters:
+    use_sim_time: true
+
+mi_controller:
+  ros__parameters:
+    use_sim_time: true

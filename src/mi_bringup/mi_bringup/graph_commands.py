@@ -1,0 +1,143 @@
+"""`mi launch` (the graph as OS processes) and `mi topic ...` (inspection without ros2cli).
+
+rclpy is imported inside the `mi topic` handlers only; `mi launch` never imports it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import signal
+import tempfile
+import threading
+from pathlib import Path
+
+from mi_bringup.graph_nodes import GRAPH_NODES
+
+_STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    _register_launch(subparsers)
+    _register_topic(subparsers)
+
+
+def _register_launch(subparsers: argparse._SubParsersAction) -> None:
+    keys = ','.join(n.key for n in GRAPH_NODES)
+    launch = subparsers.add_parser(
+        'launch', help='start the graph\'s nodes as separate processes (no ros2 launch needed)',
+        description='Start the nodes with the parameter YAML, one process and one log file '
+                    'each, until Ctrl-C or SIGTERM; then stop every node (SIGKILL after '
+                    '--stop-timeout). Exit status 1 if a node exited early.')
+    launch.add_argument('--params', metavar='FILE', default='',
+                        help='parameter YAML (default: mi_bringup config/graph.yaml)')
+    launch.add_argument('--nodes', metavar='LIST', default=keys,
+                        help=f'comma-separated nodes to start (default: {keys})')
+    launch.add_argument('--set', dest='overrides', metavar='NODE.PARAM=VALUE', action='append',
+                        default=[], help='override a parameter of the YAML for this run '
+                                         '(repeatable), e.g. --set fdm.pacing=lockstep')
+    launch.add_argument('--log-dir', metavar='DIR', default='',
+                        help='directory of the nodes\' logs (default: a new temporary one)')
+    launch.add_argument('--on-exit', choices=('stop', 'continue'), default='stop',
+                        help='when a node exits early: stop the others (default) or keep them')
+    launch.add_argument('--stop-timeout', type=float, default=5.0, metavar='S',
+                        help='seconds from the stop signal to SIGKILL (default 5)')
+    launch.set_defaults(handler=_launch)
+
+
+def _say(text: str) -> None:
+    print(f'mi launch: {text}', flush=True)
+
+
+def _report(exit_, verbose_tail: bool) -> None:
+    _say(exit_.describe())
+    if verbose_tail and exit_.log_tail:
+        _say(f'last lines of {exit_.log_path}:')
+        for line in exit_.log_tail:
+            print(f'  | {line}', flush=True)
+
+
+def _launch(args: argparse.Namespace) -> int:
+    from mi_bringup.launcher import GraphLaunch, Launcher, graph_processes
+
+    nodes = tuple(k.strip() for k in args.nodes.split(',') if k.strip())
+    processes = graph_processes(GraphLaunch(nodes=nodes, params_file=args.params,
+                                            overrides=tuple(args.overrides)))
+    log_dir = Path(args.log_dir or tempfile.mkdtemp(prefix='mi-launch-'))
+    launcher = Launcher(processes, log_dir, on_exit=args.on_exit,
+                        stop_timeout=args.stop_timeout)
+    received: list[int] = []
+    stop = threading.Event()
+
+    def on_signal(signum: int, _frame: object) -> None:
+        received.append(signum)
+        stop.set()
+
+    previous = {sig: signal.signal(sig, on_signal) for sig in _STOP_SIGNALS}
+    try:
+        _say(f'logs in {log_dir}')
+        launcher.start()
+        for child in launcher.children:
+            _say(f'started {child.name} (pid {child.pid}): {" ".join(child.argv)}')
+        early = False
+        while not stop.wait(0.1):
+            for exit_ in launcher.poll():
+                early = early or exit_.early
+                _report(exit_, verbose_tail=exit_.early or exit_.returncode != 0)
+            if not launcher.alive:
+                break
+        if launcher.alive:
+            sig = received[0] if received else signal.SIGINT
+            _say(f'stopping {len(launcher.alive)} node(s) ({signal.Signals(sig).name})')
+            for exit_ in launcher.stop(sig):
+                _report(exit_, verbose_tail=exit_.killed)
+    finally:
+        launcher.stop()  # idempotent; also on errors and a second Ctrl-C
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+    return 1 if early else 0
+
+
+def _register_topic(subparsers: argparse._SubParsersAction) -> None:
+    topic = subparsers.add_parser('topic', help='list topics and echo messages as YAML '
+                                                '(as ros2 topic, without ros2cli)')
+    commands = topic.add_subparsers(dest='topic_command', metavar='SUBCOMMAND', required=True)
+
+    listing = commands.add_parser('list', help='topics of the live graph')
+    listing.add_argument('-t', '--show-types', action='store_true',
+                         help='also print each topic\'s message type')
+    listing.add_argument('--spin-time', type=float, default=1.5, metavar='S',
+                         help='seconds of discovery before printing (default 1.5)')
+    listing.set_defaults(handler=_topic_list)
+
+    echo = commands.add_parser('echo', help='print the messages of a topic as YAML')
+    echo.add_argument('topic', metavar='TOPIC')
+    echo.add_argument('--once', action='store_true', help='print one message and exit')
+    echo.add_argument('--count', type=int, default=0, metavar='N',
+                      help='exit after N messages (default: until Ctrl-C)')
+    echo.add_argument('--qos-reliability', choices=('reliable', 'best_effort'), default=None,
+                      help='default: reliable only if every publisher is')
+    echo.add_argument('--qos-durability', choices=('transient_local', 'volatile'),
+                      default=None, help='default: transient_local only if every publisher is')
+    echo.add_argument('--qos-depth', type=int, default=10, metavar='N')
+    echo.add_argument('--wait', type=float, default=10.0, metavar='S',
+                      help='seconds to wait for a publisher of TOPIC (default 10)')
+    echo.set_defaults(handler=_topic_echo)
+
+
+def _topic_list(args: argparse.Namespace) -> int:
+    from mi_bringup.topic_node import list_topics
+
+    for name, types in list_topics(args.spin_time):
+        print(f'{name} [{", ".join(types)}]' if args.show_types else name)
+    return 0
+
+
+def _topic_echo(args: argparse.Namespace) -> int:
+    from mi_bringup.topic_node import EchoSettings, echo
+
+    count = 1 if args.once else args.count
+    settings = EchoSettings(topic=args.topic, count=count, reliability=args.qos_reliability,
+                            durability=args.qos_durability, depth=args.qos_depth,
+                            wait=args.wait)
+    echo(settings, lambda text: print(text, end='---\n', flush=True))
+    return 0

@@ -1,0 +1,352 @@
+"""The project's process launcher: the graph's nodes as separate OS processes, no ROS launch.
+
+Where `ros2 launch` is absent (the pip environment) this starts the nodes of
+`mi_bringup.graph_nodes.GRAPH_NODES` with the same parameter YAML as `launch/graph.launch.py`::
+
+    <exe> --ros-args --params-file graph.yaml -r __node:=<name> [-p param:=value ...]
+
+Each child runs in its own session and process group with stdout and stderr in
+`<log_dir>/<key>.log`, and gets SIGKILL from the kernel when the thread that started it dies
+(PR_SET_PDEATHSIG, kept across exec), so even a SIGKILLed launcher leaves no orphans. `stop()`
+sends SIGINT (or the given signal) to every group, waits `stop_timeout`, then SIGKILLs the rest.
+A child that exits before `stop()` is an early exit: it is reported with its status and the last
+lines of its log and, by the `on_exit` policy, the rest are stopped ('stop') or left ('continue').
+
+From Python (the caller's own condition in between)::
+
+    with Launcher(graph_processes(GraphLaunch(nodes=('fdm', 'sensor'))), log_dir) as graph:
+        ...                      # spin a node of your own; check graph.poll() / graph.alive
+    # leaving the block stops every child
+
+No rclpy here: the launcher only manages processes.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import math
+import os
+import signal
+import subprocess
+import time
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import yaml
+
+from mi_bringup.graph_nodes import (
+    GRAPH_NODES,
+    LaunchError,
+    default_params_file,
+    find_executable,
+    graph_node,
+)
+
+ON_EXIT_POLICIES = ('stop', 'continue')
+_PR_SET_PDEATHSIG = 1
+_POLL_INTERVAL = 0.02  # [s] while waiting for children to exit
+
+
+@dataclass(frozen=True)
+class ProcessSpec:
+    """One process to start: a name (its log is `<name>.log`) and its argv."""
+
+    name: str
+    argv: tuple[str, ...]
+
+
+@dataclass(frozen=True)
+class ChildExit:
+    """How a child ended: status (negative = killed by that signal), whether early, log tail."""
+
+    name: str
+    pid: int
+    returncode: int
+    early: bool          # exited before stop() was asked
+    killed: bool         # needed SIGKILL after the stop timeout
+    log_path: Path
+    log_tail: tuple[str, ...]
+
+    def describe(self) -> str:
+        """One line, e.g. `fdm (pid 123) exited early with status 2`."""
+        how = (f'killed by signal {-self.returncode}' if self.returncode < 0
+               else f'status {self.returncode}')
+        when = 'exited early with' if self.early else 'stopped,'
+        return f'{self.name} (pid {self.pid}) {when} {how}' + (
+            ' after SIGKILL' if self.killed else '')
+
+
+@dataclass(frozen=True)
+class GraphLaunch:
+    """What `graph_processes` starts: node keys, parameter file, `node.param=value` overrides."""
+
+    nodes: tuple[str, ...] = tuple(n.key for n in GRAPH_NODES)
+    params_file: str = ''                 # '' = the installed config/graph.yaml
+    overrides: tuple[str, ...] = ()       # e.g. 'fdm.rate_hz=50.0'
+
+
+def _die_with_parent(parent_pid: int) -> None:
+    """In the child before exec: SIGKILL when the parent dies; exit if it already has."""
+    ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGKILL)
+    if os.getppid() != parent_pid:  # the parent died before prctl took effect
+        os._exit(1)
+
+
+def _tail(path: Path, lines: int) -> tuple[str, ...]:
+    try:
+        with open(path, 'rb') as handle:
+            handle.seek(max(0, os.path.getsize(path) - 64 * lines * 4))
+            text = handle.read().decode(errors='replace')
+    except OSError:
+        return ()
+    return tuple(text.splitlines()[-lines:])
+
+
+@dataclass
+class Child:
+    """A started child process."""
+
+    name: str
+    argv: tuple[str, ...]
+    popen: subprocess.Popen
+    log_path: Path
+    exit: ChildExit | None = None
+
+    @property
+    def pid(self) -> int:
+        return self.popen.pid
+
+    def has_exited(self) -> bool:
+        """True once the process has ended (it is not reaped here, so its pid stays reserved)."""
+        if self.exit is not None:
+            return True
+        try:
+            info = os.waitid(os.P_PID, self.pid, os.WEXITED | os.WNOHANG | os.WNOWAIT)
+        except ChildProcessError:
+            return True
+        return info is not None
+
+
+@dataclass
+class Launcher:
+    """Starts processes, watches them, stops them; a context manager (start on enter, stop on
+    exit).
+
+    Call `start()` from a thread that lives as long as the graph (normally the main thread):
+    the children's parent-death signal fires when that thread ends.
+    """
+
+    processes: Sequence[ProcessSpec]
+    log_dir: Path
+    env: Mapping[str, str] | None = None   # children's environment (default: this process')
+    on_exit: str = 'stop'                  # policy on an early exit: 'stop' or 'continue'
+    stop_timeout: float = 5.0              # [s] from the stop signal to SIGKILL
+    log_tail_lines: int = 15
+    children: list[Child] = field(default_factory=list, init=False)
+    stopping: bool = field(default=False, init=False)
+
+    def __post_init__(self) -> None:
+        if self.on_exit not in ON_EXIT_POLICIES:
+            raise LaunchError(f'on_exit must be one of {ON_EXIT_POLICIES}, got {self.on_exit!r}')
+        if not (math.isfinite(self.stop_timeout) and self.stop_timeout >= 0):
+            raise LaunchError(f'stop_timeout must be >= 0 s, got {self.stop_timeout}')
+        names = [p.name for p in self.processes]
+        if len(set(names)) != len(names):
+            raise LaunchError(f'process names must be unique, got {names}')
+        self.log_dir = Path(self.log_dir)
+
+    def __enter__(self) -> Launcher:
+        self.start()
+        return self
+
+    def __exit__(self, *exc_info: object) -> None:
+        self.stop()
+
+    def start(self) -> None:
+        """Start every process in order; on a failure to exec, stop those already started."""
+        if self.children:
+            raise LaunchError('this launcher has already started its processes')
+        self.log_dir.mkdir(parents=True, exist_ok=True)
+        env = dict(os.environ if self.env is None else self.env)
+        env.setdefault('PYTHONUNBUFFERED', '1')            # log lines reach the file at once
+        env.setdefault('RCUTILS_LOGGING_BUFFERED_STREAM', '0')
+        env.setdefault('RCUTILS_COLORIZED_OUTPUT', '0')
+        env.setdefault('ROS_LOG_DIR', str(self.log_dir / 'ros'))
+        parent = os.getpid()
+        for spec in self.processes:
+            log_path = self.log_dir / f'{spec.name}.log'
+            try:
+                with open(log_path, 'wb') as log:
+                    popen = subprocess.Popen(
+                        list(spec.argv), stdin=subprocess.DEVNULL, stdout=log,
+                        stderr=subprocess.STDOUT, env=env, start_new_session=True,
+                        preexec_fn=lambda: _die_with_parent(parent))
+            except OSError as error:
+                self.stop()
+                raise LaunchError(f'cannot start {spec.name} ({spec.argv[0]}): '
+                                  f'{error.strerror or error}') from None
+            self.children.append(Child(spec.name, spec.argv, popen, log_path))
+
+    @property
+    def alive(self) -> list[Child]:
+        """Children that have not ended yet."""
+        return [c for c in self.children if not c.has_exited()]
+
+    @property
+    def exits(self) -> list[ChildExit]:
+        """How the ended children ended, in start order."""
+        return [c.exit for c in self.children if c.exit is not None]
+
+    def poll(self) -> list[ChildExit]:
+        """Collect children that ended since the last call; apply the policy to early exits."""
+        new = [self._reap(c, killed=False) for c in self.children
+               if c.exit is None and c.has_exited()]
+        if any(e.early for e in new) and self.on_exit == 'stop':
+            new += self.stop()
+        return new
+
+    def stop(self, sig: int = signal.SIGINT) -> list[ChildExit]:
+        """Send `sig` to every live child's group, SIGKILL after `stop_timeout`; reap them all.
+
+        Returns the exits collected by this call (each child is reported once).
+        """
+        self.stopping = True
+        collected = [self._reap(c, killed=False) for c in self.children
+                     if c.exit is None and c.has_exited()]
+        for child in self.alive:
+            _signal_group(child.pid, sig)
+        deadline = time.monotonic() + self.stop_timeout
+        while True:
+            for child in [c for c in self.children if c.exit is None and c.has_exited()]:
+                collected.append(self._reap(child, killed=False))
+            if not self.alive or time.monotonic() >= deadline:
+                break
+            time.sleep(_POLL_INTERVAL)
+        for child in [c for c in self.children if c.exit is None]:
+            _signal_group(child.pid, signal.SIGKILL)
+            child.popen.wait()
+            collected.append(self._reap(child, killed=True))
+        return collected
+
+    def _reap(self, child: Child, killed: bool) -> ChildExit:
+        # The leader is a zombie until reaped, so its group id cannot be reused yet: clear any
+        # process it left in its group, then reap.
+        _signal_group(child.pid, signal.SIGKILL)
+        returncode = child.popen.wait()
+        child.exit = ChildExit(child.name, child.pid, returncode, early=not self.stopping,
+                               killed=killed, log_path=child.log_path,
+                               log_tail=_tail(child.log_path, self.log_tail_lines))
+        return child.exit
+
+
+def _signal_group(pgid: int, sig: int) -> None:
+    try:
+        os.killpg(pgid, sig)
+    except (ProcessLookupError, PermissionError):
+        pass
+
+
+def _load_params(path: Path) -> dict:
+    try:
+        data = yaml.safe_load(path.read_text())
+    except (OSError, yaml.YAMLError) as error:
+        raise LaunchError(f'cannot read parameter file {path}: {error}') from None
+    if not isinstance(data, dict):
+        raise LaunchError(f'{path}: not a ROS 2 parameter file (no node sections)')
+    return data
+
+
+def node_parameters(params: Mapping, name: str) -> dict:
+    """The `ros__parameters` of node `name` in a loaded parameter YAML ('/name' or 'name')."""
+    for key in (name, f'/{name}'):
+        section = params.get(key)
+        if isinstance(section, Mapping):
+            return dict(section.get('ros__parameters') or {})
+    return {}
+
+
+def _yaml_scalar(value: object) -> str:
+    """`value` as the YAML text ROS parses back into the same type."""
+    if isinstance(value, bool):
+        return 'true' if value else 'false'
+    if isinstance(value, float):
+        if math.isnan(value):
+            return '.nan'
+        return repr(value) if math.isfinite(value) else ('.inf' if value > 0 else '-.inf')
+    if isinstance(value, str):
+        return "'" + value.replace("'", "''") + "'"
+    if isinstance(value, list):
+        return '[' + ', '.join(_yaml_scalar(v) for v in value) + ']'
+    return str(value)
+
+
+def _typed_override(node_key: str, name: str, text: str, current: object) -> str:
+    """The value of `-p name:=value`, typed as the YAML types `name` (ROS keeps declared types)."""
+    if isinstance(current, str):
+        return _yaml_scalar(text)
+    try:
+        value = yaml.safe_load(text)
+    except yaml.YAMLError:
+        value = text
+    where = f'--set {node_key}.{name}={text}'
+    if isinstance(current, bool):
+        if not isinstance(value, bool):
+            raise LaunchError(f'{where}: expected true or false')
+    elif isinstance(current, int):
+        if isinstance(value, float) and value.is_integer():
+            value = int(value)
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise LaunchError(f'{where}: expected an integer')
+    elif isinstance(current, float):
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise LaunchError(f'{where}: expected a number')
+        value = float(value)
+    elif isinstance(current, list) and not isinstance(value, list):
+        raise LaunchError(f'{where}: expected a YAML list like [a, b]')
+    return _yaml_scalar(value)
+
+
+def parse_overrides(overrides: Sequence[str], params: Mapping,
+                    keys: Sequence[str]) -> dict[str, list[str]]:
+    """`node.param=value` items -> `-p` arguments per node key, typed as the YAML's values.
+
+    Only parameters that the parameter file names can be set (a typo is an error, not a
+    silently ignored value); the node must be one of `keys`.
+    """
+    result: dict[str, list[str]] = {k: [] for k in keys}
+    for item in overrides:
+        target, sep, text = item.partition('=')
+        node_key, dot, name = target.partition('.')
+        if not (sep and dot and node_key and name):
+            raise LaunchError(f'--set {item}: expected node.param=value, e.g. fdm.rate_hz=50.0')
+        node = graph_node(node_key)
+        if node_key not in result:
+            raise LaunchError(f'--set {item}: node {node_key!r} is not among the started nodes')
+        known = node_parameters(params, node.name)
+        if name not in known:
+            raise LaunchError(f'--set {item}: the parameter file has no {name!r} for '
+                              f'{node.name} (it has: {", ".join(sorted(known)) or "none"})')
+        result[node_key].append(f'{name}:={_typed_override(node_key, name, text, known[name])}')
+    return result
+
+
+def graph_processes(launch: GraphLaunch) -> list[ProcessSpec]:
+    """The argv of each selected node, in the table's start order."""
+    if not launch.nodes:
+        raise LaunchError('no nodes selected')
+    for key in launch.nodes:
+        graph_node(key)
+    keys = [n.key for n in GRAPH_NODES if n.key in launch.nodes]
+    params_file = Path(launch.params_file) if launch.params_file else default_params_file()
+    params_file = params_file.resolve()
+    overrides = parse_overrides(launch.overrides, _load_params(params_file), keys)
+    processes = []
+    for key in keys:
+        node = graph_node(key)
+        argv = [str(find_executable(node)), '--ros-args', '--params-file', str(params_file),
+                '-r', f'__node:={node.name}']
+        for override in overrides[key]:
+            argv += ['-p', override]
+        processes.append(ProcessSpec(key, tuple(argv)))
+    return processes
