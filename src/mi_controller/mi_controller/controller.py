@@ -62,6 +62,7 @@ stops growing and the output leaves the limit as soon as the error reverses; eac
 also clamped to the channel's range.
 """
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -177,6 +178,11 @@ class TrackingError:
     state_error: np.ndarray
 
 
+def _clamp(value: float, low: float, high: float) -> float:
+    """`value` limited to [low, high] (scalar; np.clip is slow on Python floats)."""
+    return min(max(float(value), low), high)
+
+
 def euler_rate_matrix(phi: float, theta: float) -> np.ndarray:
     """The 4x4 matrix M of eq. 2: Euler-angle rates (and speed) to body rates (and speed)."""
     sp, cp = np.sin(phi), np.cos(phi)
@@ -204,7 +210,7 @@ def state_feedback(gains: np.ndarray, phi: float, theta: float,
 def l1_distance(speed: float, period: float, damping: float,
                 minimum: float = 0.0, maximum: float = np.inf) -> float:
     """L1 look-ahead distance [m] = damping * period * speed / pi, clamped (Park et al. 2004)."""
-    return float(np.clip(damping * period * speed / np.pi, minimum, maximum))
+    return _clamp(damping * period * speed / math.pi, minimum, maximum)
 
 
 def l1_acceleration(offset: float, angle_error: float, speed: float, l1: float,
@@ -215,14 +221,14 @@ def l1_acceleration(offset: float, angle_error: float, speed: float, l1: float,
     direction minus the path direction (positive: pointing right of it), `speed` [m/s], `l1` [m].
     a = -4 damping^2 V^2 / L1 sin(eta), eta = asin(offset / L1) + angle_error clamped to +-pi/2.
     """
-    eta1 = np.arcsin(np.clip(offset / l1, -1.0, 1.0))
-    eta = np.clip(eta1 + angle_error, -np.pi / 2, np.pi / 2)
-    return float(-4.0 * damping**2 * speed**2 / l1 * np.sin(eta))
+    eta1 = math.asin(_clamp(offset / l1, -1.0, 1.0))
+    eta = _clamp(eta1 + angle_error, -math.pi / 2, math.pi / 2)
+    return -4.0 * damping**2 * speed**2 / l1 * math.sin(eta)
 
 
 def blend_weight(error: float, low: float, high: float) -> float:
     """Weight of L1 guidance in the blend: smoothstep of the position error `error` [m]."""
-    s = float(np.clip((error - low) / (high - low), 0.0, 1.0))
+    s = _clamp((error - low) / (high - low), 0.0, 1.0)
     return s * s * (3.0 - 2.0 * s)
 
 
@@ -275,23 +281,23 @@ def outer_loop(settings: ControllerSettings, t: float, aircraft: FlightState,
             s.l1_damping)
         a_vertical = l1_acceleration(height, climb - path.flight_path, speed, l1_vertical,
                                      s.l1_damping)
-        roll_correction = float(np.clip(np.arctan(a_lateral / GRAVITY),
-                                        -s.max_roll_correction, s.max_roll_correction))
-        pitch_rate = float(np.clip(a_vertical / max(speed, 1.0), -s.max_pitch_rate_correction,
-                                   s.max_pitch_rate_correction))
+        roll_correction = _clamp(math.atan(a_lateral / GRAVITY), -s.max_roll_correction,
+                                 s.max_roll_correction)
+        pitch_rate = _clamp(a_vertical / max(speed, 1.0), -s.max_pitch_rate_correction,
+                            s.max_pitch_rate_correction)
         heading_rate = GRAVITY * np.tan(roll_correction) / max(groundspeed, 1.0)
-        heading_aim = lateral_fade * float(np.clip(
-            -np.arcsin(np.clip(cross_track / l1_lateral, -1.0, 1.0)), -s.max_heading_aim,
-            s.max_heading_aim))
-        climb_aim = float(np.clip(-np.arcsin(np.clip(height / l1_vertical, -1.0, 1.0)),
-                                  -s.max_climb_aim, s.max_climb_aim))
+        heading_aim = lateral_fade * _clamp(
+            -math.asin(_clamp(cross_track / l1_lateral, -1.0, 1.0)), -s.max_heading_aim,
+            s.max_heading_aim)
+        climb_aim = _clamp(-math.asin(_clamp(height / l1_vertical, -1.0, 1.0)),
+                           -s.max_climb_aim, s.max_climb_aim)
         phi_d = phi_d + weight * roll_correction
         theta_d = theta_d + weight * climb_aim
         psi_d = psi_d + weight * heading_aim
         rate_ff += weight * (m[:3, :3] @ np.array([0.0, pitch_rate, heading_rate]))
         along = ref.velocity @ position_error / max(ref.speed, 1e-6)
-        u_d = u_d + float(np.clip(s.along_track_gain * along, -s.max_speed_correction,
-                                  s.max_speed_correction))
+        u_d = u_d + _clamp(s.along_track_gain * along, -s.max_speed_correction,
+                           s.max_speed_correction)
 
     targets = np.array([wrap_angle(phi_d), theta_d, wrap_angle(psi_d), u_d])
     gains = np.array([s.gain_roll, s.gain_pitch, s.gain_heading, s.gain_speed])

@@ -101,8 +101,8 @@ class Reference:
     def sample(self, t: float) -> ReferencePoint:
         """The reference at plan time `t` [s] (interpolated; held or extrapolated outside)."""
         times = self.time
-        i = int(np.clip(np.searchsorted(times, t, side='right') - 1, 0, len(times) - 2))
-        f = float(np.clip((t - times[i]) / (times[i + 1] - times[i]), 0.0, 1.0))
+        i = min(max(int(np.searchsorted(times, t, side='right')) - 1, 0), len(times) - 2)
+        f = min(max(float((t - times[i]) / (times[i + 1] - times[i])), 0.0), 1.0)
 
         def lerp(values: np.ndarray) -> np.ndarray:
             return (1.0 - f) * values[i] + f * values[i + 1]
@@ -143,7 +143,7 @@ class Reference:
             seg_points = np.vstack([points[0] + self._velocity[0] * (start - times[0]),
                                     seg_points])
         if len(seg_times) < 2:
-            return float(np.clip(t, times[0], times[-1]))
+            return min(max(float(t), float(times[0])), float(times[-1]))
         seg = np.diff(seg_points, axis=0)
         rel = np.asarray(position, dtype=float) - seg_points[:-1]
         length2 = np.maximum(np.einsum('ij,ij->i', seg, seg), 1e-12)
