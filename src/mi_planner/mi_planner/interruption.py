@@ -256,14 +256,15 @@ class Replanner:
              ) -> tuple[int | None, tuple[int, ...]]:
         """First trajectory index >= k within the bumper of a known obstacle, and their ids."""
         key = (self._plan.plan_id, revision)
-        if revision is None or self._cut_cache is None or self._cut_cache[0] != key:
+        cache = self._cut_cache
+        # recheck when the plan or the obstacles changed, or the reference passed the hit
+        if (revision is None or cache is None or cache[0] != key
+                or (cache[1] is not None and cache[1] < k)):
             first, ids = PackedObstacles(obstacles).path_hits(self._trajectory.position[k:],
                                                               self.settings.bumper)
             self._cut_cache = (key, None if first is None else k + first, tuple(ids))
         _, first, ids = self._cut_cache
-        if first is None or first < k:
-            return None, ()
-        return first, ids
+        return first, (ids if first is not None else ())
 
     def step(self, now: float, obstacles: ObstacleSet, revision: int | None = None
              ) -> Decision:
