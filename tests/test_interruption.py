@@ -219,3 +219,32 @@ def test_settings_are_validated():
         ReplannerSettings(priority='random')
     with pytest.raises(PlanningError):
         ReplannerSettings(horizon=0.0)
+
+
+def test_baseline_replans_from_the_end_of_the_maneuver(library, planner):
+    plan, m, _ = sidestep_scenario(library)
+    trajectory = sample_plan(plan, library)
+    after = trajectory.position[m.samples + 40]  # on the straight after the maneuver
+    known = ObstacleSet([Circle(4, after[0], after[1], 15.0)])
+    ma = replanner(library, None, planner, interruption=False)
+    ma.set_plan(plan)
+    decision = ma.step(1.0, known, revision=1)
+    assert decision.kind is DecisionKind.REPLANNED_FROM_TRIM
+    first = ma.plan.segments[0]
+    # the rest of the current maneuver is kept as it was, the search starts at its end
+    assert (first.primitive_id, first.first_sample, first.last_sample) == (m.id, 10,
+                                                                            m.samples - 1)
+    np.testing.assert_allclose(ma.trajectory.position[:m.samples - 10],
+                               trajectory.position[10:m.samples], atol=1e-9)
+    assert clear(known, ma.trajectory.position, 10.0)
+
+
+def test_short_horizon_is_extended(library, connections, planner):
+    straight = trim_segment(library, STRAIGHT, 0.0, 5.0, START, 0.0)  # 110 m
+    plan = Plan((straight,), 0.0, library.library_id, library.sample_period, False, 1)
+    r = replanner(library, connections, planner)
+    r.set_plan(plan)
+    decision = r.step(1.0, ObstacleSet(), revision=0)
+    assert decision.kind is DecisionKind.REPLANNED_FROM_TRIM and 'horizon' in decision.reason
+    assert r.trajectory.position[-1, 0] >= 22.0 + 250.0  # x now + horizon
+    assert r.step(1.1, ObstacleSet(), revision=0).kind is DecisionKind.KEPT
