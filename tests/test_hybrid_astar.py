@@ -198,3 +198,9 @@ def test_collision_kernel_matches_brute_force(seed, psi):
     expected = [not brute_force_clear(obstacles, world[sample_edge == e], 2.0)
                 for e in range(n_edges)]
     assert bad.tolist() == expected
+    # the plan-cut check: first colliding sample and the obstacles met
+    first, ids = packed.path_hits(world, 2.0)
+    assert first == obstacles.first_collision(world, 2.0)
+    near = obstacles.clearance(world).min(axis=0) <= 2.0  # a sample close to it, or
+    crossed = [o.id for o in obstacles if ObstacleSet([o]).swept_collides(world, 2.0).any()]
+    assert set(ids) == set(obstacles.ids[near].tolist()) | set(crossed)

@@ -38,32 +38,6 @@ class PackedObstacles:
     def __len__(self) -> int:
         return len(self.radii) + len(self.starts)
 
-    def near(self, point: np.ndarray, reach: float) -> 'PackedObstacles':
-        """The obstacles that come within reach [m] of point (x, y): the only ones a path that
-        stays inside that disc can hit."""
-        p = np.asarray(point, float)[np.newaxis, :2]
-        sub = PackedObstacles.__new__(PackedObstacles)
-        keep_c = (point_segment_distance(p, self.centers, self.centers)[0] - self.radii
-                  <= reach) if len(self.radii) else np.zeros(0, bool)
-        keep_w = (point_segment_distance(p, self.starts, self.ends)[0] <= reach
-                  if len(self.starts) else np.zeros(0, bool))
-        sub.centers, sub.radii, sub.circle_ids = (self.centers[keep_c], self.radii[keep_c],
-                                                  self.circle_ids[keep_c])
-        sub.starts, sub.ends, sub.wall_ids = (self.starts[keep_w], self.ends[keep_w],
-                                              self.wall_ids[keep_w])
-        return sub
-
-    def piece_hits(self, p0: np.ndarray, p1: np.ndarray, bumper: float) -> np.ndarray:
-        """Whether each piece p0[k] -> p1[k] ((P, 2) each, [m]) comes within bumper [m] (P,)."""
-        hit = np.zeros(len(p0), bool)
-        if len(self.radii):
-            d = point_segment_distance(self.centers, p0, p1) - self.radii[:, np.newaxis]
-            hit |= (d <= bumper).any(axis=0)
-        if len(self.starts):
-            hit |= (segment_segment_distance(p0, p1, self.starts, self.ends)
-                    <= bumper).any(axis=1)
-        return hit
-
     def path_hits(self, path: np.ndarray, bumper: float) -> tuple[int | None, list[int]]:
         """First sample index of a polyline (N, 2 or 3) that collides (the end of the first
         colliding piece, 0 when the first sample does) and the ids of every obstacle the path
@@ -71,20 +45,18 @@ class PackedObstacles:
         p = np.ascontiguousarray(np.asarray(path, float)[:, :2])
         if len(self) == 0 or len(p) == 0:
             return None, []
-        if first_hit(p, self.centers, self.radii, self.starts, self.ends, bumper) < 0:
+        first = first_hit(p, self.centers, self.radii, self.starts, self.ends, bumper)
+        if first < 0:
             return None, []
         p0 = np.vstack([p[:1], p[:-1]])  # piece 0 is the first sample itself
         ids: list[int] = []
-        hit = np.zeros(len(p), bool)
         if len(self.radii):
             d = point_segment_distance(self.centers, p0, p) - self.radii[:, np.newaxis] <= bumper
-            hit |= d.any(axis=0)
             ids += self.circle_ids[d.any(axis=1)].tolist()
         if len(self.starts):
             d = segment_segment_distance(p0, p, self.starts, self.ends) <= bumper
-            hit |= d.any(axis=1)
             ids += self.wall_ids[d.any(axis=0)].tolist()
-        return (int(np.argmax(hit)) if hit.any() else None), sorted(ids)
+        return int(first), sorted(ids)
 
 
 @njit(cache=True)
