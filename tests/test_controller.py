@@ -237,8 +237,12 @@ def test_inner_loop_signs_follow_control_surfaces_msg():
 def test_tracker_rejects_non_finite_input():
     with pytest.raises(ControllerError):
         FlightState(position=np.zeros(3), velocity=np.array([np.nan, 0, 0]), state=np.zeros(9))
-    with pytest.raises(ControllerError):
+    with pytest.raises(ControllerError, match='blend_low'):
         ControllerSettings(blend_low=5.0, blend_high=2.0)
+    with pytest.raises(ControllerError, match='roll_rate_kp'):
+        ControllerSettings(roll_rate_kp=-0.1)
+    with pytest.raises(ControllerError, match='not finite'):
+        ControllerSettings(gain_roll=float('nan'))
 
 
 # --- reference ---

@@ -76,7 +76,19 @@ GRAVITY = 9.80665  # [m/s^2] standard gravity
 
 @dataclass(frozen=True)
 class ControllerSettings:
-    """Gains and limits of the primitive tracker (defaults tuned on the Drift model, 100 Hz)."""
+    """Gains and limits of the primitive tracker (defaults tuned on the Drift model, 100 Hz).
+
+    Why these numbers (Drift at 22 m/s, dimensional derivatives from mi_fdm.params): the rate
+    loops close at about 115 1/s (roll: L_p -59 1/s plus L_da 1130 1/s^2 * 0.05), 40 1/s (pitch:
+    M_q -17 plus M_de 250 * 0.1) and 25 1/s (yaw: N_r -6.5 plus N_dr 89 * 0.2), all stable at
+    the 100 Hz step; the eq. 2 attitude gains (6, 4, 3 1/s) sit 4-20x below them, and were
+    picked with the speed gain (1 1/s) and the sideslip gain by minimising the settling times of
+    `mi controller settling` without overshoot out of the 10 % band. L1: period 10 s and damping
+    0.75 (ArduPilot's value for very agile aircraft) give L1 = 52.5 m at 22 m/s, inside the
+    100 m sensing radius up to 41 m/s (l1_max clamps beyond), comparable to the 49 m radius of a
+    45 deg bank turn and short enough for primitives a few seconds long; PX4's 20 s would put
+    L1 at 105 m, outside the sensing radius.
+    """
 
     sample_period: float = 0.01     # [s] time between `command` calls (the FDM step)
     # Eq. 2 diagonal gain K_p [1/s].
@@ -95,18 +107,18 @@ class ControllerSettings:
     max_climb_aim: float = 0.3491    # [rad] 20 deg
     # Blend and path matching.
     position_feedback: bool = True  # False: pure eq. 2 on the reference states (lambda = 0)
-    blend_low: float = 1.0          # [m]
-    blend_high: float = 10.0        # [m]
+    blend_low: float = 1.0          # [m] about a wingspan
+    blend_high: float = 10.0        # [m] a fifth of L1
     path_window: float = 5.0        # [s] closest-point search around the plan time
     along_track_gain: float = 0.2   # [1/s]
     max_speed_correction: float = 3.0  # [m/s]
     # Inner loop.
     pitch_rate_kp: float = 0.1      # [rad elevator per rad/s]
     pitch_rate_ki: float = 0.3      # [rad elevator per rad]
-    roll_rate_kp: float = 0.05
-    roll_rate_ki: float = 0.2
-    yaw_rate_kp: float = 0.2
-    yaw_rate_ki: float = 0.2
+    roll_rate_kp: float = 0.05      # [rad aileron per rad/s]
+    roll_rate_ki: float = 0.2       # [rad aileron per rad]
+    yaw_rate_kp: float = 0.2        # [rad rudder per rad/s]
+    yaw_rate_ki: float = 0.2        # [rad rudder per rad]
     sideslip_gain: float = 5.0      # [1/s] yaw rate asked per rad of sideslip
     throttle_kp: float = 0.34       # [1 per m/s^2]: 1 / (thrust-to-weight 0.3 * g)
     throttle_ki: float = 0.1        # [1 per m/s]
@@ -118,11 +130,16 @@ class ControllerSettings:
         for name, value in vars(self).items():
             if isinstance(value, float) and not np.isfinite(value):
                 raise ControllerError(f'controller setting {name} is not finite: {value}')
-        positive = ('sample_period', 'l1_period', 'l1_damping', 'l1_min', 'surface_limit')
+        positive = ('sample_period', 'l1_period', 'l1_damping', 'l1_min', 'surface_limit',
+                    'path_window')
         for name in positive:
             if getattr(self, name) <= 0:
                 raise ControllerError(f'controller setting {name} must be > 0, got '
                                       f'{getattr(self, name)}')
+        for name, value in vars(self).items():
+            if ('gain' in name or name.endswith(('_kp', '_ki', '_correction', '_aim'))) \
+                    and value < 0:
+                raise ControllerError(f'controller setting {name} must be >= 0, got {value}')
         if self.l1_max < self.l1_min:
             raise ControllerError(f'l1_max {self.l1_max} m is below l1_min {self.l1_min} m')
         if not 0 <= self.blend_low < self.blend_high:
