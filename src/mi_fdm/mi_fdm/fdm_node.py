@@ -21,6 +21,7 @@ from rosgraph_msgs.msg import Clock
 
 from mi_fdm import conversions
 from mi_fdm.errors import FdmError, GroundContactError, InvalidCommandError
+from mi_fdm.flightgear import FlightGearError, FlightGearSender, FlightGearSettings
 from mi_fdm.frames import euler_to_quat
 from mi_fdm.ros_runtime import settings_from_parameters
 from mi_fdm.simulator import Simulator
@@ -47,6 +48,10 @@ class FdmNodeSettings:
     child_frame_id: str = 'base_link'
     publish_clock: bool = True
     warn_period: float = 2.0             # [s] wall, minimum spacing of repeated warnings
+    flightgear_enabled: bool = False     # stream FGNetFDM packets to FlightGear over UDP
+    flightgear_host: str = '127.0.0.1'   # a non-loopback host is the user's explicit choice
+    flightgear_port: int = 5550
+    flightgear_rate_hz: float = 30.0     # [Hz] of simulation time
 
 
 def validate(settings: FdmNodeSettings) -> None:
@@ -94,6 +99,13 @@ class FdmNode(Node):
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self.status_pub = self.create_publisher(FdmStatus, 'fdm/status', latched)
         self.clock_pub = self.create_publisher(Clock, '/clock', 10) if s.publish_clock else None
+        self.flightgear = None
+        if s.flightgear_enabled:
+            self.flightgear = FlightGearSender(FlightGearSettings(
+                s.flightgear_host, s.flightgear_port, s.flightgear_rate_hz, allow_remote=True))
+            where = 'loopback' if self.flightgear.loopback else 'NOT loopback, as set'
+            self.get_logger().info(f'FlightGear native FDM to {s.flightgear_host}:'
+                                   f'{s.flightgear_port} ({where}) at {s.flightgear_rate_hz:g} Hz')
         self.create_subscription(ControlSurfaces, 'controls', self.controls_callback, 10)
         if s.pacing == 'realtime':
             self.timer = self.create_timer(1.0 / s.rate_hz, self.realtime_callback)
@@ -183,6 +195,11 @@ class FdmNode(Node):
             self.clock_pub.publish(conversions.clock_msg(stamp_ns))
         self.state_pub.publish(msg)
         self.odom_pub.publish(conversions.odometry_msg(msg, state[3:6]))
+        if self.flightgear is not None:
+            try:
+                self.flightgear.update(stamp_ns * 1e-9, state, self.sim.controls)
+            except FlightGearError as error:
+                self.warn('flightgear', str(error))
         self.last_publish_wall = time.monotonic()
 
     def publish_status(self, status: int, message: str) -> None:
