@@ -5,6 +5,7 @@ from __future__ import annotations
 import importlib
 import itertools
 from collections.abc import Iterator
+from pathlib import Path
 
 from rosidl_parser.definition import (
     AbstractGenericString,
@@ -14,14 +15,18 @@ from rosidl_parser.definition import (
     NamespacedType,
 )
 
-from mi_bringup.bag_io import PROJECT_INTERFACES, interface_msg_dir
+from mi_bringup.bag_io import PROJECT_INTERFACES
 
+SOURCE_ROOT = Path(__file__).resolve().parents[2]
 SEQUENCE_LENGTH = 2  # elements put into every unbounded or bounded sequence
 
 
 def project_message_types() -> list[str]:
-    """Every mi_interfaces message as `mi_interfaces/msg/Type`, from its installed .msg files."""
-    files = sorted(interface_msg_dir().glob('*.msg'))
+    """Every mi_interfaces message as `mi_interfaces/msg/Type`, from the source .msg files.
+
+    The source tree, not the install: a message added but not yet built must fail the tests.
+    """
+    files = sorted((SOURCE_ROOT / 'src' / PROJECT_INTERFACES / 'msg').glob('*.msg'))
     return [f'{PROJECT_INTERFACES}/msg/{p.stem}' for p in files]
 
 

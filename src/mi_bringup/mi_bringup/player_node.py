@@ -13,7 +13,7 @@ from __future__ import annotations
 import itertools
 import sys
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 from rclpy.duration import Duration
@@ -78,7 +78,7 @@ class BagPlayer(Node):
             self._outputs[topic.name] = self.create_publisher(
                 message_class(topic.msgtype), topic.name, qos)
         self._clock_output = (self.create_publisher(Clock, CLOCK_TOPIC, QoSProfile(depth=10))
-                       if settings.clock else None)
+                              if settings.clock else None)
         self.counts = dict.fromkeys(self._outputs, 0)
 
     @property
@@ -129,7 +129,9 @@ def play(settings: PlayerSettings, args: Sequence[str] | None = None) -> dict[st
         return player.counts
 
 
-def _play_once(player: BagPlayer, settings: PlayerSettings, info: BagInfo, stopped) -> None:
+def _play_once(player: BagPlayer, settings: PlayerSettings, info: BagInfo,
+               stopped: Callable[[], bool]) -> None:
+    """One pass through the bag on the absolute schedule; returns early once `stopped()`."""
     clock_period_ns = int(_NS_PER_S / settings.clock_frequency)
     messages = read_messages(info.path, player.topics)
     first = next(messages, None)  # opening the bag takes time: start the schedule after it
