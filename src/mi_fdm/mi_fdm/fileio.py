@@ -23,6 +23,9 @@ def atomic_write(path: Path, write: Callable[[BinaryIO], None], overwrite: bool 
         raise FileExistsRefusedError(f'{path} exists; pass --overwrite to replace it')
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f'.{path.name}.', suffix='.tmp')
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; give the file the usual permissions
     try:
         with os.fdopen(fd, 'wb') as f:
             write(f)

@@ -125,9 +125,12 @@ def _plot(args: argparse.Namespace) -> int:
     top.set_title(f'{len(lib.maneuvers)} maneuvers from the origin, heading north '
                   '(BFMs in red)')
     bfm = fig.add_subplot(1, 2, 2, projection='3d')
-    for m in lib.maneuvers:
-        if m.kind == KIND_FIGHTER:
-            bfm.plot(m.position[:, 1], m.position[:, 0], -m.position[:, 2], label=m.name)
+    fighters = [m for m in lib.maneuvers if m.kind == KIND_FIGHTER]
+    for m in fighters:
+        bfm.plot(m.position[:, 1], m.position[:, 0], -m.position[:, 2], label=m.name)
+    if fighters:
+        points = np.vstack([m.position for m in fighters])
+        bfm.set_box_aspect(np.ptp(points, axis=0)[[1, 0, 2]] + 1.0)  # equal scale on all axes
     bfm.set_xlabel('east [m]')
     bfm.set_ylabel('north [m]')
     bfm.set_zlabel('height [m]')
