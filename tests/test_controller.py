@@ -304,3 +304,8 @@ def test_mi_controller_fly_command_writes_png_and_csv(tmp_path):
     assert table[0, 29] == pytest.approx(np.hypot(20.0, 10.0), abs=1e-3)
     assert main(['controller', 'fly', '--scenario', 'line', '--duration', '-1',
                  '--out', str(png)]) == 2
+    # An existing file is replaced only when asked.
+    assert main(['controller', 'fly', '--scenario', 'line', '--duration', '1',
+                 '--out', str(png)]) == 2
+    assert main(['controller', 'fly', '--scenario', 'line', '--duration', '1',
+                 '--out', str(png), '--overwrite']) == 0

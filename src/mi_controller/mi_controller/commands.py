@@ -3,14 +3,13 @@
 from __future__ import annotations
 
 import argparse
-import os
-import tempfile
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
 
 from mi_controller.errors import ControllerError
+from mi_fdm.fileio import atomic_write
 
 if TYPE_CHECKING:
     from mi_controller.scenarios import ClosedLoopRun
@@ -29,6 +28,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     fly.add_argument('--duration', type=float, default=40.0, help='[s] (default 40)')
     fly.add_argument('--out', type=Path, required=True, help='PNG file to write')
     fly.add_argument('--csv', type=Path, help='also write the histories as CSV')
+    fly.add_argument('--overwrite', action='store_true', help='replace existing output files')
     fly.set_defaults(handler=_fly)
     settle = commands.add_parser(
         'settling', help='settling time from the nominal offset in each eq. 1 state')
@@ -47,9 +47,10 @@ def _fly(args: argparse.Namespace) -> int:
     scenario = build_scenario(args.scenario, duration=args.duration)
     run = fly_closed_loop(scenario.reference, scenario.state, scenario.controls,
                           scenario.duration)
-    _plot(run, f'{args.scenario}: reference vs flown (Drift FDM, 100 Hz)', args.out)
+    _plot(run, f'{args.scenario}: reference vs flown (Drift FDM, 100 Hz)', args.out,
+          args.overwrite)
     if args.csv is not None:
-        _write_csv(run, args.csv)
+        _write_csv(run, args.csv, args.overwrite)
     half = run.time >= run.time[-1] / 2
     print(f'{args.scenario}: {run.time[-1]:.1f} s, position error mean '
           f'{run.position_error.mean():.2f} m, max {run.position_error.max():.2f} m; second '
@@ -71,19 +72,7 @@ def _settling(args: argparse.Namespace) -> int:
     return 0
 
 
-def _atomic_write(path: Path, write) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    handle, tmp = tempfile.mkstemp(dir=path.parent, prefix=f'.{path.name}.', suffix='.tmp')
-    os.close(handle)
-    try:
-        write(tmp)
-        os.replace(tmp, path)
-    except BaseException:
-        os.unlink(tmp)
-        raise
-
-
-def _write_csv(run: ClosedLoopRun, path: Path) -> None:
+def _write_csv(run: ClosedLoopRun, path: Path, overwrite: bool) -> None:
     names = ('alpha', 'beta', 'phi', 'theta', 'psi', 'u', 'p', 'q', 'r')
     header = (['time', 'pn', 'pe', 'pd', 'ref_pn', 'ref_pe', 'ref_pd']
               + list(names) + [f'ref_{n}' for n in names]
@@ -92,11 +81,11 @@ def _write_csv(run: ClosedLoopRun, path: Path) -> None:
     table = np.column_stack([run.time, run.position, run.reference_position, run.eq1,
                              run.reference_state, run.controls, run.position_error,
                              run.cross_track, run.blend])
-    _atomic_write(path, lambda tmp: np.savetxt(tmp, table, delimiter=',', fmt='%.6g',
-                                               header=','.join(header), comments=''))
+    atomic_write(path, lambda f: np.savetxt(f, table, delimiter=',', fmt='%.6g',
+                                            header=','.join(header), comments=''), overwrite)
 
 
-def _plot(run: ClosedLoopRun, title: str, path: Path) -> None:
+def _plot(run: ClosedLoopRun, title: str, path: Path, overwrite: bool) -> None:
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
@@ -148,5 +137,5 @@ def _plot(run: ClosedLoopRun, title: str, path: Path) -> None:
     ax.set(xlabel='t [s]', ylabel='throttle [-]', title='throttle (commanded)', ylim=(-0.05, 1.05))
     fig.suptitle(f'{title}; dashed: reference')
     fig.tight_layout()
-    _atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=90, format='png'))
+    atomic_write(path, lambda f: fig.savefig(f, dpi=90, format='png'), overwrite)
     plt.close(fig)
