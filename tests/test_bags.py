@@ -27,12 +27,28 @@ from mcap_ros2.decoder import DecoderFactory
 from mcap_ros2.reader import read_ros2_messages
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
+from rosbags.interfaces import (
+    Qos,
+    QosDurability,
+    QosHistory,
+    QosLiveliness,
+    QosReliability,
+    QosTime,
+)
 from rosbags.rosbag2 import Reader
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import String
 from support.graph import graph_session
-from support.messages import filled
+from support.messages import filled, project_message_types
 
+from mi_bringup.bag_io import (
+    BagError,
+    BagWriter,
+    interface_msg_dir,
+    project_typestore,
+    read_info,
+    read_messages,
+)
 from mi_bringup.conversions import message_class
 
 N = 40
@@ -51,6 +67,38 @@ SPAN_TOLERANCE = 0.02  # [s] + 2 % of the span
 STREAM_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
 LATCHED_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+def test_typestore_hashes_match_the_ones_rosidl_generated():
+    """rosbags' RIHS01 of each project type (from .msg text) equals ROS' own (ros2 bag play)."""
+    store = project_typestore()
+    for type_name in project_message_types():
+        generated = json.loads((interface_msg_dir() / f'{type_name.rsplit("/", 1)[1]}.json')
+                               .read_text())['type_hashes'][0]
+        assert generated['type_name'] == type_name
+        assert store.hash_rihs01(type_name) == generated['hash_string'], type_name
+
+
+def test_bag_io_round_trip_keeps_bytes_stamps_and_qos(tmp_path):
+    latched = Qos(QosHistory.KEEP_LAST, 1, QosReliability.RELIABLE, QosDurability.TRANSIENT_LOCAL,
+                  QosTime(1, 2), QosTime(3, 4), QosLiveliness.AUTOMATIC, QosTime(5, 6), False)
+    rows = [('/b', 'std_msgs/msg/String', 30, b'\x00\x01\x00\x00\x02\x00\x00\x00b\x00'),
+            ('/a', 'mi_interfaces/msg/FdmStatus', 10, bytes(range(64))),
+            ('/a', 'mi_interfaces/msg/FdmStatus', 20, bytes(range(1, 65)))]
+    with BagWriter(tmp_path / 'bag') as writer:
+        writer.add_topic('/a', 'mi_interfaces/msg/FdmStatus', [latched])
+        writer.add_topic('/b', 'std_msgs/msg/String')
+        for topic, _, stamp, data in rows:
+            writer.write(topic, stamp, data)
+    assert list(read_messages(tmp_path / 'bag')) == sorted(rows, key=lambda r: r[2])
+    info = read_info(tmp_path / 'bag')
+    assert (info.message_count, info.start_ns, info.duration_ns) == (3, 10, 20)
+    assert {t.name: (t.count, t.offered_qos) for t in info.topics} == {
+        '/a': (2, (latched,)), '/b': (1, ())}
+    with pytest.raises(BagError, match='exists already'):
+        BagWriter(tmp_path / 'bag')
+    with pytest.raises(BagError, match='unknown to the bag typestore'):
+        BagWriter(tmp_path / 'other').add_topic('/c', 'nope_msgs/msg/Nope')
 
 
 def _one_line_error(process) -> str:
