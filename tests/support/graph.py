@@ -2,15 +2,24 @@
 
 Use the `graph` fixture (exported by tests/conftest.py)::
 
-    def test_something(graph):
-        proc = graph.start(graph.mi('bag', 'record', str(out), '--all'), 'recorder')
+    def test_something(graph, tmp_path):
+        proc = graph.start(graph.mi('bag', 'record', str(tmp_path / 'b'), '--all'), 'recorder')
         graph.wait_for_subscribers('/state', 1)          # graph discovery, no blind sleeps
         sub = graph.collect('/state', AircraftState)     # raw=True for the CDR bytes
         graph.wait_for_match(sub)                        # matched in DDS: nothing delayed
         graph.spin_until(lambda: len(sub) >= 3, 10, 'three states')
         assert proc.stop() == 0                          # SIGINT, then SIGKILL after a timeout
 
-Each test gets its own ROS_DOMAIN_ID, held through a lock file so parallel pytest runs on one
+- `graph.start(argv, name)` / `graph.run(argv, name, timeout)`: a process in the test's domain;
+  argv from `graph.mi(...)` (the `mi` command line) or `graph.module('pkg.mod', ...)`.
+  `proc.stdout()`, `proc.stderr()`, `proc.describe()` (tails of both, for assertion messages).
+- `graph.node`: an rclpy node of the test process in the same domain (created on first use);
+  `graph.spin_until(predicate, timeout, what)`, `graph.spin_for(seconds)` process its callbacks.
+- `graph.wait_for_publishers/subscribers(topic, count)`: graph counts; `graph.wait_for_match(x)`
+  with a test-side publisher or `collect()` result: matched in DDS itself (use before timing).
+- `graph_session(log_dir)`: the same as a context manager, for module-scoped fixtures.
+
+Each graph gets its own ROS_DOMAIN_ID, held through a lock file so parallel pytest runs on one
 machine (other engineers' included) never share a domain. Child processes run in their own
 session with stdout/stderr in `<tmp_path>/logs/<name>.out|.err` (shown when a test fails), get
 SIGKILL if the test process dies (PR_SET_PDEATHSIG), and are all stopped at teardown. The venv's
