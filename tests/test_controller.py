@@ -101,6 +101,10 @@ def test_l1_distance_matches_autopilot_numbers():
     assert l1_distance(22.0, 10.0, 0.75) == pytest.approx(52.52, abs=0.01)
     assert l1_distance(0.0, 10.0, 0.75, minimum=10.0) == 10.0
     assert l1_distance(50.0, 20.0, 0.75, maximum=95.0) == 95.0
+    # The defaults keep the look-ahead point inside the 100 m sensing radius at any speed.
+    d = ControllerSettings()
+    for speed in (22.0, 30.0, 60.0):
+        assert l1_distance(speed, d.l1_period, d.l1_damping, d.l1_min, d.l1_max) < 100.0
 
 
 def test_l1_offset_from_straight_path():
