@@ -191,8 +191,15 @@ def test_priority_order(library, connections, planner, priority):
     c = connections
     assert np.all((c.from_maneuver[rows] == m.id) & (c.from_sample[rows] >= 10)
                   & (c.from_sample[rows] <= 40))
+    # one row per (switch sample, target maneuver): the one with the smallest t_ab
     everything = c.leaving(m.id, 10)
-    assert len(rows) == np.count_nonzero(c.from_sample[everything] <= 40)
+    everything = everything[c.from_sample[everything] <= 40]
+    pairs = {(int(c.from_sample[r]), int(c.to_maneuver[r])) for r in everything}
+    assert len(rows) == len(pairs)
+    for r in rows:
+        same = everything[(c.from_sample[everything] == c.from_sample[r])
+                          & (c.to_maneuver[everything] == c.to_maneuver[r])]
+        assert c.t_ab[r] == c.t_ab[same].min()
     primary, secondary = ((c.from_sample[rows], c.t_ab[rows]) if priority == PRIORITY_EARLIEST
                           else (c.t_ab[rows], c.from_sample[rows]))
     assert np.all(np.diff(primary) >= 0)

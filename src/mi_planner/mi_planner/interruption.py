@@ -13,7 +13,8 @@ Algorithm 1) and decides, in this order:
    from now to the switch sample) is itself collision-free; each popped connection C starts a
    Hybrid A* from C's target sample, placed by the splice at the source sample's world pose
    (the rest of the target maneuver is the search's forced first edge). The first success
-   replaces the plan -> INTERRUPTED.
+   replaces the plan -> INTERRUPTED. Of the connections from one switch sample into one target
+   maneuver only the smallest t_ab enters the queue.
 4. Otherwise, if cut and in a maneuver (interruption off, within t_h, or no connection worked):
    the Maneuver Automaton's only option, re-planning from the end of the current maneuver, if
    the rest of it is clear -> REPLANNED_FROM_TRIM; else the plan is kept -> FAILED. With
@@ -88,7 +89,8 @@ class ReplannerSettings:
     priority: str = PRIORITY_EARLIEST
     horizon: float = 250.0         # [m] plan to x + horizon (beyond the 100 m sensing range)
     replan_distance: float = 150.0  # [m] extend when the plan ends closer than this ahead
-    max_connections: int = 40      # connections popped per decision at most
+    max_connections: int = 200     # connections popped per decision at most (most of them
+    #                                fail in microseconds: the target's rest collides)
     decision_budget: float = 0.08  # [s] wall time of one decision's searches (p99 target 0.1)
     retry_interval: float = 0.5    # [s] wait before retrying a failed re-plan, same obstacles
     altitude_min: float = 20.0     # [m] above the ground (NED z <= -altitude_min)
@@ -155,12 +157,20 @@ class Decision:
 def connection_queue(connections: ConnectionLibrary, maneuver: int, sample: int,
                      clear_until: int, priority: str, limit: int) -> np.ndarray:
     """Rows of the connections out of `maneuver` at samples sample..clear_until, in the
-    priority order of the module docstring, at most `limit`; self-connections to the same
-    sample are dropped."""
+    priority order of the module docstring, at most `limit`. Of the connections from one switch
+    sample into one target maneuver only the smallest t_ab is kept (its neighbours in the
+    target differ by a sample or two and would fail or succeed alike); self-connections to the
+    same sample are dropped."""
     c = connections
     rows = c.leaving(maneuver, sample)
     rows = rows[c.from_sample[rows] <= clear_until]
     rows = rows[~((c.to_maneuver[rows] == maneuver) & (c.to_sample[rows] == c.from_sample[rows]))]
+    # best t_ab first within each (switch sample, target maneuver), then one row per pair
+    rows = rows[np.lexsort((c.t_ab[rows], c.to_maneuver[rows], c.from_sample[rows]))]
+    pair = np.stack([c.from_sample[rows], c.to_maneuver[rows]])
+    first = np.ones(len(rows), bool)
+    first[1:] = np.any(pair[:, 1:] != pair[:, :-1], axis=0)
+    rows = rows[first]
     if priority == PRIORITY_EARLIEST:
         order = np.lexsort((c.t_ab[rows], c.from_sample[rows]))
     else:
