@@ -1,0 +1,107 @@
+"""`mi topic list` and `mi topic echo`: graph inspection through rclpy, without ros2cli.
+
+`echo` subscribes with a QoS every current publisher accepts and that keeps what they all offer
+(reliable only if all are, transient-local only if all are, as `ros2 topic echo` chooses), so a
+latched topic such as /obstacles delivers its last message to a late subscriber.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
+
+from mi_bringup.bag_io import absolute_topic
+from mi_bringup.conversions import matching_qos, message_class, qos_to_bag
+from mi_bringup.graph_nodes import LaunchError
+from mi_bringup.ros_runtime import ros_session
+from mi_bringup.yaml_conversions import message_to_yaml
+
+_RELIABILITY = {'reliable': ReliabilityPolicy.RELIABLE,
+                'best_effort': ReliabilityPolicy.BEST_EFFORT}
+_DURABILITY = {'transient_local': DurabilityPolicy.TRANSIENT_LOCAL,
+               'volatile': DurabilityPolicy.VOLATILE}
+
+
+class TopicError(LaunchError):
+    """A topic that cannot be inspected: no publisher in time, several types, unknown type."""
+
+
+@dataclass(frozen=True)
+class EchoSettings:
+    """What `echo` subscribes to and when it stops."""
+
+    topic: str
+    count: int = 0                    # messages to print, 0 = until SIGINT/SIGTERM
+    reliability: str | None = None    # 'reliable' | 'best_effort' | None = from the publishers
+    durability: str | None = None     # 'transient_local' | 'volatile' | None = from publishers
+    depth: int = 10
+    wait: float = 10.0                # [s] for a publisher of the topic to appear
+
+    def __post_init__(self) -> None:
+        if self.count < 0 or self.depth < 1 or not self.wait >= 0:
+            raise TopicError(f'echo settings: count >= 0, depth >= 1, wait >= 0 s, got '
+                             f'{self.count}, {self.depth}, {self.wait}')
+
+
+def _node_name(what: str) -> str:
+    return f'mi_topic_{what}_{os.getpid()}'
+
+
+def list_topics(spin_time: float) -> list[tuple[str, list[str]]]:
+    """(name, types) of every topic discovered within `spin_time` [s], sorted by name."""
+    with ros_session() as (context, stop):
+        node = rclpy.create_node(_node_name('list'), context=context)
+        executor = SingleThreadedExecutor(context=context)
+        executor.add_node(node)
+        end = time.monotonic() + spin_time
+        while not stop.is_set() and time.monotonic() < end:
+            executor.spin_once(timeout_sec=min(0.05, max(end - time.monotonic(), 0.0)))
+        topics = sorted(node.get_topic_names_and_types())
+        executor.shutdown()
+        node.destroy_node()
+    return topics
+
+
+def echo(settings: EchoSettings, write: Callable[[str], None]) -> int:
+    """Write each message of the topic as YAML through `write`; returns how many were written."""
+    topic = absolute_topic(settings.topic)
+    printed = 0
+    with ros_session() as (context, stop):
+        node = rclpy.create_node(_node_name('echo'), context=context)
+        executor = SingleThreadedExecutor(context=context)
+        executor.add_node(node)
+        deadline = time.monotonic() + settings.wait
+        while not (publishers := node.get_publishers_info_by_topic(topic)):
+            if stop.is_set():
+                return 0
+            if time.monotonic() > deadline:
+                raise TopicError(f'no publisher of {topic} appeared within {settings.wait:g} s')
+            executor.spin_once(timeout_sec=0.05)
+        types = sorted({p.topic_type for p in publishers})
+        if len(types) != 1:
+            raise TopicError(f'{topic} is published with several types: {", ".join(types)}')
+        msg_class = message_class(types[0])
+        qos = matching_qos([qos_to_bag(p.qos_profile) for p in publishers], settings.depth)
+        if settings.reliability:
+            qos.reliability = _RELIABILITY[settings.reliability]
+        if settings.durability:
+            qos.durability = _DURABILITY[settings.durability]
+
+        def callback(msg: object) -> None:
+            nonlocal printed
+            if not settings.count or printed < settings.count:
+                write(message_to_yaml(msg))
+                printed += 1
+
+        node.create_subscription(msg_class, topic, callback, qos)
+        while not stop.is_set() and not (settings.count and printed >= settings.count):
+            executor.spin_once(timeout_sec=0.1)
+        executor.shutdown()
+        node.destroy_node()
+    return printed

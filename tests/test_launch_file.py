@@ -1,0 +1,106 @@
+"""graph.launch.py and graph.yaml agree with the node table the project launcher uses.
+
+launch_ros is not installed here, so the launch file is parsed, not run: its Node actions must
+name the table's (name, package, executable) in order and pass the installed graph.yaml.
+graph.yaml must hold every parameter the FDM and sensor nodes declare, at their defaults: read
+from the nodes themselves, started without any parameter file.
+"""
+
+import ast
+import dataclasses
+from pathlib import Path
+
+import pytest
+import yaml
+
+from mi_bringup.graph_nodes import GRAPH_NODES, PARAMS_FILE, default_params_file, graph_node
+from mi_bringup.launcher import node_parameters
+from mi_fdm.fdm_node import FdmNodeSettings
+from mi_sensor.field import FieldSettings
+from mi_sensor.sensor import SensorSettings
+
+BRINGUP = Path(__file__).resolve().parents[1] / 'src' / 'mi_bringup'
+LAUNCH_FILE = BRINGUP / 'launch' / 'graph.launch.py'
+
+
+def _keywords(call: ast.Call) -> dict[str, object]:
+    return {k.arg: k.value.value for k in call.keywords if isinstance(k.value, ast.Constant)}
+
+
+def test_launch_file_starts_the_table_nodes_with_graph_yaml():
+    tree = ast.parse(LAUNCH_FILE.read_text(), filename=str(LAUNCH_FILE))
+    compile(tree, str(LAUNCH_FILE), 'exec')
+    calls = [n for n in ast.walk(tree) if isinstance(n, ast.Call)]
+    helper = next(f for f in tree.body if isinstance(f, ast.FunctionDef) and f.name == '_node')
+    node_actions = [c for c in ast.walk(helper) if isinstance(c, ast.Call)
+                    and isinstance(c.func, ast.Name) and c.func.id == 'Node']
+    assert len(node_actions) == 1
+    passed = {k.arg for k in node_actions[0].keywords}
+    assert {'package', 'executable', 'name', 'parameters'} <= passed
+    started = [(c.args[0].value, _keywords(c)) for c in calls
+               if isinstance(c.func, ast.Name) and c.func.id == '_node']
+    assert [(key, kw['name'], kw['package'], kw['executable']) for key, kw in started] == [
+        (n.key, n.name, n.package, n.executable) for n in GRAPH_NODES]
+    joins = [[a.value for a in c.args if isinstance(a, ast.Constant)] for c in calls
+             if isinstance(c.func, ast.Attribute) and c.func.attr == 'join']
+    assert ['config', PARAMS_FILE] in joins
+    shares = [c.args[0].value for c in calls if isinstance(c.func, ast.Name)
+              and c.func.id == 'get_package_share_directory']
+    assert shares == ['mi_bringup']
+
+
+def test_setup_installs_the_launch_file_and_the_yaml():
+    setup = (BRINGUP / 'setup.py').read_text()
+    assert "(f'share/{PACKAGE}/launch', glob('launch/*.launch.py'))" in setup
+    assert "(f'share/{PACKAGE}/config', glob('config/*'))" in setup
+    assert default_params_file() == BRINGUP / 'config' / PARAMS_FILE
+
+
+def _yaml_section(key: str) -> dict:
+    params = yaml.safe_load(default_params_file().read_text())
+    assert [n for n in params] == [n.name for n in GRAPH_NODES]
+    return node_parameters(params, graph_node(key).name)
+
+
+def test_graph_yaml_holds_the_settings_defaults():
+    fdm = _yaml_section('fdm')
+    assert fdm.pop('use_sim_time') is False  # the clock source runs on wall time
+    assert fdm == dataclasses.asdict(FdmNodeSettings())
+    assert all(type(fdm[k]) is type(v) for k, v in dataclasses.asdict(FdmNodeSettings()).items())
+    sensor = _yaml_section('sensor')
+    assert sensor.pop('use_sim_time') is True
+    for settings in (SensorSettings(), FieldSettings()):
+        for name, value in dataclasses.asdict(settings).items():
+            assert sensor[name] == value and type(sensor[name]) is type(value), name
+    for key in ('planner', 'controller'):
+        assert _yaml_section(key) == {'use_sim_time': True}
+
+
+def _declared_parameters(graph, node_name: str) -> dict:
+    from rclpy.parameter import parameter_value_to_python
+    from rclpy.parameter_client import AsyncParameterClient
+
+    client = AsyncParameterClient(graph.node, node_name)
+    graph.spin_until(lambda: client.services_are_ready(), 20, f'parameter services of {node_name}')
+    listed = client.list_parameters()
+    graph.spin_until(listed.done, 10, f'list_parameters of {node_name}')
+    names = sorted(listed.result().result.names)
+    values = client.get_parameters(names)
+    graph.spin_until(values.done, 10, f'get_parameters of {node_name}')
+    return {n: parameter_value_to_python(v) for n, v in zip(names, values.result().values,
+                                                                    strict=True)}
+
+
+@pytest.mark.graph
+def test_graph_yaml_names_every_parameter_the_nodes_declare(graph):
+    # Started as `ros2 run` would: no parameter file, no remapping: the nodes' own names are the
+    # table's, so graph.yaml applies to them under either launcher.
+    for key in ('fdm', 'sensor'):
+        graph.start(graph.module(f'{graph_node(key).package}.{key}_node'), key)
+    for key in ('fdm', 'sensor'):
+        declared = _declared_parameters(graph, graph_node(key).name)
+        declared.pop('start_type_description_service', None)  # rclpy's own, not the node's
+        section = _yaml_section(key)
+        assert set(declared) == set(section), key
+        assert {k: v for k, v in declared.items() if k != 'use_sim_time'} == {
+            k: v for k, v in section.items() if k != 'use_sim_time'}, key
