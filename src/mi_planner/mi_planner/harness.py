@@ -83,6 +83,8 @@ class HarnessSettings:
 class Outcome:
     """One flight. distance: x reached [m] (progress along the field, clipped to [0, length];
     the paper's 'distance travelled before a collision'); path_length: length flown [m];
+    interruptions, replans (from trims, the initial plan not counted) and failures count the
+    decisions of each kind;
     planning_times: wall time [s] of every decision that ran a search; path (N, 3) NED [m] flown;
     plans: every plan in force, in order; decisions: every step that was not KEPT."""
 
