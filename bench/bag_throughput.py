@@ -1,7 +1,7 @@
 """Sustained AircraftState rate that `mi bag record` keeps with zero loss, and the loss at 2x.
 
 For each rate step a fresh recorder process (`mi bag record --topics /state`) and a publisher
-process (this file with --publish: reliable, volatile, depth 100, one pre-serialized
+process (this file with --publish: reliable, volatile, --depth 100, one pre-serialized
 AircraftState, absolute schedule) run for STEP seconds; the bag's message count is compared with
 the count the publisher sent. After RATES the rate doubles until a step loses messages or the
 publisher falls short of its target; the zero-loss rate is the last step before that, and one
@@ -31,8 +31,8 @@ MAX_RATE = 400_000  # [Hz] end of the doubling after RATES
 PUBLISHER_SHORTFALL = 0.95  # a step whose publisher reached less than this is not counted
 
 
-def publish(rate: float, seconds: float) -> None:
-    """Publisher process: send AircraftState bytes at `rate` [Hz] for `seconds`, print counts."""
+def publish(rate: float, seconds: float, depth: int) -> None:
+    """Publisher process: AircraftState bytes at `rate` [Hz] for `seconds`; prints the counts."""
     import rclpy
     from rclpy.duration import Duration
     from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -43,7 +43,7 @@ def publish(rate: float, seconds: float) -> None:
     rclpy.init()
     node = rclpy.create_node('mi_bench_publisher')
     publisher = node.create_publisher(
-        AircraftState, TOPIC, QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
+        AircraftState, TOPIC, QoSProfile(depth=depth, reliability=ReliabilityPolicy.RELIABLE))
     data = serialize_message(AircraftState(child_frame_id='base_link', airspeed=22.0))
     deadline = time.monotonic() + 20.0
     while publisher.get_subscription_count() == 0 and time.monotonic() < deadline:
@@ -63,12 +63,14 @@ def publish(rate: float, seconds: float) -> None:
     rclpy.try_shutdown()
 
 
-def run_step(graph: Graph, bag: Path, rate: float, seconds: float) -> tuple[int, int, float]:
+def run_step(graph: Graph, bag: Path, rate: float, seconds: float,
+             depth: int) -> tuple[int, int, float]:
     """(sent, recorded, achieved publish rate [Hz]) of one step, recorded into `bag`."""
     recorder = graph.start(graph.mi('bag', 'record', str(bag), '--topics', TOPIC),
                            f'recorder_{bag.name}')
-    publisher = graph.start([sys.executable, __file__, '--publish', str(rate), str(seconds)],
-                            f'publisher_{bag.name}')
+    publisher = graph.start(
+        [sys.executable, __file__, '--publish', str(rate), str(seconds), str(depth)],
+        f'publisher_{bag.name}')
     if publisher.wait(seconds + 60) != 0:
         raise RuntimeError(publisher.describe())
     result = json.loads(publisher.stdout().strip().splitlines()[-1])
@@ -90,11 +92,14 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--rates', type=float, nargs='+', default=RATES, metavar='HZ')
     parser.add_argument('--step-seconds', type=float, default=3.0, metavar='S')
-    parser.add_argument('--publish', type=float, nargs=2, metavar=('HZ', 'S'),
+    parser.add_argument('--depth', type=int, default=100, metavar='N',
+                        help='publisher history depth (reliable keep-last), default 100')
+    parser.add_argument('--publish', type=float, nargs=3, metavar=('HZ', 'S', 'DEPTH'),
                         help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.publish:
-        publish(*args.publish)
+        rate, seconds, depth = args.publish
+        publish(rate, seconds, int(depth))
         return
 
     rows = []
@@ -102,7 +107,7 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp, graph_session(Path(tmp) / 'logs') as graph:
         def step(rate: float) -> tuple[int, float]:
             sent, recorded, achieved = run_step(graph, Path(tmp) / f'bag_{len(rows)}', rate,
-                                                args.step_seconds)
+                                                args.step_seconds, args.depth)
             rows.append((rate, achieved, sent, recorded, sent - recorded))
             print(f'{rate:.0f} Hz: sent {sent}, recorded {recorded}', file=sys.stderr)
             return sent - recorded, achieved
@@ -124,7 +129,7 @@ def main() -> None:
         print(f'{rate:>10.0f} {achieved:>12.0f} {sent:>8d} {recorded:>9d} {lost:>7d} '
               f'{100 * lost / max(sent, 1):>7.2f}')
     print(f'sustained zero-loss AircraftState rate: {zero_loss:.0f} Hz '
-          f'(steps of {args.step_seconds:g} s)')
+          f'(steps of {args.step_seconds:g} s, publisher depth {args.depth})')
     if limited:
         print(f'the publisher could not reach {rows[-1][0]:.0f} Hz (sent at '
               f'{rows[-1][1]:.0f} Hz, lost {rows[-1][4]}): the recorder was not the limit')
