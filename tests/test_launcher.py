@@ -1,0 +1,200 @@
+"""The process launcher: typed overrides, stop/kill/policy on plain processes, `mi launch` on the
+real FDM and sensor nodes (YAML and overrides reach them, SIGTERM stops all, SIGKILL of the
+launcher leaves no child, an early exit is reported and stops the rest).
+"""
+
+import os
+import re
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from mi_bringup.graph_nodes import LaunchError, default_params_file
+from mi_bringup.launcher import GraphLaunch, Launcher, ProcessSpec, graph_processes
+from mi_interfaces.msg import AircraftState
+
+
+def _wait_for(predicate, timeout: float, what: str) -> None:
+    deadline = time.monotonic() + timeout
+    while not predicate():
+        if time.monotonic() > deadline:
+            raise AssertionError(f'timed out after {timeout} s waiting for {what}')
+        time.sleep(0.02)
+
+
+def _gone(pid: int) -> bool:
+    """No such process, or a zombie waiting for its reaper (it runs no more)."""
+    try:
+        stat = Path(f'/proc/{pid}/stat').read_text()
+    except FileNotFoundError:
+        return True
+    return stat.rsplit(')', 1)[1].split()[0] == 'Z'
+
+
+def _children(pid: int) -> set[int]:
+    text = Path(f'/proc/{pid}/task/{pid}/children').read_text()
+    return {int(p) for p in text.split()}
+
+
+def _sh(name: str, script: str) -> ProcessSpec:
+    return ProcessSpec(name, ('/bin/sh', '-c', script))
+
+
+# --- the argv of the graph ---
+
+
+def _argv(*overrides: str, nodes=('fdm', 'sensor')) -> dict[str, tuple[str, ...]]:
+    return {p.name: p.argv for p in graph_processes(GraphLaunch(nodes, '', overrides))}
+
+
+def test_graph_argv_has_the_yaml_the_node_name_and_typed_overrides():
+    argv = _argv('fdm.initial_altitude=80', 'fdm.max_steps=10.0', 'fdm.publish_clock=false',
+                 'sensor.frame_id=true', 'sensor.field_file=my field.yaml')
+    fdm = argv['fdm']
+    assert Path(fdm[0]).name == 'mi_fdm_node' and os.access(fdm[0], os.X_OK)
+    assert fdm[1:6] == ('--ros-args', '--params-file', str(default_params_file()), '-r',
+                        '__node:=mi_fdm')
+    # Each value takes the YAML's type: ROS rejects an int for a parameter declared as float.
+    assert fdm[6:] == ('-p', 'initial_altitude:=80.0', '-p', 'max_steps:=10', '-p',
+                       'publish_clock:=false')
+    assert argv['sensor'][5:] == ('__node:=mi_sensor_node', '-p', "frame_id:='true'", '-p',
+                                  "field_file:='my field.yaml'")
+    assert list(argv) == ['fdm', 'sensor']
+    assert list(_argv(nodes=('sensor', 'fdm'))) == ['fdm', 'sensor']  # the table's start order
+
+
+@pytest.mark.parametrize(('overrides', 'nodes', 'message'), [
+    (('fdm.rate_hz=fast',), ('fdm',), 'expected a number'),
+    (('fdm.max_steps=1.5',), ('fdm',), 'expected an integer'),
+    (('fdm.publish_clock=1',), ('fdm',), 'expected true or false'),
+    (('fdm.rate=50.0',), ('fdm',), "no 'rate' for mi_fdm"),
+    (('sensor.field_seed=3',), ('fdm',), 'not among the started nodes'),
+    (('rate_hz=50.0',), ('fdm',), 'expected node.param=value'),
+    ((), ('fdm', 'autopilot'), "unknown node 'autopilot'"),
+    ((), (), 'no nodes selected'),
+])
+def test_bad_launch_requests_are_refused(overrides, nodes, message):
+    with pytest.raises(LaunchError, match=message):
+        graph_processes(GraphLaunch(nodes, '', overrides))
+
+
+def test_mi_launch_errors_are_one_line_exit_2():
+    done = subprocess.run([sys.executable, '-m', 'mi_bringup.cli', 'launch', '--nodes',
+                           'fdm', '--set', 'fdm.rate_hz=fast'], capture_output=True, text=True,
+                          timeout=60)
+    assert done.returncode == 2
+    assert done.stderr.strip().splitlines() == [
+        'mi: error: --set fdm.rate_hz=fast: expected a number']
+
+
+# --- process handling, on plain processes ---
+
+
+def test_stop_kills_what_ignores_the_signal_and_what_a_child_left(tmp_path):
+    launcher = Launcher([
+        _sh('polite', 'exec sleep 60'),
+        _sh('stubborn', "trap '' INT TERM; sleep 60; sleep 60"),
+        _sh('forker', 'sleep 60 & echo $!; wait'),
+    ], tmp_path, stop_timeout=0.5)
+    with launcher:
+        _wait_for(lambda: (tmp_path / 'forker.log').read_text().strip(), 10, 'the forked pid')
+        grandchild = int((tmp_path / 'forker.log').read_text())
+        pids = [c.pid for c in launcher.children]
+        assert launcher.poll() == [] and len(launcher.alive) == 3
+        exits = {e.name: e for e in launcher.stop()}
+    assert exits['polite'].returncode == -signal.SIGINT and not exits['polite'].killed
+    assert exits['stubborn'].killed and exits['stubborn'].returncode == -signal.SIGKILL
+    assert not any(e.early for e in exits.values())
+    assert all(_gone(pid) for pid in [*pids, grandchild])
+    assert launcher.stop() == []  # idempotent: each child is reported once
+
+
+def test_early_exit_reported_with_log_tail_and_policy(tmp_path):
+    for policy in ('stop', 'continue'):
+        launcher = Launcher([_sh('dies', 'echo one; echo two >&2; exit 3'),
+                             _sh('waits', 'exec sleep 60')], tmp_path / policy, on_exit=policy)
+        with launcher:
+            exits = []
+
+            def collected(launcher=launcher, exits=exits):
+                exits.extend(launcher.poll())
+                return exits
+
+            _wait_for(collected, 10, 'the early exit')
+            early = exits[0]
+            assert (early.name, early.returncode, early.early) == ('dies', 3, True)
+            assert early.log_tail == ('one', 'two')
+            assert early.describe() == f'dies (pid {early.pid}) exited early with status 3'
+            if policy == 'stop':
+                assert [(e.name, e.early) for e in exits[1:]] == [('waits', False)]
+                assert launcher.alive == []
+            else:
+                assert [c.name for c in launcher.alive] == ['waits']
+        assert launcher.alive == []
+
+
+# --- mi launch on the real nodes ---
+
+
+def _started_pids(process, count: int) -> dict[str, int]:
+    pattern = re.compile(r'^mi launch: started (\w+) \(pid (\d+)\)', re.M)
+    _wait_for(lambda: len(pattern.findall(process.stdout())) >= count, 30, 'started lines')
+    return {name: int(pid) for name, pid in pattern.findall(process.stdout())}
+
+
+@pytest.mark.graph
+def test_mi_launch_applies_yaml_and_overrides_and_stops_on_sigterm(graph, tmp_path):
+    launcher = graph.start(graph.mi(
+        'launch', '--nodes', 'fdm,sensor', '--log-dir', str(tmp_path / 'run'),
+        '--set', 'fdm.pacing=lockstep', '--set', 'fdm.initial_altitude=80'), 'launcher')
+    pids = _started_pids(launcher, 2)
+    assert set(pids) == {'fdm', 'sensor'}
+    assert set(pids.values()) == _children(launcher.pid)
+    graph.wait_for_publishers('/aircraft/state')
+    states = graph.collect('/aircraft/state', AircraftState)
+    graph.wait_for_match(states)
+    # Lockstep without a controller: state 0 is offered again and again, at the override.
+    graph.spin_until(lambda: len(states) >= 1, 15, 'a state')
+    first = states[0][0]
+    assert first.step == 0 and first.position.z == 80.0
+    graph.wait_for_publishers('/obstacles')  # the sensor is up too
+
+    assert launcher.stop(timeout=15, sig=signal.SIGTERM) == 0
+    out = launcher.stdout()
+    for name, pid in pids.items():
+        # Forwarded and obeyed: no SIGKILL needed. (The status is the node's: the FDM node may
+        # exit 1 when the shutdown catches a timer callback mid-publish.)
+        line = next(ln for ln in out.splitlines() if f'{name} (pid {pid}) stopped' in ln)
+        assert 'SIGKILL' not in line and 'signal' not in line
+        assert _gone(pid)
+    assert 'Drift FDM at 100 Hz, pacing lockstep' in (tmp_path / 'run' / 'fdm.log').read_text()
+
+
+@pytest.mark.graph
+def test_sigkill_of_the_launcher_leaves_no_child(graph, tmp_path):
+    launcher = graph.start(graph.mi('launch', '--nodes', 'fdm,sensor', '--log-dir',
+                                    str(tmp_path / 'run')), 'launcher')
+    pids = _started_pids(launcher, 2)
+    graph.wait_for_publishers('/aircraft/state')
+    graph.wait_for_publishers('/obstacles')
+    launcher.kill()
+    assert launcher.wait(10) == -signal.SIGKILL
+    _wait_for(lambda: all(_gone(p) for p in pids.values()), 10, 'the children to die')
+
+
+@pytest.mark.graph
+def test_early_exit_is_reported_and_stops_the_others(graph, tmp_path):
+    launcher = graph.start(graph.mi('launch', '--nodes', 'fdm,sensor', '--log-dir',
+                                    str(tmp_path / 'run'), '--set', 'fdm.rate_hz=-1.0'),
+                           'launcher')
+    assert launcher.wait(60) == 1
+    pids = _started_pids(launcher, 2)
+    out = launcher.stdout()
+    assert f'fdm (pid {pids["fdm"]}) exited early with status 2' in out
+    assert 'rate_hz must be positive, got -1.0' in out  # from the last lines of its log
+    assert f'sensor (pid {pids["sensor"]}) stopped' in out
+    assert all(_gone(p) for p in pids.values())
