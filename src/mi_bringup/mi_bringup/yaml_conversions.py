@@ -28,8 +28,8 @@ def _plain(value: object) -> object:
         return value.tolist()
     if isinstance(value, np.generic):
         return value.item()
-    if isinstance(value, bytes):
-        return list(value)
+    if isinstance(value, bytes):  # `byte` fields: characters, as rosidl_runtime_py shows them
+        return ''.join(chr(c) for c in value)
     if isinstance(value, list | tuple):
         return [_plain(v) for v in value]
     return value
