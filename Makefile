@@ -12,7 +12,10 @@ PY_PACKAGE_META := $(foreach p,$(PY_PACKAGES),src/$(p)/setup.py src/$(p)/setup.c
 
 .PHONY: setup test lint run lock clean
 
-setup: $(STAMPS)/interfaces $(STAMPS)/packages
+LIBRARY := src/mi_planner/mi_planner/data/library.npz
+CONNECTIONS := src/mi_planner/mi_planner/data/connections.npz
+
+setup: $(STAMPS)/interfaces $(STAMPS)/packages $(CONNECTIONS)
 
 $(STAMPS)/deps: requirements.lock
 	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -38,6 +41,10 @@ $(STAMPS)/packages: $(STAMPS)/deps $(PY_PACKAGE_META)
 	  $(foreach p,$(PY_PACKAGES),-e src/$(p))
 	@for exe in $(wildcard $(VENV)/lib/mi_*/*); do ln -sf "$$(realpath $$exe)" $(VENV)/bin/; done
 	@touch $@
+
+# The full eq. 1 connection library is derived data (deterministic, ~30 s): built here, not committed.
+$(CONNECTIONS): $(LIBRARY) $(STAMPS)/packages
+	$(VENV)/bin/mi connections build $(LIBRARY) --out $@ --stride 10 --overwrite
 
 lint: setup
 	$(PY) -m ruff check src tests bench tools

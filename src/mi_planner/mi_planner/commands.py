@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from mi_planner.errors import LibraryError
-from mi_planner.library_commands import DEFAULT_LIBRARY
+from mi_planner.library_commands import DEFAULT_CONNECTIONS, DEFAULT_LIBRARY
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -25,8 +25,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                      help='baseline Maneuver Automaton: re-plan only from trims')
     fly.add_argument('--library', type=Path, default=DEFAULT_LIBRARY,
                      help=f'primitive library (default {DEFAULT_LIBRARY})')
-    fly.add_argument('--connections', type=Path, default=None,
-                     help='connection library of --library (needed unless --no-interruption)')
+    fly.add_argument('--connections', type=Path, default=DEFAULT_CONNECTIONS,
+                     help='connection library of --library (default the full library '
+                          f'{DEFAULT_CONNECTIONS} that `make setup` builds)')
     fly.add_argument('--out', type=Path, required=True, help='PNG to write')
     fly.add_argument('--overwrite', action='store_true', help='replace an existing --out')
     fly.set_defaults(handler=_fly)
@@ -43,9 +44,9 @@ def _fly(args: argparse.Namespace) -> int:
         raise LibraryError(f'{args.library}: no primitive library; build one with '
                            '`mi library build` or pass --library FILE')
     interruption = not args.no_interruption
-    if interruption and args.connections is None:
-        raise LibraryError('maneuver interruption needs --connections FILE (build it with '
-                           '`mi connections build`), or pass --no-interruption')
+    if interruption and not args.connections.is_file():
+        raise LibraryError(f'{args.connections}: no connection library; build it with '
+                           '`mi connections build` (or `make setup`), or pass --no-interruption')
     library = load_library(args.library)
     connections = (load_connections(args.connections, library.library_id)
                    if interruption else None)

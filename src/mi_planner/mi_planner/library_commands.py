@@ -12,7 +12,9 @@ from mi_fdm.fileio import FileExistsRefusedError, atomic_write
 from mi_fdm.params import DRIFT, params_hash
 from mi_planner.library import KIND_FIGHTER, Library, load_library, save_library
 
-DEFAULT_LIBRARY = Path(__file__).resolve().parent / 'data' / 'library.npz'
+DATA = Path(__file__).resolve().parent / 'data'
+DEFAULT_LIBRARY = DATA / 'library.npz'  # committed
+DEFAULT_CONNECTIONS = DATA / 'connections.npz'  # full eq. 1 library, built by `make setup`
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
