@@ -13,6 +13,7 @@ from support.connections_fixtures import make_library, make_trims, stand_in_sett
 from mi_bringup import cli
 from mi_planner.connection_search import (
     brute_force_pairs,
+    connection_counts,
     count_bound,
     find_connections,
     indexed_pairs,
@@ -117,6 +118,25 @@ def test_a_search_that_would_find_too_many_is_refused_before_it_runs(library, co
     assert len(connections) <= bound
     with pytest.raises(LibraryError, match=f'up to {bound} connections .* limit of 100'):
         find_connections(library, WEIGHTS, max_connections=100)
+
+
+@pytest.mark.parametrize('literal', [False, True])
+def test_connection_counts_match_the_searches(library, literal):
+    thresholds = np.array([0.5, 1.0, 2.5])
+    counts = connection_counts(sample_points(library), WEIGHTS, thresholds, literal)
+    found = [len(find_connections(library, WEIGHTS, ConnectionSettings(threshold=t,
+                                                                       literal=literal)))
+             for t in thresholds]
+    np.testing.assert_array_equal(counts, found)
+
+
+def test_stored_t_ab_stays_below_the_threshold_after_float32_rounding():
+    base = np.tile(make_trims(1)[0].x9, (1, 1))
+    near = base.copy()
+    near[0, 5] += (2.5 - 1e-9) / WEIGHTS.w[5]  # a speed difference with t_ab just below 2.5 s
+    c = find_connections(hand_library([base, near]), WEIGHTS)
+    assert len(c) == 2 and c.t_ab.dtype == np.float32
+    assert np.all(c.t_ab < 2.5) and np.all(c.t_ab > 2.4999)
 
 
 def test_no_connection_within_one_maneuver_and_both_directions_present(connections):

@@ -109,7 +109,8 @@ def _print_weights(weights: ConnectionWeights) -> None:
                               strict=True):
         if name in _ANGLES:
             unit = 'deg/s' if name in ('p', 'q', 'r') else 'deg'
-            shown, per = math.degrees(x0), f'{w * math.pi / 180:.4f} s/{unit}'
+            per_unit = '(deg/s)' if name in ('p', 'q', 'r') else 'deg'
+            shown, per = math.degrees(x0), f'{w * math.pi / 180:.4f} s/{per_unit}'
         else:
             unit, shown, per = 'm/s', x0, f'{w:.4f} s/(m/s)'
         print(f'  {name:>6} {shown:7.2f} {unit:<5} {t:9.2f} {per:>16}')

@@ -148,6 +148,23 @@ def count_bound(points: SamplePoints, weights: ConnectionWeights,
     return int(tree.count_neighbors(tree, radius)) - len(points)
 
 
+def connection_counts(points: SamplePoints, weights: ConnectionWeights,
+                      thresholds: np.ndarray, literal: bool = False) -> np.ndarray:
+    """Number of connections (directed, different maneuvers) at each threshold [s], cheaply.
+
+    Counts with cKDTree.count_neighbors (no pair is allocated), so a threshold can be chosen
+    before a search; t_ab exactly at a threshold counts as below it.
+    """
+    thresholds = np.asarray(thresholds, dtype=float)
+    coords, box = _tree_coordinates(points, weights, literal, float(thresholds.max()))
+    tree = cKDTree(coords, boxsize=box)
+    total = tree.count_neighbors(tree, thresholds) - len(points)
+    for m in np.unique(points.maneuver):
+        own = cKDTree(coords[points.maneuver == m], boxsize=box)
+        total = total - (own.count_neighbors(own, thresholds) - own.n)
+    return np.asarray(total, dtype=np.int64)
+
+
 def indexed_pairs(points: SamplePoints, weights: ConnectionWeights,
                   settings: ConnectionSettings) -> DirectedPairs:
     """Every directed pair of points of different maneuvers with t_ab < threshold (cKDTree)."""

@@ -150,7 +150,7 @@ def from_pairs(library_id: str, library: Library, from_maneuver: np.ndarray,
     offsets, position, heading = _flat_samples(library)
     src = offsets[from_maneuver] + from_sample
     dst = offsets[to_maneuver] + to_sample
-    t32 = np.asarray(t_ab, dtype=VALUE_DTYPE)
+    t32 = np.minimum(np.asarray(t_ab, dtype=VALUE_DTYPE), _below(settings.threshold))
     # One int64 key sorts by (maneuver, sample, t_ab): the global sample index, then the bits
     # of the float32 t_ab (>= 0), which order like the values.
     order = np.argsort((src << 31) | t32.view(np.uint32).astype(np.int64))
@@ -164,6 +164,14 @@ def from_pairs(library_id: str, library: Library, from_maneuver: np.ndarray,
         to_sample=np.asarray(to_sample)[order].astype(INDEX_DTYPE), t_ab=t32[order],
         translation=translation.astype(VALUE_DTYPE), yaw=yaw.astype(VALUE_DTYPE),
         utility=np.zeros(len(order), VALUE_DTYPE), settings=settings, weights=weights)
+
+
+def _below(threshold: float) -> np.float32:
+    """The largest float32 below `threshold`: rounding to float32 keeps t_ab < threshold."""
+    cap = np.float32(threshold)
+    while cap >= threshold:
+        cap = np.nextafter(cap, np.float32(0))
+    return cap
 
 
 def splice(library: Library, a: int, i: int, b: int, j: int) -> tuple[np.ndarray, float]:
