@@ -1,0 +1,223 @@
+"""FDM in the loop: the harness Tracker flown by the Drift flight model and the primitive tracker.
+
+`FdmTracker` implements `mi_planner.harness.Tracker`. Each harness step of dt it runs the 6-DOF
+RK4 simulator (mi_fdm) at its own step (10 ms) under `mi_controller.PrimitiveTracker`, which
+tracks the harness's current reference trajectory at plan times plan_time .. plan_time + dt, and
+returns the aircraft's actual pose. The Reference is rebuilt only when the trajectory object
+changes (a new plan); the controller's integrators are kept across plan switches, as on the
+aircraft. At every FDM step it records the aircraft position and its distance to the reference
+position at the same plan time (the paper's "mean position error between the FDM and the plan",
+Sec. IV.D).
+
+A flight-model failure (ground contact, divergence, or a non-finite state the controller
+rejects) does not raise out of the harness: the tracker records it and from then on returns the
+last good pose. `fly_fdm` wraps `harness.fly` and turns such a flight into a failed `Outcome`
+(reason 'fdm failure: ...'), cut at the failure time.
+
+Frames: world NED [m], headings clockwise from north [rad]. The FDM starts in the trim the plan
+starts in (`harness.straight_level_trim`), on the field's start point (origin, start altitude,
+heading north), at the trim's speed, attitude and controls.
+"""
+
+import dataclasses
+import math
+import time as _time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from mi_controller.controller import DEFAULT_SETTINGS, ControllerSettings, PrimitiveTracker
+from mi_controller.reference import Reference
+from mi_controller.scenarios import flight_state
+from mi_fdm.errors import MiError
+from mi_fdm.frames import euler_to_quat, quat_to_euler
+from mi_fdm.params import DRIFT, DriftParams
+from mi_fdm.simulator import Simulator
+from mi_planner.connections import ConnectionLibrary
+from mi_planner.errors import PlanningError
+from mi_planner.harness import (
+    AircraftPose,
+    HarnessSettings,
+    Outcome,
+    fly,
+    straight_level_trim,
+)
+from mi_planner.hybrid_astar import SearchSettings
+from mi_planner.interruption import DecisionKind, ReplannerSettings
+from mi_planner.library import Library
+from mi_planner.plan import Trajectory
+from mi_sensor.field import Field
+from mi_sensor.sensor import SensorSettings
+
+FAILURE_PREFIX = 'fdm failure'
+
+
+def trim_start_state(library: Library, trim_id: int, position: np.ndarray,
+                     heading: float) -> tuple[np.ndarray, np.ndarray]:
+    """13-state and controls (4,) of library trim `trim_id` at position (3,) NED [m], heading
+    [rad]: the trim's body velocity, rates, roll and pitch, turned to the heading."""
+    trim = library.trims[trim_id]
+    state = np.array(trim.state, dtype=float)
+    phi, theta, _ = quat_to_euler(state[6:10])
+    state[0:3] = position
+    state[6:10] = euler_to_quat(phi, theta, heading)
+    return state, np.array(trim.controls, dtype=float)
+
+
+class FdmTracker:
+    """The harness Tracker on the Drift FDM under the primitive tracker (module docstring).
+
+    state (13,) and controls (4,): the FDM's start; settings.sample_period is the FDM step [s].
+    After a flight: `time` (K,) sim time [s], `path` (K, 3) NED [m] and `position_error` (K,)
+    [m] at every FDM step (row 0 the start), `failure` the FDM's error message or None.
+    """
+
+    def __init__(self, state: np.ndarray, controls: np.ndarray,
+                 settings: ControllerSettings = DEFAULT_SETTINGS,
+                 params: DriftParams = DRIFT) -> None:
+        self.settings = settings
+        self._simulator = Simulator(params=params, dt=settings.sample_period)
+        self._simulator.reset(state, controls)
+        self._controller = PrimitiveTracker(settings)
+        self._trajectory: Trajectory | None = None
+        self._reference: Reference | None = None
+        self._time: list[float] = [0.0]
+        self._path: list[np.ndarray] = [self._simulator.state[0:3]]
+        self._errors: list[float] = [0.0]
+        self._last_heading = float(quat_to_euler(np.asarray(state, float)[6:10])[2])
+        self.failure: str | None = None
+        self.failure_time: float | None = None
+        self.references_built = 0
+
+    @classmethod
+    def at_field_start(cls, field: Field, library: Library,
+                       settings: ControllerSettings = DEFAULT_SETTINGS,
+                       params: DriftParams = DRIFT) -> 'FdmTracker':
+        """A tracker in the cruise trim at the field's start (origin, start altitude, north)."""
+        state, controls = trim_start_state(library, straight_level_trim(library),
+                                           np.array([0.0, 0.0, -field.start_altitude]), 0.0)
+        return cls(state, controls, settings, params)
+
+    @property
+    def time(self) -> np.ndarray:
+        return np.array(self._time)
+
+    @property
+    def path(self) -> np.ndarray:
+        return np.array(self._path)
+
+    @property
+    def position_error(self) -> np.ndarray:
+        return np.array(self._errors)
+
+    @property
+    def mean_position_error(self) -> float:
+        """Mean FDM-to-plan distance [m] over the FDM steps flown (the start excluded)."""
+        return float(np.mean(self._errors[1:])) if len(self._errors) > 1 else math.nan
+
+    def _pose(self) -> AircraftPose:
+        observation = self._simulator.observe()
+        return AircraftPose(observation.position_ned, observation.psi)
+
+    def step(self, trajectory: Trajectory, plan_time: float, dt: float) -> AircraftPose:
+        """Fly dt [s] (whole FDM steps) tracking `trajectory` from plan time `plan_time` [s]."""
+        if self.failure is not None:
+            return AircraftPose(self._path[-1].copy(), self._last_heading)
+        if trajectory is not self._trajectory:
+            self._reference = Reference(trajectory.time, trajectory.position, trajectory.state,
+                                        trajectory.controls)
+            self._trajectory = trajectory
+            self.references_built += 1
+        h = self._simulator.dt
+        steps = round(dt / h)
+        if steps < 1 or abs(steps * h - dt) > 1e-9:
+            raise PlanningError(f'harness dt {dt} s is not a whole number of FDM steps '
+                                f'of {h} s')
+        for k in range(steps):
+            observation = self._simulator.observe()
+            self._last_heading = observation.psi
+            try:
+                controls, _ = self._controller.command(plan_time + k * h,
+                                                       flight_state(observation),
+                                                       self._reference)
+                self._simulator.step(controls)
+            except MiError as error:
+                self.failure = str(error)
+                self.failure_time = self._time[-1]
+                return AircraftPose(self._path[-1].copy(), self._last_heading)
+            position = self._simulator.state[0:3]
+            target = self._reference.sample(plan_time + (k + 1) * h).position
+            self._time.append(self._time[-1] + h)
+            self._path.append(position)
+            self._errors.append(float(np.linalg.norm(position - target)))
+        return self._pose()
+
+
+@dataclass(frozen=True)
+class FdmFlight:
+    """A flight with the FDM in the loop: the harness Outcome (cut at an FDM failure) and the
+    FDM's records at every FDM step: time (K,) [s], path (K, 3) NED [m], position_error (K,) [m];
+    mean_position_error [m] their mean; failure: the FDM's error message or None."""
+
+    outcome: Outcome
+    time: np.ndarray
+    path: np.ndarray
+    position_error: np.ndarray
+    mean_position_error: float
+    failure: str | None
+
+
+def fly_fdm(field: Field, library: Library, connections: ConnectionLibrary | None,
+            settings: ReplannerSettings | None = None,
+            search_settings: SearchSettings | None = None,
+            sensor_settings: SensorSettings | None = None,
+            harness: HarnessSettings | None = None,
+            controller: ControllerSettings = DEFAULT_SETTINGS, params: DriftParams = DRIFT,
+            clock: Callable[[], float] = _time.perf_counter) -> FdmFlight:
+    """`harness.fly` with an `FdmTracker` started at the field start (module docstring)."""
+    harness = harness or HarnessSettings()
+    tracker = FdmTracker.at_field_start(field, library, controller, params)
+    outcome = fly(field, library, connections, settings, search_settings, sensor_settings,
+                  harness, tracker, clock)
+    if tracker.failure is not None:
+        outcome = _cut_at_failure(outcome, tracker, harness.dt)
+    return FdmFlight(outcome=outcome, time=tracker.time, path=tracker.path,
+                     position_error=tracker.position_error,
+                     mean_position_error=tracker.mean_position_error, failure=tracker.failure)
+
+
+def _cut_at_failure(outcome: Outcome, tracker: FdmTracker, dt: float) -> Outcome:
+    """The outcome as if the flight had ended at the FDM failure (the harness flew on with the
+    frozen pose): decisions, plans and the flown path after it are dropped."""
+    end = float(tracker.failure_time)
+    steps = int(math.floor(end / dt + 1e-9))
+    path = outcome.path[:steps + 1]
+    decisions = tuple(d for d in outcome.decisions if d.time <= end + 1e-9)
+    plans = tuple(p for p in outcome.plans if p.start_time <= end + 1e-9)
+    kinds = [d.kind for d in decisions[1:]]
+    return dataclasses.replace(
+        outcome, success=False, reason=f'{FAILURE_PREFIX}: {tracker.failure}',
+        distance=float(np.clip(path[:, 0].max(), 0.0, None)),
+        path_length=float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum()),
+        flight_time=end, collided_with=(),
+        interruptions=kinds.count(DecisionKind.INTERRUPTED),
+        replans=kinds.count(DecisionKind.REPLANNED_FROM_TRIM),
+        failures=kinds.count(DecisionKind.FAILED),
+        mean_position_error=tracker.mean_position_error,
+        planning_times=np.array([d.planning_time for d in decisions if d.searches]),
+        path=path, plans=plans, decisions=decisions)
+
+
+def counting_clock(tick: float) -> Callable[[], float]:
+    """A deterministic clock for the planners' wall-time budgets: each call advances `tick` [s].
+
+    With it a flight depends only on its inputs, not on the machine's load."""
+    calls = 0
+
+    def clock() -> float:
+        nonlocal calls
+        calls += 1
+        return calls * tick
+
+    return clock
