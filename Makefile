@@ -39,11 +39,11 @@ $(STAMPS)/interfaces: $(STAMPS)/deps $(MSGS) src/mi_interfaces/CMakeLists.txt sr
 $(STAMPS)/packages: $(STAMPS)/deps $(PY_PACKAGE_META)
 	$(PY) -m pip install --quiet --disable-pip-version-check --no-deps --no-build-isolation \
 	  $(foreach p,$(PY_PACKAGES),-e src/$(p))
-	@for exe in $(wildcard $(VENV)/lib/mi_*/*); do ln -sf "$$(realpath $$exe)" $(VENV)/bin/; done
+	@for exe in $(VENV)/lib/mi_*/*; do ln -sf "$$(realpath $$exe)" $(VENV)/bin/; done
 	@touch $@
 
 # The full eq. 1 connection library is derived data (deterministic, ~30 s): built here, not committed.
-$(CONNECTIONS): $(LIBRARY) $(STAMPS)/packages
+$(CONNECTIONS): $(LIBRARY) | $(STAMPS)/packages
 	$(VENV)/bin/mi connections build $(LIBRARY) --out $@ --stride 10 --overwrite
 
 lint: setup

@@ -23,6 +23,7 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
+            'mi_planner_node = mi_planner.planner_node:main',
         ],
     },
 )

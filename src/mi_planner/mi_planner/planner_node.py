@@ -1,0 +1,176 @@
+"""The planner node: Hybrid A* over the Maneuver Automaton with Algorithm 1 (interruption).
+
+Holds the primitive and connection libraries; subscribes `aircraft/state` (AircraftState) and
+`obstacles` (ObstacleArray, latched); every `step_period` of sim time runs one Algorithm 1 step
+(mi_planner.interruption.Replanner) and publishes, when the plan changes, `plan` (MotionPlan,
+reliable + transient local), `plan/path` (nav_msgs/Path) and `plan/markers`; and
+`interruptions` (InterruptionEvent) whenever connections were tried. The first plan starts from
+the first state received, in the start trim.
+"""
+
+import math
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path as FilePath
+
+import numpy as np
+import rclpy
+from nav_msgs.msg import Path
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from visualization_msgs.msg import MarkerArray
+
+from mi_fdm.conversions import nanoseconds
+from mi_fdm.errors import MiError
+from mi_fdm.frames import enu_to_ned
+from mi_fdm.params import DRIFT, params_hash
+from mi_fdm.ros_runtime import settings_from_parameters
+from mi_interfaces.msg import AircraftState, InterruptionEvent, MotionPlan, ObstacleArray
+from mi_planner import conversions
+from mi_planner.connections import load_connections
+from mi_planner.errors import PlanningError
+from mi_planner.interruption import Corridor, DecisionKind, Replanner, ReplannerSettings
+from mi_planner.library import load_library
+from mi_planner.library_commands import DEFAULT_CONNECTIONS, DEFAULT_LIBRARY
+from mi_sensor.conversions import obstacles_from_msg
+from mi_sensor.geometry import ObstacleSet
+
+
+@dataclass(frozen=True)
+class PlannerNodeSettings:
+    """ROS parameters of the node itself (Algorithm 1's are those of ReplannerSettings)."""
+
+    library_file: str = ''        # primitive library; '' = the committed default
+    connections_file: str = ''    # connection library; '' = the full one `make setup` builds
+    start_trim: str = 'level_v22'  # trim of the first plan
+    field_length: float = 750.0   # [m] goal line at x north = field_length
+    field_width: float = 400.0    # [m] corridor |y east| <= width / 2 around the start
+    step_period: float = 0.1      # [s] sim time between Algorithm 1 steps
+    frame_id: str = 'map'
+    warn_period: float = 2.0      # [s] wall, minimum spacing of repeated warnings
+
+
+class PlannerNode(Node):
+    """Adapter between the Replanner and the topics aircraft/state, obstacles, plan."""
+
+    def __init__(self) -> None:
+        super().__init__('mi_planner')
+        self.settings = settings_from_parameters(self, PlannerNodeSettings())
+        replanner_settings = settings_from_parameters(self, ReplannerSettings())
+        s = self.settings
+        library = load_library(FilePath(s.library_file or DEFAULT_LIBRARY),
+                               fdm_hash=params_hash(DRIFT))
+        connections = None
+        if replanner_settings.interruption:
+            connections = load_connections(FilePath(s.connections_file or DEFAULT_CONNECTIONS),
+                                           library.library_id)
+        names = {t.name: t.id for t in library.trims}
+        if s.start_trim not in names:
+            raise PlanningError(f'start_trim {s.start_trim!r} is not a trim of the library '
+                                f'({", ".join(names)})')
+        self.start_trim = names[s.start_trim]
+        corridor = Corridor(goal_x=s.field_length, x_min=0.0, y_min=-s.field_width / 2,
+                            y_max=s.field_width / 2)
+        self.replanner = Replanner(library, connections, corridor, replanner_settings)
+        self.obstacles = ObstacleSet()
+        self.revision: int | None = 0
+        self.next_step_time = -math.inf
+        self.published_plan_id = 0
+        self.counters = {'states_rejected': 0, 'obstacles_rejected': 0, 'interruptions': 0,
+                         'replans': 0, 'failed_decisions': 0}
+        self._last_warning: dict[str, float] = {}
+
+        latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        self.plan_pub = self.create_publisher(MotionPlan, 'plan', latched)
+        self.path_pub = self.create_publisher(Path, 'plan/path', latched)
+        self.markers_pub = self.create_publisher(MarkerArray, 'plan/markers', latched)
+        self.event_pub = self.create_publisher(InterruptionEvent, 'interruptions', 10)
+        self.create_subscription(ObstacleArray, 'obstacles', self.obstacles_callback, latched)
+        self.create_subscription(AircraftState, 'aircraft/state', self.state_callback,
+                                 qos_profile_sensor_data)
+        mode = 'with' if replanner_settings.interruption else 'without'
+        self.get_logger().info(
+            f'{len(library.trims)} trims, {len(library.maneuvers)} maneuvers, '
+            f'{0 if connections is None else len(connections)} connections; Algorithm 1 '
+            f'{mode} interruption, t_h {replanner_settings.t_h:g} s, bumper '
+            f'{replanner_settings.bumper:g} m')
+
+    def obstacles_callback(self, msg: ObstacleArray) -> None:
+        try:
+            self.obstacles = ObstacleSet(obstacles_from_msg(msg))
+        except MiError as error:
+            self.counters['obstacles_rejected'] += 1
+            self.warn('obstacles', f'obstacle map rejected: {error}')
+            return
+        self.revision = int(msg.revision)
+
+    def state_callback(self, msg: AircraftState) -> None:
+        now = nanoseconds(msg.header.stamp) * 1e-9
+        position = enu_to_ned(np.array([msg.position.x, msg.position.y, msg.position.z]))
+        if not (np.all(np.isfinite(position)) and math.isfinite(msg.heading)):
+            self.counters['states_rejected'] += 1
+            self.warn('state', 'aircraft state rejected: non-finite position or heading')
+            return
+        if now < self.next_step_time:
+            return
+        self.next_step_time = now + self.settings.step_period
+        if self.replanner.plan is None:
+            decision = self.replanner.start(now, self.start_trim, position, msg.heading,
+                                            self.obstacles)
+        else:
+            decision = self.replanner.step(now, self.obstacles, self.revision)
+        self.publish(decision)
+
+    def publish(self, decision) -> None:
+        kind = decision.kind
+        if kind is DecisionKind.INTERRUPTED:
+            self.counters['interruptions'] += 1
+        elif kind is DecisionKind.REPLANNED_FROM_TRIM:
+            self.counters['replans'] += 1
+        elif kind is DecisionKind.FAILED:
+            self.counters['failed_decisions'] += 1
+            self.warn('failed', f'planning failed at t = {decision.time:.1f} s: '
+                                f'{decision.reason}')
+        if decision.connections_tried > 0:
+            self.event_pub.publish(conversions.interruption_msg(decision, self.settings.frame_id))
+        plan, trajectory = self.replanner.plan, self.replanner.trajectory
+        if plan is None or plan.plan_id == self.published_plan_id:
+            return
+        frame = self.settings.frame_id
+        self.plan_pub.publish(conversions.plan_msg(plan, trajectory, frame))
+        self.path_pub.publish(conversions.path_msg(plan, trajectory, frame))
+        self.markers_pub.publish(conversions.plan_markers(plan, trajectory, frame))
+        self.published_plan_id = plan.plan_id
+        self.get_logger().info(f'plan {plan.plan_id} ({kind.value}): {len(plan.segments)} '
+                               f'segments, {plan.duration:.1f} s')
+
+    def warn(self, key: str, text: str) -> None:
+        """Log a warning at most once per warn_period for each kind of problem."""
+        now = time.monotonic()
+        if now - self._last_warning.get(key, -math.inf) >= self.settings.warn_period:
+            self._last_warning[key] = now
+            self.get_logger().warning(text)
+
+
+def main(args: list[str] | None = None) -> int:
+    rclpy.init(args=args)
+    try:
+        node = PlannerNode()
+    except MiError as error:
+        print(f'mi_planner_node: {error}', file=sys.stderr)
+        rclpy.try_shutdown()
+        return 2
+    try:
+        rclpy.spin(node)
+    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
