@@ -8,8 +8,9 @@ import yaml
 from nav_msgs.msg import Odometry
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension, UInt8MultiArray
 
-from mi_bringup.yaml_conversions import message_to_dict, message_to_yaml
-from mi_interfaces.msg import AircraftState, Obstacle, ObstacleArray
+from mi_bringup.topic_node import build_message
+from mi_bringup.yaml_conversions import MessageYamlError, message_to_dict, message_to_yaml
+from mi_interfaces.msg import AircraftState, ControlSurfaces, Obstacle, ObstacleArray
 
 
 def test_yaml_layout_of_nested_messages_sequences_and_arrays():
@@ -48,6 +49,36 @@ def test_fixed_arrays_strings_and_field_order():
     assert yaml.safe_load(text) == data
     empty = message_to_yaml(ObstacleArray())
     assert "frame_id: ''\n" in empty and 'obstacles: []\n' in empty
+
+
+def test_yaml_back_to_messages_round_trips():
+    msg = ObstacleArray(sensing_range=100.0, revision=7)
+    msg.header.frame_id = 'map'
+    msg.header.stamp.sec = 12
+    msg.obstacles = [Obstacle(id=1, type=Obstacle.CIRCLE, radius=30.0),
+                     Obstacle(id=2, type=Obstacle.SEGMENT)]
+    msg.obstacles[1].end.x = 5.5
+    text = message_to_yaml(msg)
+    assert build_message('mi_interfaces/msg/ObstacleArray', text) == msg
+    odom = Odometry()
+    odom.pose.covariance = np.linspace(0.0, 3.5, 36)
+    assert build_message('nav_msgs/Odometry', message_to_yaml(odom)) == odom
+    # As `ros2 topic pub` takes it: only some fields, integers where floats are declared.
+    controls = build_message('mi_interfaces/ControlSurfaces', '{elevator: 1, step: 4}')
+    assert controls == ControlSurfaces(elevator=1.0, step=4)
+
+
+@pytest.mark.parametrize(('values', 'message'), [
+    ('{elevatr: 0.1}', 'elevatr: ControlSurfaces has no such field'),
+    ('{elevator: fast}', "elevator: 'fast' is not a valid double"),
+    ('{step: 1.5}', 'step: 1.5 is not a valid uint64'),
+    ('{header: {frame_id: 3}}', 'header.frame_id: 3 is not a valid string'),
+    ('{header: 3}', 'header: expected a mapping of fields'),
+    ('{elevator: [}', 'values are not YAML'),
+])
+def test_bad_yaml_values_name_the_field(values, message):
+    with pytest.raises(MessageYamlError if 'YAML' not in message else Exception, match=message):
+        build_message('mi_interfaces/msg/ControlSurfaces', values)
 
 
 @pytest.mark.graph
@@ -101,3 +132,12 @@ def test_list_and_echo_the_live_fdm_and_sensor(graph, tmp_path):
     assert missing.returncode == 2
     assert missing.stderr().strip() == (
         'mi: error: no publisher of /nothing appeared within 0.5 s')
+
+    # mi topic pub --once: waits for our subscription, publishes, waits for the acknowledgement.
+    received = graph.collect('/mi_test/controls', ControlSurfaces)
+    pub = graph.run(graph.mi('topic', 'pub', '/mi_test/controls',
+                             'mi_interfaces/msg/ControlSurfaces', '{elevator: 0.05, step: 9}',
+                             '--once'), 'pub')
+    assert pub.returncode == 0 and pub.stdout() == 'publishing #1\n'
+    graph.spin_until(lambda: len(received) >= 1, 10, 'the published command')
+    assert received[0][0] == ControlSurfaces(elevator=0.05, step=9)

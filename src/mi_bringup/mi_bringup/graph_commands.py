@@ -123,6 +123,30 @@ def _register_topic(subparsers: argparse._SubParsersAction) -> None:
                       help='seconds to wait for a publisher of TOPIC (default 10)')
     echo.set_defaults(handler=_topic_echo)
 
+    pub = commands.add_parser('pub', help='publish a message given as YAML')
+    pub.add_argument('topic', metavar='TOPIC')
+    pub.add_argument('type_name', metavar='TYPE', help='e.g. mi_interfaces/msg/ControlSurfaces')
+    pub.add_argument('values', metavar='VALUES', nargs='?', default='',
+                     help="YAML mapping of fields, e.g. '{elevator: 0.05, throttle: 0.6}'")
+    times = pub.add_mutually_exclusive_group()
+    times.add_argument('-1', '--once', action='store_true',
+                       help='publish one message (after a subscription matched) and exit')
+    times.add_argument('-t', '--times', type=int, default=0, metavar='N',
+                       help='publish N messages and exit (default: until Ctrl-C)')
+    pub.add_argument('-r', '--rate', type=float, default=1.0, metavar='HZ',
+                     help='publishing rate (default 1 Hz)')
+    pub.add_argument('-w', '--wait-matching-subscriptions', dest='wait_matching', type=int,
+                     default=None, metavar='N',
+                     help='wait for N subscriptions first (default 1 with --once/--times)')
+    pub.add_argument('--wait', type=float, default=10.0, metavar='S',
+                     help='seconds to wait for those subscriptions (default 10)')
+    pub.add_argument('--qos-reliability', choices=('reliable', 'best_effort'),
+                     default='reliable')
+    pub.add_argument('--qos-durability', choices=('transient_local', 'volatile'),
+                     default='volatile')
+    pub.add_argument('--qos-depth', type=int, default=10, metavar='N')
+    pub.set_defaults(handler=_topic_pub)
+
 
 def _topic_list(args: argparse.Namespace) -> int:
     from mi_bringup.topic_node import list_topics
@@ -140,4 +164,17 @@ def _topic_echo(args: argparse.Namespace) -> int:
                             durability=args.qos_durability, depth=args.qos_depth,
                             wait=args.wait)
     echo(settings, lambda text: print(text, end='---\n', flush=True))
+    return 0
+
+
+def _topic_pub(args: argparse.Namespace) -> int:
+    from mi_bringup.topic_node import PubSettings, publish
+
+    times = 1 if args.once else args.times
+    wait_matching = (1 if times else 0) if args.wait_matching is None else args.wait_matching
+    settings = PubSettings(topic=args.topic, type_name=args.type_name, values=args.values,
+                           times=times, rate=args.rate, wait_matching=wait_matching,
+                           wait=args.wait, reliability=args.qos_reliability,
+                           durability=args.qos_durability, depth=args.qos_depth)
+    publish(settings, lambda count: print(f'publishing #{count}', flush=True))
     return 0

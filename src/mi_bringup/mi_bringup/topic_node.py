@@ -1,4 +1,4 @@
-"""`mi topic list` and `mi topic echo`: graph inspection through rclpy, without ros2cli.
+"""`mi topic list/echo/pub`: graph inspection through rclpy, without ros2cli.
 
 `echo` subscribes with a QoS every current publisher accepts and that keeps what they all offer
 (reliable only if all are, transient-local only if all are, as `ros2 topic echo` chooses), so a
@@ -13,14 +13,16 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import rclpy
+import yaml
+from rclpy.duration import Duration
 from rclpy.executors import SingleThreadedExecutor
-from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from mi_bringup.bag_io import absolute_topic
 from mi_bringup.conversions import matching_qos, message_class, qos_to_bag
 from mi_bringup.graph_nodes import LaunchError
 from mi_bringup.ros_runtime import ros_session
-from mi_bringup.yaml_conversions import message_to_yaml
+from mi_bringup.yaml_conversions import message_to_yaml, set_message_fields
 
 _RELIABILITY = {'reliable': ReliabilityPolicy.RELIABLE,
                 'best_effort': ReliabilityPolicy.BEST_EFFORT}
@@ -105,3 +107,74 @@ def echo(settings: EchoSettings, write: Callable[[str], None]) -> int:
         executor.shutdown()
         node.destroy_node()
     return printed
+
+
+@dataclass(frozen=True)
+class PubSettings:
+    """What `publish` sends, how often and to whom."""
+
+    topic: str
+    type_name: str                    # pkg/msg/Type (or pkg/Type)
+    values: str = ''                  # YAML mapping of fields, e.g. '{elevator: 0.1}'
+    times: int = 0                    # messages to publish, 0 = until SIGINT/SIGTERM
+    rate: float = 1.0                 # [Hz]
+    wait_matching: int = 0            # subscriptions to wait for before the first message
+    wait: float = 10.0                # [s] for those subscriptions
+    reliability: str = 'reliable'
+    durability: str = 'volatile'
+    depth: int = 10
+
+    def __post_init__(self) -> None:
+        if self.times < 0 or not self.rate > 0 or self.wait_matching < 0 or self.depth < 1:
+            raise TopicError(f'pub settings: times >= 0, rate > 0 Hz, wait_matching >= 0, '
+                             f'depth >= 1, got {self.times}, {self.rate}, '
+                             f'{self.wait_matching}, {self.depth}')
+
+
+def build_message(type_name: str, values: str) -> object:
+    """A message of `type_name` filled from the YAML text `values` (TopicError if it does not
+    parse as YAML)."""
+    parts = type_name.split('/')
+    msg = message_class('/'.join([parts[0], 'msg', parts[1]]) if len(parts) == 2
+                        else type_name)()
+    try:
+        data = yaml.safe_load(values) if values.strip() else None
+    except yaml.YAMLError as error:
+        raise TopicError(f'values are not YAML: {" ".join(str(error).split())}') from None
+    return set_message_fields(msg, data)
+
+
+def publish(settings: PubSettings, report: Callable[[int], None]) -> int:
+    """Publish the message `times` times (or until a stop signal); returns how many."""
+    topic = absolute_topic(settings.topic)
+    msg = build_message(settings.type_name, settings.values)
+    qos = QoSProfile(depth=settings.depth, reliability=_RELIABILITY[settings.reliability],
+                     durability=_DURABILITY[settings.durability])
+    published = 0
+    with ros_session() as (context, stop):
+        node = rclpy.create_node(_node_name('pub'), context=context)
+        executor = SingleThreadedExecutor(context=context)
+        executor.add_node(node)
+        publisher = node.create_publisher(type(msg), topic, qos)
+        deadline = time.monotonic() + settings.wait
+        while publisher.get_subscription_count() < settings.wait_matching:
+            if stop.is_set():
+                return 0
+            if time.monotonic() > deadline:
+                raise TopicError(f'{settings.wait_matching} subscription(s) of {topic} did not '
+                                 f'match within {settings.wait:g} s')
+            executor.spin_once(timeout_sec=0.05)
+        next_time = time.monotonic()
+        while not stop.is_set() and not (settings.times and published >= settings.times):
+            executor.spin_once(timeout_sec=max(0.0, next_time - time.monotonic()))
+            if time.monotonic() < next_time:
+                continue
+            publisher.publish(msg)
+            published += 1
+            report(published)
+            next_time += 1.0 / settings.rate
+        if qos.reliability == ReliabilityPolicy.RELIABLE:
+            publisher.wait_for_all_acked(Duration(seconds=1.0))
+        executor.shutdown()
+        node.destroy_node()
+    return published
