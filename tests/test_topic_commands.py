@@ -9,7 +9,8 @@ from nav_msgs.msg import Odometry
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension, UInt8MultiArray
 
 from mi_bringup.topic_node import build_message
-from mi_bringup.yaml_conversions import MessageYamlError, message_to_dict, message_to_yaml
+from mi_bringup.yaml_conversions import message_to_dict, message_to_yaml
+from mi_fdm.errors import MiError
 from mi_interfaces.msg import AircraftState, ControlSurfaces, Obstacle, ObstacleArray
 
 
@@ -77,7 +78,7 @@ def test_yaml_back_to_messages_round_trips():
     ('{elevator: [}', 'values are not YAML'),
 ])
 def test_bad_yaml_values_name_the_field(values, message):
-    with pytest.raises(MessageYamlError if 'YAML' not in message else Exception, match=message):
+    with pytest.raises(MiError, match=message):
         build_message('mi_interfaces/msg/ControlSurfaces', values)
 
 
