@@ -1,0 +1,139 @@
+"""FDM in the loop (mi_planner.fdm_tracker): the harness flown by the Drift FDM and the tracker.
+
+Uses the product primitive library (committed) and its connection library (built by
+`make setup`); the planners run on a counting clock, so every flight is reproducible.
+"""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from mi_fdm.params import DRIFT
+from mi_planner.connections import load_connections
+from mi_planner.fdm_tracker import (
+    FAILURE_PREFIX,
+    FdmTracker,
+    counting_clock,
+    fly_fdm,
+    trim_start_state,
+)
+from mi_planner.harness import HarnessSettings, fly, straight_level_trim
+from mi_planner.interruption import DecisionKind, ReplannerSettings
+from mi_planner.library import load_library
+from mi_planner.library_commands import DEFAULT_CONNECTIONS, DEFAULT_LIBRARY
+from mi_planner.plan import sample_plan
+from mi_sensor.field import Field, field_from_seed
+from mi_sensor.geometry import Circle, Segment
+
+TICK = 50e-6  # [s] per clock call: about the wall time per call measured on this machine
+
+
+@pytest.fixture(scope='module')
+def library():
+    return load_library(DEFAULT_LIBRARY)
+
+
+@pytest.fixture(scope='module')
+def connections(library):
+    if not DEFAULT_CONNECTIONS.is_file():
+        pytest.skip(f'{DEFAULT_CONNECTIONS} missing: run `make setup`')
+    return load_connections(DEFAULT_CONNECTIONS, library.library_id)
+
+
+def open_field() -> Field:
+    return Field(750.0, 400.0, 50.0, ())
+
+
+def wall_field() -> Field:
+    """A wall across the centreline at 230 m (seen at 130 m), a circle beyond it."""
+    return Field(750.0, 400.0, 50.0, (Segment(0, 230.0, -150.0, 230.0, 60.0),
+                                      Circle(1, 420.0, 120.0, 40.0)))
+
+
+def test_start_state_is_the_cruise_trim_at_the_field_start(library):
+    trim = library.trims[straight_level_trim(library)]
+    state, controls = trim_start_state(library, trim.id, np.array([0.0, 0.0, -50.0]), 0.0)
+    np.testing.assert_allclose(state[0:3], [0.0, 0.0, -50.0])
+    assert np.linalg.norm(state[3:6]) == pytest.approx(trim.airspeed, rel=1e-9)
+    np.testing.assert_array_equal(controls, trim.controls)
+    tracker = FdmTracker.at_field_start(open_field(), library)
+    np.testing.assert_allclose(tracker.path[0], [0.0, 0.0, -50.0])
+
+
+def test_open_field_flown_on_the_fdm_tracks_the_plan(library):
+    flight = fly_fdm(open_field(), library, None, ReplannerSettings(interruption=False),
+                     clock=counting_clock(TICK))
+    outcome = flight.outcome
+    assert outcome.success and outcome.reason == 'goal' and flight.failure is None
+    # 100 Hz records, one per FDM step, up to the harness's last step
+    assert len(flight.time) == round(outcome.flight_time / 0.01) + 1
+    np.testing.assert_allclose(np.diff(flight.time), 0.01, atol=1e-12)
+    # straight and level at 22 m/s: the FDM stays within a metre of the plan
+    assert flight.mean_position_error < 0.5
+    assert flight.position_error.max() < 1.5
+    assert abs(flight.path[:, 1]).max() < 2.0  # the plan holds the centreline
+    # the harness's own error (every 0.1 s) measures the same thing
+    assert outcome.mean_position_error == pytest.approx(flight.mean_position_error, abs=0.05)
+    np.testing.assert_allclose(outcome.path[-1], flight.path[-1])
+
+
+def test_interruption_flown_on_the_fdm_stays_within_the_bumper(library, connections):
+    settings = ReplannerSettings()
+    flight = fly_fdm(wall_field(), library, connections, settings,
+                     clock=counting_clock(TICK))
+    outcome = flight.outcome
+    assert outcome.success
+    assert outcome.interruptions >= 1
+    # the state jump at the switch costs a few metres at most, well inside the 10 m bumper
+    assert flight.position_error.max() < 0.5 * settings.bumper
+    assert flight.mean_position_error < 2.0
+    # the FDM's own 100 Hz path never touches the true obstacles
+    assert wall_field().obstacle_set().first_collision(flight.path) is None
+    # the kinematic loop takes the same first decision on this field
+    kinematic = fly(wall_field(), library, connections, settings, clock=counting_clock(TICK))
+    first = next(d for d in kinematic.decisions if d.kind is DecisionKind.INTERRUPTED)
+    fdm_first = next(d for d in outcome.decisions if d.kind is DecisionKind.INTERRUPTED)
+    assert (fdm_first.from_maneuver, fdm_first.to_maneuver) == (first.from_maneuver,
+                                                                 first.to_maneuver)
+
+
+def test_fdm_flight_is_deterministic_for_a_seed(library, connections):
+    field = field_from_seed(4)
+    a = fly_fdm(field, library, connections, clock=counting_clock(TICK))
+    b = fly_fdm(field, library, connections, clock=counting_clock(TICK))
+    np.testing.assert_array_equal(a.path, b.path)
+    np.testing.assert_array_equal(a.position_error, b.position_error)
+    assert [(d.kind, d.time, d.to_maneuver) for d in a.outcome.decisions] == \
+        [(d.kind, d.time, d.to_maneuver) for d in b.outcome.decisions]
+    assert (a.outcome.success, a.outcome.distance) == (b.outcome.success, b.outcome.distance)
+
+
+def test_ground_contact_is_a_failed_outcome(library):
+    # terrain 0.5 m above the start altitude: the first FDM step touches it
+    params = dataclasses.replace(DRIFT, ground_altitude=50.5)
+    flight = fly_fdm(open_field(), library, None, ReplannerSettings(interruption=False),
+                     harness=HarnessSettings(max_time=5.0), params=params,
+                     clock=counting_clock(TICK))
+    outcome = flight.outcome
+    assert not outcome.success
+    assert outcome.reason.startswith(f'{FAILURE_PREFIX}: ground contact')
+    assert 'ground contact' in flight.failure
+    assert outcome.flight_time == 0.0 and len(outcome.path) == 1
+    assert outcome.distance == 0.0 and outcome.path_length == 0.0
+    assert len(outcome.decisions) == 1  # the initial plan; nothing after the failure
+
+
+def test_tracker_keeps_the_last_pose_after_a_failure(library):
+    state, controls = trim_start_state(library, straight_level_trim(library),
+                                       np.array([0.0, 0.0, -50.0]), 0.0)
+    params = dataclasses.replace(DRIFT, ground_altitude=50.5)
+    tracker = FdmTracker(state, controls, params=params)
+    plan = fly(open_field(), library, None, ReplannerSettings(interruption=False),
+               harness=HarnessSettings(max_time=0.2), clock=counting_clock(TICK)).plans[0]
+    reference = sample_plan(plan, library)
+    first = tracker.step(reference, 0.0, 0.1)
+    second = tracker.step(reference, 0.1, 0.1)
+    np.testing.assert_array_equal(first.position, [0.0, 0.0, -50.0])
+    np.testing.assert_array_equal(second.position, first.position)
+    assert tracker.failure_time == 0.0
