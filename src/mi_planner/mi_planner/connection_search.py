@@ -15,6 +15,7 @@ benchmark's baseline and the tests' reference). Both end in `pair_distance`, so 
 get bit-identical t_ab.
 """
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -226,9 +227,12 @@ def find_connections(library: Library, weights: ConnectionWeights,
     points = sample_points(library, settings.stride)
     bound = count_bound(points, weights, settings)
     if bound > max_connections:
+        # The count falls with the square of the stride.
+        stride = settings.stride * math.ceil(math.sqrt(bound / max_connections))
         raise LibraryError(f'up to {bound} connections (t_ab < {settings.threshold:g} s, '
                            f'stride {settings.stride}) exceed the limit of {max_connections}: '
-                           'raise the stride, lower the threshold or raise the limit')
+                           f'raise the stride (about {stride} fits), lower the threshold or '
+                           'raise the limit')
     search = brute_force_pairs if brute_force else indexed_pairs
     pairs = search(points, weights, settings)
     return from_pairs(library.library_id, library, points.maneuver[pairs.source],

@@ -34,8 +34,8 @@ FORMAT_VERSION = 1
 INDEX_DTYPE = np.int32
 VALUE_DTYPE = np.float32
 ROW_BYTES = 4 * 4 + 4 + 3 * 4 + 4 + 4
-# Default cap on a search's result: 50 million connections are 2 GB stored, ~9 GB while built.
-MAX_CONNECTIONS = 50_000_000
+# Default cap on a search's result: 20 million connections are 0.8 GB stored, ~3.6 GB while built.
+MAX_CONNECTIONS = 20_000_000
 
 # field name -> (dtype, trailing shape)
 _ARRAYS = {
@@ -148,22 +148,25 @@ def from_pairs(library_id: str, library: Library, from_maneuver: np.ndarray,
                weights: ConnectionWeights | None) -> ConnectionLibrary:
     """Build a sorted ConnectionLibrary from directed pairs, computing the splices vectorised."""
     offsets, position, heading = _flat_samples(library)
-    src = offsets[from_maneuver] + from_sample
-    dst = offsets[to_maneuver] + to_sample
+    owner = np.repeat(np.arange(len(library.maneuvers), dtype=INDEX_DTYPE), np.diff(offsets))
+    local = (np.arange(offsets[-1]) - offsets[owner]).astype(INDEX_DTYPE)
     t32 = np.minimum(np.asarray(t_ab, dtype=VALUE_DTYPE), _below(settings.threshold))
-    # One int64 key sorts by (maneuver, sample, t_ab): the global sample index, then the bits
-    # of the float32 t_ab (>= 0), which order like the values.
-    order = np.argsort((src << 31) | t32.view(np.uint32).astype(np.int64))
-    src, dst = src[order], dst[order]
+    # One int64 key sorts by (maneuver, sample, t_ab): the global sample index of the source,
+    # then the bits of the float32 t_ab (>= 0), which order like the values.
+    key = (offsets[from_maneuver] + from_sample) << 31
+    key |= t32.view(np.uint32)
+    order = np.argsort(key)
+    key = key[order]
+    src = key >> 31
+    dst = (offsets[to_maneuver] + to_sample)[order]
     translation, yaw = _splice_flat(position, heading, src, dst)
     return ConnectionLibrary(
-        library_id=library_id,
-        from_maneuver=np.asarray(from_maneuver)[order].astype(INDEX_DTYPE),
-        from_sample=np.asarray(from_sample)[order].astype(INDEX_DTYPE),
-        to_maneuver=np.asarray(to_maneuver)[order].astype(INDEX_DTYPE),
-        to_sample=np.asarray(to_sample)[order].astype(INDEX_DTYPE), t_ab=t32[order],
+        library_id=library_id, from_maneuver=owner[src], from_sample=local[src],
+        to_maneuver=owner[dst], to_sample=local[dst],
+        t_ab=(key & 0x7FFFFFFF).astype(np.uint32).view(VALUE_DTYPE),
         translation=translation.astype(VALUE_DTYPE), yaw=yaw.astype(VALUE_DTYPE),
-        utility=np.zeros(len(order), VALUE_DTYPE), settings=settings, weights=weights)
+        utility=np.zeros(len(order), VALUE_DTYPE),
+        settings=settings, weights=weights)
 
 
 def _below(threshold: float) -> np.float32:
@@ -201,6 +204,7 @@ def _flat_samples(library: Library) -> tuple[np.ndarray, np.ndarray, np.ndarray]
 
 def _splice_flat(position: np.ndarray, heading: np.ndarray, src: np.ndarray,
                  dst: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Splices between flat sample indices src -> dst: translations (K, 3), yaws (K,)."""
     yaw = heading[src] - heading[dst]
     translation = np.empty((len(src), 3))
     translation[:, :2] = position[src, :2] - rotate_z(yaw, position[dst, :2])

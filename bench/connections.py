@@ -1,0 +1,158 @@
+"""Benchmark of the eq. 1 naive connection search: cKDTree index versus brute-force NumPy.
+
+Runs on the default primitive library (src/mi_planner/mi_planner/data/library.npz) when it
+exists, else (or with --synthetic) on a kinematic synthetic library of the paper's size (11 trims,
+255 maneuvers, 0.1 s samples, 2-8 s long; tests/support/connections_fixtures.py). Prints how many
+connections each threshold gives (counted without a search), then times the pair search of both
+methods on the same data, checks that they find the same set of pairs with the same t_ab, and
+prints times, the speed-up, the full search time (splices and sorting included), the connection
+count and memory. With --sources N the brute force runs on N random source samples only and its
+time is extrapolated linearly to all samples (said in the output).
+
+Weights: measured by closed-loop settling (mi_controller, default) or the test stand-in settling
+times (--weights stand-in). The default stride is 4: at stride 1 the measured weights connect
+about 64 % of all sample pairs of the default library (about 183 million connections).
+
+    .venv/bin/python bench/connections.py [--synthetic] [--weights measured|stand-in]
+        [--threshold S] [--stride K] [--sources N]
+"""
+
+import argparse
+import resource
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / 'tests'))  # the synthetic library lives with the test support
+
+from support.connections_fixtures import make_library, stand_in_settle  # noqa: E402
+
+from mi_planner.connection_search import (  # noqa: E402
+    brute_force_pairs,
+    connection_counts,
+    find_connections,
+    indexed_pairs,
+    sample_points,
+)
+from mi_planner.connections import ROW_BYTES, ConnectionSettings  # noqa: E402
+from mi_planner.library import load_library  # noqa: E402
+from mi_planner.weights import measure_weights  # noqa: E402
+
+DEFAULT_LIBRARY = ROOT / 'src' / 'mi_planner' / 'mi_planner' / 'data' / 'library.npz'
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
+    parser.add_argument('--library', type=Path, default=DEFAULT_LIBRARY)
+    parser.add_argument('--synthetic', action='store_true',
+                        help='use the synthetic library even when --library exists')
+    parser.add_argument('--weights', choices=('measured', 'stand-in'), default='measured',
+                        help='closed-loop settling of mi_controller (default) or the test '
+                             'stand-in settling times')
+    parser.add_argument('--repeat', type=int, default=3,
+                        help='best of this many runs for the index and the full search')
+    parser.add_argument('--threshold', type=float, default=2.5)
+    parser.add_argument('--stride', type=int, default=4)
+    parser.add_argument('--literal', action='store_true')
+    parser.add_argument('--sources', type=int, default=0,
+                        help='brute force on this many random source samples (0: all)')
+    parser.add_argument('--seed', type=int, default=0)
+    args = parser.parse_args()
+
+    if args.library.is_file() and not args.synthetic:
+        library = load_library(args.library)
+        what = f'primitive library {args.library}'
+    else:
+        library = make_library(trims=11, maneuvers=255, sample_period=0.1,
+                               duration=(2.0, 8.0), seed=args.seed)
+        what = 'synthetic kinematic library'
+    samples = sum(m.samples for m in library.maneuvers)
+    print(f'{what}: {len(library.trims)} trims, {len(library.maneuvers)} maneuvers, '
+          f'{samples} samples every {library.sample_period:g} s')
+    if args.weights == 'measured':
+        weights = measure_weights()
+    else:
+        weights = measure_weights(stand_in_settle, source='test stand-in',
+                                  criterion='stand-in settling times, not a measurement')
+    print(f'weights ({weights.source}): w = ' + ' '.join(f'{v:.3f}' for v in weights.w))
+    settings = ConnectionSettings(threshold=args.threshold, stride=args.stride,
+                                  literal=args.literal)
+    thresholds = np.array([0.05, 0.1, 0.25, 0.5, 1.0, 1.5, 2.0, 2.5])
+    for stride in sorted({1, settings.stride}):
+        counts = connection_counts(sample_points(library, stride), weights, thresholds,
+                                   settings.literal)
+        print(f'connections at stride {stride}: ' + ', '.join(
+            f'{t:g} s: {c}' for t, c in zip(thresholds, counts, strict=True)))
+    points = sample_points(library, settings.stride)
+    print(f'search: t_ab < {settings.threshold:g} s, stride {settings.stride} '
+          f'({len(points)} candidate samples), psi '
+          f'{"literal" if settings.literal else "as symmetry"}')
+
+    rss_before = _peak_rss()
+    t_full = _best(args.repeat, lambda: find_connections(library, weights, settings))
+    connections = find_connections(library, weights, settings)
+    rss_peak = _peak_rss()
+    t_index = _best(args.repeat, lambda: indexed_pairs(points, weights, settings))
+    indexed = indexed_pairs(points, weights, settings)
+
+    rng = np.random.default_rng(args.seed)
+    sources = None
+    if 0 < args.sources < len(points):
+        sources = np.sort(rng.choice(len(points), args.sources, replace=False))
+    start = time.perf_counter()
+    brute = brute_force_pairs(points, weights, settings, sources=sources)
+    t_brute = time.perf_counter() - start
+
+    keys_index = indexed.keys(points)
+    if sources is not None:
+        chosen = np.zeros(len(points), bool)
+        chosen[sources] = True
+        keep = chosen[indexed.source]
+        keys_index, t_index_ab = keys_index[keep], indexed.t_ab[keep]
+    else:
+        t_index_ab = indexed.t_ab
+    keys_brute = brute.keys(points)
+    order_i, order_b = np.argsort(keys_index), np.argsort(keys_brute)
+    assert np.array_equal(keys_index[order_i], keys_brute[order_b]), 'pair sets differ'
+    assert np.array_equal(t_index_ab[order_i], brute.t_ab[order_b]), 't_ab differ'
+    scale = 1.0 if sources is None else len(points) / len(sources)
+    if sources is None:
+        print(f'brute force on all {len(points)} source samples: same {len(brute)} pairs, '
+              f'same t_ab')
+    else:
+        print(f'brute force on {len(sources)} random source samples: same {len(brute)} '
+              f'pairs and t_ab as the index; its time x {scale:.2f} (linear extrapolation)')
+    assert len(connections) == len(indexed)
+
+    print(f'pair search, cKDTree:          {t_index:8.3f} s (best of {args.repeat})')
+    print(f'pair search, brute-force NumPy:{t_brute * scale:8.3f} s'
+          + ('' if sources is None else ' (extrapolated)'))
+    print(f'speed-up:                      {t_brute * scale / t_index:8.1f} x')
+    print(f'full search (count bound, pairs, splices, sort): {t_full:.3f} s (best of '
+          f'{args.repeat}) -> {len(connections)} connections (paper: 339,969 with 255 '
+          'maneuvers)')
+    print(f'memory: {len(connections) * ROW_BYTES / 1e6:.1f} MB stored ({ROW_BYTES} B per '
+          f'connection); process peak RSS {rss_before / 1e6:.0f} MB before the search, '
+          f'{rss_peak / 1e6:.0f} MB after')
+    return 0
+
+
+def _best(repeat: int, run) -> float:
+    times = []
+    for _ in range(max(1, repeat)):
+        start = time.perf_counter()
+        run()
+        times.append(time.perf_counter() - start)
+    return min(times)
+
+
+def _peak_rss() -> int:
+    """Peak resident set size of this process so far [bytes] (Linux reports KiB)."""
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+
+
+if __name__ == '__main__':
+    sys.exit(main())
