@@ -28,7 +28,15 @@ from mi_planner.connections import (
     splice_many,
 )
 from mi_planner.errors import LibraryError
-from mi_planner.library import KIND_MANEUVER, PSI, Library, Maneuver, place, save_library
+from mi_planner.library import (
+    KIND_MANEUVER,
+    PSI,
+    Library,
+    Maneuver,
+    place,
+    rotate_z,
+    save_library,
+)
 from mi_planner.npz_format import write_npz
 from mi_planner.weights import measure_weights
 
@@ -220,6 +228,29 @@ def test_a_spliced_trajectory_has_no_position_or_heading_jump(library, connectio
         turns = np.abs(np.angle(np.exp(1j * np.diff(heading))))
         largest_turn = max(np.abs(np.diff(m.heading)).max() for m in (mans[a], mans[b]))
         assert turns.max() <= largest_turn + 1e-6
+
+
+def test_splices_on_the_default_fdm_library_are_continuous():
+    from mi_planner.library import load_library
+    from mi_planner.library_commands import DEFAULT_LIBRARY
+
+    if not DEFAULT_LIBRARY.is_file():
+        pytest.skip(f'{DEFAULT_LIBRARY} missing')
+    lib = load_library(DEFAULT_LIBRARY)
+    c = find_connections(lib, WEIGHTS, ConnectionSettings(stride=20, threshold=1.0))
+    assert len(c) > 1000
+    offsets = np.cumsum([0] + [m.samples for m in lib.maneuvers])
+    position = np.concatenate([m.position for m in lib.maneuvers])
+    heading = np.concatenate([m.heading for m in lib.maneuvers])
+    src, dst = offsets[c.from_maneuver] + c.from_sample, offsets[c.to_maneuver] + c.to_sample
+    yaw = c.yaw.astype(float)
+    placed = np.empty((len(c), 3))
+    placed[:, :2] = c.translation[:, :2] + rotate_z(yaw, position[dst, :2])
+    placed[:, 2] = c.translation[:, 2] + position[dst, 2]
+    jump = np.linalg.norm(placed - position[src], axis=1)
+    assert np.abs(position).max() < 1000 and jump.max() < 1e-3  # float32 of < 1 km
+    turn = np.angle(np.exp(1j * (heading[dst] + yaw - heading[src])))
+    assert np.abs(turn).max() < 1e-5
 
 
 finite = st.floats(-500, 500, allow_nan=False)
