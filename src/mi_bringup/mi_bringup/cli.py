@@ -21,6 +21,7 @@ COMMAND_MODULES = (
     'mi_planner.library_commands',
     'mi_planner.connection_commands',
     'mi_planner.commands',
+    'mi_planner.montecarlo_commands',
 )
 
 

@@ -26,7 +26,7 @@ import numpy as np
 from mi_planner.collision import PackedObstacles
 from mi_planner.connections import ConnectionLibrary
 from mi_planner.errors import PlanningError
-from mi_planner.hybrid_astar import SearchSettings
+from mi_planner.hybrid_astar import HybridAStar, SearchSettings
 from mi_planner.interruption import (
     Decision,
     DecisionKind,
@@ -114,9 +114,12 @@ def fly(field: Field, library: Library, connections: ConnectionLibrary | None,
         search_settings: SearchSettings | None = None,
         sensor_settings: SensorSettings | None = None,
         harness: HarnessSettings = HarnessSettings(), tracker: Tracker | None = None,
-        clock: Callable[[], float] = _time.perf_counter) -> Outcome:
+        clock: Callable[[], float] = _time.perf_counter,
+        planner: HybridAStar | None = None) -> Outcome:
     """Fly `field` from its start (origin, heading north, start altitude, cruise trim) to its
-    goal line; see the module docstring. None settings: the defaults."""
+    goal line; see the module docstring. None settings: the defaults. planner: a HybridAStar of
+    `library` to reuse across flights (its settings replace `search_settings`; building one
+    costs a few ms)."""
     settings = settings or ReplannerSettings()
     steps_per_sample = harness.dt / library.sample_period
     if harness.dt <= 0 or abs(steps_per_sample - round(steps_per_sample)) > 1e-6:
@@ -126,7 +129,7 @@ def fly(field: Field, library: Library, connections: ConnectionLibrary | None,
     sensor = RangeSensor(field, sensor_settings or SensorSettings())
     truth = PackedObstacles(field.obstacle_set())
     replanner = Replanner(library, connections if settings.interruption else None,
-                          corridor_of(field), settings, search_settings, clock)
+                          corridor_of(field), settings, search_settings, clock, planner)
     position = np.array([0.0, 0.0, -field.start_altitude])
     sensor.update(position)
     first = replanner.start(0.0, straight_level_trim(library), position, 0.0, sensor.known)

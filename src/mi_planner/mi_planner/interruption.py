@@ -126,10 +126,11 @@ class Decision:
 
     plan: the plan in force after the step (None only when the initial plan failed);
     from_maneuver/from_sample: maneuver flown and the switch sample, to_maneuver/to_sample the
-    connection's target (None unless an interruption was attempted or made); switch_time: sim
-    time [s] of the switch; searches: Hybrid A* runs in the step; planning_time: wall time of
-    the step's searches [s]; obstacle_ids:
-    obstacles that cut the plan.
+    connection's target (None unless an interruption was attempted or made); connection: row of
+    the connection library that an INTERRUPTED decision switched through (None otherwise: the
+    Monte Carlo tallies it); switch_time: sim time [s] of the switch; searches: Hybrid A* runs
+    in the step; planning_time: wall time of the step's searches [s]; obstacle_ids: obstacles
+    that cut the plan.
     """
 
     kind: DecisionKind
@@ -143,6 +144,7 @@ class Decision:
     to_maneuver: int | None = None
     to_sample: int | None = None
     t_ab: float = 0.0
+    connection: int | None = None
     switch_time: float | None = None
     connections_tried: int = 0
     searches: int = 0
@@ -377,7 +379,8 @@ class Replanner:
                 f'plan cut by obstacles: switched from {m.name}[{i}] to '
                 f'{lib.maneuvers[b].name}[{j}] (t_ab {c.t_ab[row]:.2f} s)',
                 from_maneuver=m.id, from_sample=i, to_maneuver=b, to_sample=j,
-                t_ab=float(c.t_ab[row]), switch_time=now + switch_after, connections_tried=tried)
+                t_ab=float(c.t_ab[row]), connection=int(row), switch_time=now + switch_after,
+                connections_tried=tried)
             return decision, tried
         return None, tried
 

@@ -1,0 +1,406 @@
+"""Monte Carlo utility of the eq. 1 connections and pruning by it (paper Sec. III.A, IV.C).
+
+The aircraft flies random obstacle fields (paper-like by default: `mi_sensor.field`) with the
+100 m range sensor; obstacles appear as they enter the sensing horizon and force re-planning
+(Algorithm 1 around Hybrid A*). Tracking is perfect (`harness.KinematicTracker`: the aircraft is
+on the primitives' positions) and the obstacles carry the Replanner's bumper
+(`ReplannerSettings.bumper`, 10 m) for the tracking errors the real aircraft would have.
+
+What counts: a *re-planning decision* is a step that ran the planner because known obstacles
+cut the plan, whatever it did: INTERRUPTED (switched through a connection), REPLANNED_FROM_TRIM
+(the aircraft was in a trim, or re-planned from the end of its maneuver) or FAILED. Horizon
+extensions of a clear plan and the initial plan are not decisions (no obstacle forced them).
+Trim re-plans count as decisions, as the paper counts re-planning decisions, but tally nothing:
+only a successful INTERRUPTED decision tallies the connection row it switched through
+(`Decision.connection`). The tally of a row is its utility.
+
+Determinism: the planner's wall-time budgets (search and decision) run on a `CountingClock`
+that advances `clock_tick` seconds per call, so a flight does the same work on any machine and
+load; only counts bound the work. Work is split into chunks: chunk k flies fields drawn from
+`numpy.random.default_rng(SeedSequence(seed).spawn(k + 1)[k])` until it has counted its quota of
+decisions (`chunk_decisions`; the last chunk the rest), dropping any later decision of its last
+flight. Tallies are integer sums of chunks, so they are identical whatever the order in which
+workers finish them. `run_montecarlo` runs the chunks on a Dask client and checkpoints the
+completed ones.
+
+Pruning: `prune_top` keeps the rows of highest utility at a fraction of the full library (ties:
+smaller t_ab first, then the row order); `prune_random` keeps as many rows uniformly at random.
+"""
+
+import dataclasses
+import functools
+import hashlib
+import json
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from mi_planner.connections import ConnectionLibrary, load_connections
+from mi_planner.errors import LibraryError, PlanningError
+from mi_planner.harness import HarnessSettings, Outcome, fly
+from mi_planner.hybrid_astar import HybridAStar, SearchSettings
+from mi_planner.interruption import Decision, DecisionKind, ReplannerSettings
+from mi_planner.library import Library, load_library
+from mi_planner.npz_format import read_npz, write_npz
+from mi_sensor.field import Field, FieldSettings, generate_field
+
+TALLY_FORMAT = 'mi-montecarlo-tally'
+TALLY_VERSION = 1
+
+
+class MonteCarloError(PlanningError):
+    """A Monte Carlo run, checkpoint, tally or pruning request is inconsistent."""
+
+
+class CountingClock:
+    """A deterministic clock: each call returns `tick` [s] more than the previous one (from 0).
+
+    Replaces `time.perf_counter` in the planner so its wall-time budgets become call-count
+    budgets: the search calls it about twice per expansion.
+    """
+
+    def __init__(self, tick: float) -> None:
+        self.tick = tick
+        self.calls = 0
+
+    def __call__(self) -> float:
+        self.calls += 1
+        return self.calls * self.tick
+
+
+@dataclass(frozen=True)
+class PlannerSettings:
+    """How every Monte Carlo and evaluation flight is planned and flown.
+
+    clock_tick [s] per clock call: 30 us, about what one call costs in the search on this
+    machine (measured 35 us per call under load), so the 50 ms search budget is ~1,700 calls
+    (~800 expansions, below max_expansions 3,000) and the 80 ms decision budget ~2,700 calls.
+    """
+
+    replanner: ReplannerSettings = dataclasses.field(default_factory=ReplannerSettings)
+    search: SearchSettings = dataclasses.field(default_factory=SearchSettings)
+    harness: HarnessSettings = dataclasses.field(default_factory=HarnessSettings)
+    clock_tick: float = 3e-5
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.clock_tick) and self.clock_tick > 0):
+            raise MonteCarloError(f'clock_tick {self.clock_tick} s must be finite and > 0')
+
+
+@dataclass(frozen=True)
+class MonteCarloSettings:
+    """The Monte Carlo of the module docstring: `decisions` in total (the paper's 400,000),
+    `chunk_decisions` per chunk, fields drawn with `field`, flights planned with `planner`;
+    a chunk flying `max_flights_per_chunk` fields without reaching its quota is an error."""
+
+    decisions: int = 400_000
+    chunk_decisions: int = 250
+    field: FieldSettings = dataclasses.field(default_factory=FieldSettings)
+    planner: PlannerSettings = dataclasses.field(default_factory=PlannerSettings)
+    max_flights_per_chunk: int = 10_000
+
+    def __post_init__(self) -> None:
+        for name in ('decisions', 'chunk_decisions', 'max_flights_per_chunk'):
+            value = getattr(self, name)
+            if int(value) != value or value < 1:
+                raise MonteCarloError(f'{name} must be an integer >= 1, got {value}')
+        if not self.planner.replanner.interruption:
+            raise MonteCarloError('the Monte Carlo tallies connections: interruption must be on')
+
+    @property
+    def chunks(self) -> int:
+        return -(-self.decisions // self.chunk_decisions)
+
+    def quota(self, chunk: int) -> int:
+        """Decisions chunk `chunk` counts."""
+        if not 0 <= chunk < self.chunks:
+            raise MonteCarloError(f'chunk {chunk} outside 0..{self.chunks - 1}')
+        return min(self.chunk_decisions, self.decisions - chunk * self.chunk_decisions)
+
+
+@dataclass(frozen=True)
+class LibraryFiles:
+    """Paths of the primitive library and its connection library, as workers load them."""
+
+    library: str
+    connections: str
+
+
+@dataclass(frozen=True)
+class ChunkTally:
+    """One chunk's result: connection rows (R,) with their tallies (R,), the decisions counted
+    by kind, flights flown and how many crossed their field."""
+
+    chunk: int
+    rows: np.ndarray
+    counts: np.ndarray
+    interrupted: int
+    from_trim: int
+    failed: int
+    flights: int
+    crossed: int
+
+    @property
+    def decisions(self) -> int:
+        return self.interrupted + self.from_trim + self.failed
+
+
+@dataclass
+class Tally:
+    """The Monte Carlo result (or a checkpoint of one): utility (K,) int64 per connection row
+    of the connection library `connections_id`, the chunks done and the counters summed over
+    them. `fingerprint` identifies seed, settings and libraries."""
+
+    fingerprint: str
+    seed: int
+    settings: dict
+    library_id: str
+    connections_id: str
+    utility: np.ndarray
+    chunks_total: int
+    chunks_done: set[int]
+    counters: dict[str, int]
+
+    @property
+    def complete(self) -> bool:
+        return len(self.chunks_done) == self.chunks_total
+
+    @property
+    def decisions(self) -> int:
+        return sum(self.counters[k] for k in ('interrupted', 'from_trim', 'failed'))
+
+    def add(self, chunk: ChunkTally) -> None:
+        """Add a chunk not yet done."""
+        if chunk.chunk in self.chunks_done:
+            raise MonteCarloError(f'chunk {chunk.chunk} is already in the tally')
+        np.add.at(self.utility, chunk.rows, chunk.counts)
+        self.chunks_done.add(chunk.chunk)
+        for name in self.counters:
+            self.counters[name] += getattr(chunk, name)
+
+
+def connections_id(connections: ConnectionLibrary) -> str:
+    """Content hash (16 hex digits) of a connection library's rows, in order."""
+    h = hashlib.sha256(connections.library_id.encode())
+    for name in ('from_maneuver', 'from_sample', 'to_maneuver', 'to_sample', 't_ab'):
+        h.update(np.ascontiguousarray(getattr(connections, name)).tobytes())
+    return h.hexdigest()[:16]
+
+
+def settings_dict(settings: MonteCarloSettings) -> dict:
+    """The settings as plain JSON-able values."""
+    return json.loads(json.dumps(dataclasses.asdict(settings)))
+
+
+def new_tally(settings: MonteCarloSettings, seed: int, library_id: str,
+              connections: ConnectionLibrary) -> Tally:
+    """An empty tally of a run of `settings` from `seed` on `connections`."""
+    cid = connections_id(connections)
+    plain = settings_dict(settings)
+    key = json.dumps({'seed': seed, 'settings': plain, 'library_id': library_id,
+                      'connections_id': cid}, sort_keys=True)
+    return Tally(fingerprint=hashlib.sha256(key.encode()).hexdigest()[:16], seed=seed,
+                 settings=plain, library_id=library_id, connections_id=cid,
+                 utility=np.zeros(len(connections), np.int64), chunks_total=settings.chunks,
+                 chunks_done=set(),
+                 counters=dict(interrupted=0, from_trim=0, failed=0, flights=0, crossed=0))
+
+
+def save_tally(path: Path, tally: Tally, overwrite: bool = True) -> None:
+    """Write a tally or checkpoint atomically (rows with a non-zero tally only)."""
+    rows = np.flatnonzero(tally.utility)
+    meta = {'fingerprint': tally.fingerprint, 'seed': tally.seed, 'settings': tally.settings,
+            'library_id': tally.library_id, 'connections_id': tally.connections_id,
+            'connections': len(tally.utility), 'chunks_total': tally.chunks_total,
+            'chunks_done': sorted(tally.chunks_done), 'counters': tally.counters}
+    write_npz(path, TALLY_FORMAT, TALLY_VERSION,
+              {'rows': rows.astype(np.int64), 'counts': tally.utility[rows]}, meta, overwrite)
+
+
+def load_tally(path: Path) -> Tally:
+    """Read a tally or checkpoint written by `save_tally`; raises LibraryError if unreadable."""
+    data, meta = read_npz(path, TALLY_FORMAT, TALLY_VERSION, 'Monte Carlo tally')
+    try:
+        utility = np.zeros(int(meta['connections']), np.int64)
+        utility[data['rows']] = data['counts']
+        return Tally(fingerprint=str(meta['fingerprint']), seed=int(meta['seed']),
+                     settings=meta['settings'], library_id=str(meta['library_id']),
+                     connections_id=str(meta['connections_id']), utility=utility,
+                     chunks_total=int(meta['chunks_total']),
+                     chunks_done={int(k) for k in meta['chunks_done']},
+                     counters={str(k): int(v) for k, v in meta['counters'].items()})
+    except (KeyError, TypeError, ValueError, IndexError) as error:
+        raise LibraryError(f'{path}: inconsistent Monte Carlo tally ({error!r})') from None
+
+
+def is_replanning_decision(decision: Decision) -> bool:
+    """A step that ran the planner because known obstacles cut the plan (module docstring)."""
+    return decision.kind is not DecisionKind.KEPT and bool(decision.obstacle_ids)
+
+
+def fly_counted(field_: Field, library: Library, connections: ConnectionLibrary | None,
+                settings: PlannerSettings, planner: HybridAStar | None = None) -> Outcome:
+    """`harness.fly` with perfect tracking and a fresh CountingClock (deterministic)."""
+    replanner = dataclasses.replace(settings.replanner, interruption=connections is not None)
+    return fly(field_, library, connections, replanner, settings.search,
+               harness=settings.harness, clock=CountingClock(settings.clock_tick),
+               planner=planner)
+
+
+def chunk_rng(seed: int, chunk: int) -> np.random.Generator:
+    """The generator of chunk `chunk`: SeedSequence(seed).spawn(chunk + 1)[chunk]."""
+    return np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(chunk,)))
+
+
+def run_chunk(library: Library, connections: ConnectionLibrary, settings: MonteCarloSettings,
+              seed: int, chunk: int, planner: HybridAStar | None = None) -> ChunkTally:
+    """Fly chunk `chunk` of the run from `seed` (module docstring)."""
+    rng = chunk_rng(seed, chunk)
+    quota = settings.quota(chunk)
+    rows: list[int] = []
+    kinds = {DecisionKind.INTERRUPTED: 0, DecisionKind.REPLANNED_FROM_TRIM: 0,
+             DecisionKind.FAILED: 0}
+    flights = crossed = counted = 0
+    while counted < quota:
+        if flights >= settings.max_flights_per_chunk:
+            raise MonteCarloError(f'chunk {chunk}: {flights} fields gave only {counted} of '
+                                  f'{quota} re-planning decisions (fields too sparse?)')
+        outcome = fly_counted(generate_field(rng, settings.field), library, connections,
+                              settings.planner, planner)
+        flights += 1
+        crossed += outcome.success
+        for decision in outcome.decisions[1:]:
+            if counted == quota:
+                break
+            if is_replanning_decision(decision):
+                counted += 1
+                kinds[decision.kind] += 1
+                if decision.kind is DecisionKind.INTERRUPTED:
+                    rows.append(decision.connection)
+    unique, counts = np.unique(np.array(rows, np.int64), return_counts=True)
+    return ChunkTally(chunk=chunk, rows=unique, counts=counts.astype(np.int64),
+                      interrupted=kinds[DecisionKind.INTERRUPTED],
+                      from_trim=kinds[DecisionKind.REPLANNED_FROM_TRIM],
+                      failed=kinds[DecisionKind.FAILED], flights=flights, crossed=crossed)
+
+
+@functools.lru_cache(maxsize=2)
+def worker_libraries(files: LibraryFiles) -> tuple[Library, ConnectionLibrary]:
+    """The libraries of `files`, loaded once per process (a worker-side cache keyed by path)."""
+    library = load_library(Path(files.library))
+    return library, load_connections(Path(files.connections), library.library_id)
+
+
+@functools.lru_cache(maxsize=2)
+def worker_planner(files: LibraryFiles, search: SearchSettings) -> HybridAStar:
+    """A HybridAStar of the library of `files`, built once per process."""
+    return HybridAStar(worker_libraries(files)[0], search)
+
+
+def chunk_task(files: LibraryFiles, settings: MonteCarloSettings, seed: int,
+               chunk: int) -> ChunkTally:
+    """`run_chunk` as a Dask task: loads the libraries through the worker cache."""
+    library, connections = worker_libraries(files)
+    return run_chunk(library, connections, settings, seed, chunk,
+                     worker_planner(files, settings.planner.search))
+
+
+def open_tally(settings: MonteCarloSettings, seed: int, library: Library,
+               connections: ConnectionLibrary, checkpoint: Path | None) -> Tally:
+    """The checkpoint at `checkpoint` if there is one (it must be of this run), else empty."""
+    tally = new_tally(settings, seed, library.library_id, connections)
+    if checkpoint is None or not Path(checkpoint).exists():
+        return tally
+    found = load_tally(checkpoint)
+    if found.fingerprint != tally.fingerprint:
+        differ = [k for k in ('seed', 'library_id', 'connections_id')
+                  if getattr(found, k) != getattr(tally, k)]
+        differ += [f'settings.{k}' for k in tally.settings
+                   if found.settings.get(k) != tally.settings[k]]
+        raise MonteCarloError(f'{checkpoint}: checkpoint of another run (differs in '
+                              f'{", ".join(differ) or "fingerprint"}); delete it or pass '
+                              'another --checkpoint')
+    return found
+
+
+def run_montecarlo(client, files: LibraryFiles, settings: MonteCarloSettings, seed: int,
+                   checkpoint: Path | None = None, checkpoint_interval: float = 10.0,
+                   progress: Callable[[ChunkTally], None] | None = None) -> Tally:
+    """Run the chunks not yet in `checkpoint` on the Dask `client` and return the full tally.
+
+    The checkpoint (if given) is rewritten atomically at most every `checkpoint_interval` [s]
+    of wall time and when the run ends or is interrupted; `progress` is called per chunk done.
+    """
+    from distributed import as_completed
+
+    library, connections = worker_libraries(files)
+    tally = open_tally(settings, seed, library, connections, checkpoint)
+    pending = [k for k in range(settings.chunks) if k not in tally.chunks_done]
+    futures = client.map(chunk_task, [files] * len(pending), [settings] * len(pending),
+                         [seed] * len(pending), pending, pure=False)
+    last_write = time.monotonic()
+    try:
+        for future in as_completed(futures):
+            chunk = future.result()
+            tally.add(chunk)
+            if progress is not None:
+                progress(chunk)
+            if checkpoint is not None and time.monotonic() - last_write > checkpoint_interval:
+                save_tally(checkpoint, tally)
+                last_write = time.monotonic()
+    finally:
+        client.cancel(futures)
+        if checkpoint is not None and pending:
+            save_tally(checkpoint, tally)
+    return tally
+
+
+def pruned_size(full_count: int, fraction: float) -> int:
+    """Rows kept at `fraction` (0, 1] of a library of `full_count` rows (rounded, >= 1)."""
+    if not (0 < fraction <= 1):
+        raise MonteCarloError(f'fraction {fraction} must be in (0, 1]')
+    return max(1, int(round(fraction * full_count)))
+
+
+def _check_full(connections: ConnectionLibrary) -> None:
+    if connections.full_count is not None:
+        raise MonteCarloError('prune the full connection library, not an already pruned one')
+
+
+def prune_top(connections: ConnectionLibrary, utility: np.ndarray,
+              fraction: float) -> ConnectionLibrary:
+    """The rows of highest `utility` (K,) at `fraction` of the full library, with their utility.
+
+    Ties (e.g. the many rows never used) go to the smaller t_ab, then the earlier row."""
+    _check_full(connections)
+    utility = np.asarray(utility)
+    if utility.shape != (len(connections),):
+        raise MonteCarloError(f'utility has shape {utility.shape}, expected '
+                              f'({len(connections)},)')
+    keep = pruned_size(len(connections), fraction)
+    order = np.lexsort((np.arange(len(connections)), connections.t_ab, -utility))
+    return connections.with_utility(utility).subset(order[:keep])
+
+
+def prune_random(connections: ConnectionLibrary, fraction: float,
+                 rng: np.random.Generator) -> ConnectionLibrary:
+    """As many rows as `prune_top` keeps, drawn uniformly without replacement (the control)."""
+    _check_full(connections)
+    keep = pruned_size(len(connections), fraction)
+    return connections.subset(rng.choice(len(connections), size=keep, replace=False))
+
+
+def tally_for(tally: Tally, connections: ConnectionLibrary) -> np.ndarray:
+    """The utility of a complete `tally`, checked to belong to `connections`."""
+    if not tally.complete:
+        raise MonteCarloError(f'the tally is a checkpoint: {len(tally.chunks_done)} of '
+                              f'{tally.chunks_total} chunks done; finish the run first')
+    if tally.connections_id != connections_id(connections):
+        raise MonteCarloError(f'the tally is of connection library {tally.connections_id}, '
+                              f'not {connections_id(connections)}')
+    return tally.utility
+

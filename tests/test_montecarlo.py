@@ -1,0 +1,192 @@
+"""Monte Carlo tallies (mi_planner.montecarlo): determinism over workers and resumes, pruning."""
+
+import numpy as np
+import pytest
+from distributed import Client, LocalCluster
+from support.synthetic_library import brute_force_connections, synthetic_library
+
+from mi_bringup.cli import main as mi
+from mi_planner.connections import load_connections, save_connections
+from mi_planner.harness import fly
+from mi_planner.interruption import DecisionKind
+from mi_planner.library import save_library
+from mi_planner.montecarlo import (
+    CountingClock,
+    LibraryFiles,
+    MonteCarloError,
+    MonteCarloSettings,
+    PlannerSettings,
+    fly_counted,
+    is_replanning_decision,
+    load_tally,
+    new_tally,
+    prune_random,
+    prune_top,
+    run_chunk,
+    run_montecarlo,
+    save_tally,
+)
+from mi_sensor.field import field_from_seed
+
+SETTINGS = MonteCarloSettings(decisions=36, chunk_decisions=12)
+SEED = 5
+
+
+@pytest.fixture(scope='module')
+def library():
+    return synthetic_library()
+
+
+@pytest.fixture(scope='module')
+def connections(library):
+    return brute_force_connections(library)
+
+
+@pytest.fixture(scope='module')
+def files(library, connections, tmp_path_factory):
+    folder = tmp_path_factory.mktemp('libraries')
+    save_library(folder / 'library.npz', library)
+    save_connections(folder / 'connections.npz', connections)
+    return LibraryFiles(str(folder / 'library.npz'), str(folder / 'connections.npz'))
+
+
+@pytest.fixture(scope='module')
+def reference(library, connections):
+    """The chunks flown one after the other in this process, summed by hand."""
+    chunks = [run_chunk(library, connections, SETTINGS, SEED, k) for k in range(SETTINGS.chunks)]
+    utility = np.zeros(len(connections), np.int64)
+    for chunk in chunks:
+        utility[chunk.rows] += chunk.counts
+    return chunks, utility
+
+
+def run_on(workers, files, checkpoint=None, settings=SETTINGS, seed=SEED, progress=None):
+    with LocalCluster(n_workers=workers, threads_per_worker=1, processes=False,
+                      dashboard_address=None) as cluster, Client(cluster) as client:
+        return run_montecarlo(client, files, settings, seed, checkpoint, progress=progress)
+
+
+def test_counting_clock_advances_a_tick_per_call():
+    clock = CountingClock(0.25)
+    assert [clock(), clock(), clock()] == [0.25, 0.5, 0.75]
+    assert clock.calls == 3
+
+
+def test_chunks_split_the_decisions_exactly():
+    s = MonteCarloSettings(decisions=25, chunk_decisions=10)
+    assert s.chunks == 3 and [s.quota(k) for k in range(3)] == [10, 10, 5]
+    with pytest.raises(MonteCarloError):
+        s.quota(3)
+
+
+def test_chunks_count_their_quota_and_tally_interruptions(reference):
+    chunks, utility = reference
+    assert [c.decisions for c in chunks] == [12, 12, 12]
+    interrupted = sum(c.interrupted for c in chunks)
+    assert interrupted > 0, 'the workload must exercise connections'
+    assert utility.sum() == interrupted  # one tally per successful interruption, nothing else
+
+
+def test_interrupted_decision_names_its_connection_row(library, connections):
+    outcome = fly_counted(field_from_seed(SEED), library, connections, PlannerSettings())
+    switched = [d for d in outcome.decisions if d.kind is DecisionKind.INTERRUPTED]
+    assert switched
+    for d in switched:
+        row = d.connection
+        assert (connections.from_maneuver[row], connections.from_sample[row],
+                connections.to_maneuver[row], connections.to_sample[row]) == (
+            d.from_maneuver, d.from_sample, d.to_maneuver, d.to_sample)
+        assert is_replanning_decision(d)
+    assert all(d.connection is None for d in outcome.decisions
+               if d.kind is not DecisionKind.INTERRUPTED)
+
+
+def test_identical_tallies_for_one_and_two_workers(files, reference):
+    chunks, utility = reference
+    one = run_on(1, files)
+    two = run_on(2, files)
+    for tally in (one, two):
+        assert tally.complete
+        np.testing.assert_array_equal(tally.utility, utility)
+        assert tally.counters['flights'] == sum(c.flights for c in chunks)
+        assert tally.decisions == SETTINGS.decisions
+    assert one.counters == two.counters
+
+
+def test_resume_runs_only_the_missing_chunks(files, library, connections, reference, tmp_path):
+    chunks, utility = reference
+    checkpoint = tmp_path / 'checkpoint.npz'
+    partial = new_tally(SETTINGS, SEED, library.library_id, connections)
+    partial.add(chunks[1])  # as if the run stopped after chunk 1 finished first
+    save_tally(checkpoint, partial)
+    ran = []
+    tally = run_on(2, files, checkpoint, progress=lambda chunk: ran.append(chunk.chunk))
+    assert sorted(ran) == [0, 2]
+    np.testing.assert_array_equal(tally.utility, utility)
+    saved = load_tally(checkpoint)
+    assert saved.complete and saved.chunks_done == {0, 1, 2}
+    np.testing.assert_array_equal(saved.utility, utility)
+
+
+@pytest.mark.parametrize('change, named', [
+    (dict(seed=SEED + 1), 'seed'),
+    (dict(settings=MonteCarloSettings(decisions=36, chunk_decisions=18)),
+     'settings.chunk_decisions'),
+])
+def test_checkpoint_of_another_run_is_refused(files, library, connections, tmp_path, change,
+                                              named):
+    checkpoint = tmp_path / 'checkpoint.npz'
+    save_tally(checkpoint, new_tally(SETTINGS, SEED, library.library_id, connections))
+    with pytest.raises(MonteCarloError, match=f'checkpoint of another run.*{named}'):
+        run_on(1, files, checkpoint, **change)
+
+
+def test_prune_top_keeps_the_highest_utility_rows(connections):
+    rng = np.random.default_rng(0)
+    utility = rng.integers(0, 4, len(connections))  # many ties
+    pruned = prune_top(connections, utility, 0.1)
+    keep = int(round(0.1 * len(connections)))
+    # brute force: sort rows by (utility desc, t_ab asc, row asc)
+    ranked = sorted(range(len(connections)),
+                    key=lambda k: (-utility[k], connections.t_ab[k], k))[:keep]
+    expected = connections.subset(np.array(ranked))
+    assert len(pruned) == keep and pruned.full_count == len(connections)
+    for name in ('from_maneuver', 'from_sample', 'to_maneuver', 'to_sample', 't_ab'):
+        np.testing.assert_array_equal(getattr(pruned, name), getattr(expected, name))
+    np.testing.assert_array_equal(pruned.utility, utility[np.sort(ranked)])
+    assert pruned.utility.min() >= np.sort(utility)[::-1][keep - 1]
+
+
+def test_random_pruning_is_seeded_and_of_the_same_size(connections):
+    def rows(seed):
+        p = prune_random(connections, 0.1, np.random.default_rng(seed))
+        return set(zip(p.from_maneuver, p.from_sample, p.to_maneuver, p.to_sample,
+                       strict=True))
+
+    assert rows(3) == rows(3) != rows(4)
+    assert len(rows(3)) == len(prune_top(connections, np.zeros(len(connections)), 0.1))
+    with pytest.raises(MonteCarloError):
+        prune_random(connections, 0.0, np.random.default_rng(0))
+
+
+def test_pruned_file_loads_and_flies(files, library, connections, tmp_path):
+    tally_file = tmp_path / 'tally.npz'
+    pruned_file = tmp_path / 'pruned.npz'
+    assert mi(['montecarlo', 'run', '--decisions', '24', '--chunk-decisions', '12', '--seed',
+               str(SEED), '--workers', '1', '--library', files.library, '--connections',
+               files.connections, '--out', str(tally_file)]) == 0
+    tally = load_tally(tally_file)
+    assert tally.complete and tally.decisions == 24 and tally.utility.sum() > 0
+    assert mi(['montecarlo', 'prune', '--tally', str(tally_file), '--fraction', '0.2',
+               '--library', files.library, '--connections', files.connections,
+               '--out', str(pruned_file)]) == 0
+    pruned = load_connections(pruned_file, library.library_id)
+    assert len(pruned) == int(round(0.2 * len(connections)))
+    assert pruned.utility.sum() == tally.utility.sum()  # every used row is among the kept
+    outcome = fly(field_from_seed(SEED), library, pruned, clock=CountingClock(3e-5))
+    assert outcome.reason in ('goal', 'collision', 'plan ran out', 'time limit')
+    used = [d.connection for d in outcome.decisions if d.kind is DecisionKind.INTERRUPTED]
+    assert all(0 <= row < len(pruned) for row in used)
+    # a pruned library is not pruned again
+    with pytest.raises(MonteCarloError, match='full connection library'):
+        prune_top(pruned, pruned.utility, 0.5)
