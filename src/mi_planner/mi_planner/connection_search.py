@@ -2,7 +2,8 @@
 
 t_ab = ||w * (x_a - x_b)|| over the eq. 1 state x = [alpha beta phi theta psi u p q r] of two
 samples of different maneuvers; a pair with t_ab < threshold is a connection in both directions,
-a -> b and b -> a. Candidates are every `stride`-th sample of every maneuver (0, k, 2k, ...).
+a -> b and b -> a. Candidates are every `stride`-th sample (0, k, 2k, ...; default k = 1, every
+sample) of every maneuver, fighter maneuvers included (Sec. IV.E connects them too).
 
 Heading psi: by default it does not enter t_ab (the splice rotates b's frame so the headings
 match, so psi is a symmetry variable, like position). With `literal=True` it enters as in eq. 1,
@@ -13,6 +14,11 @@ Two implementations with one result: `indexed_pairs` (scipy cKDTree on w-scaled 
 periodic box along psi in the literal case) and `brute_force_pairs` (chunked pairwise NumPy, the
 benchmark's baseline and the tests' reference). Both end in `pair_distance`, so the same pairs
 get bit-identical t_ab.
+
+Size: the count grows with the square of the candidate count. With the measured weights the
+default library (16,942 samples) has about 183 million connections at t_ab < 2.5 s and stride 1,
+1.7 million at 0.05 s; `connection_counts` tells the count per threshold without a search, and
+`find_connections` refuses a search above `max_connections` before it allocates anything.
 """
 
 import math
