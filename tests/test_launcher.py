@@ -14,7 +14,13 @@ from pathlib import Path
 import pytest
 
 from mi_bringup.graph_nodes import LaunchError, default_params_file
-from mi_bringup.launcher import GraphLaunch, Launcher, ProcessSpec, graph_processes
+from mi_bringup.launcher import (
+    GraphLaunch,
+    Launcher,
+    NodeExitedError,
+    ProcessSpec,
+    graph_processes,
+)
 from mi_interfaces.msg import AircraftState
 
 
@@ -137,12 +143,33 @@ def test_early_exit_reported_with_log_tail_and_policy(tmp_path):
         assert launcher.alive == []
 
 
+def test_wait_until_a_condition_or_an_early_exit(tmp_path):
+    flag = tmp_path / 'flag'
+    with Launcher([_sh('writer', f'touch {flag}; exec sleep 60')], tmp_path / 'a') as launcher:
+        assert launcher.wait_until(flag.exists, timeout=10)
+        assert not launcher.wait_until(lambda: False, timeout=0.1)
+    with Launcher([_sh('crash', 'echo fatal: no field; exit 4'), _sh('idle', 'exec sleep 60')],
+                  tmp_path / 'b') as launcher:
+        expected = r'crash \(pid \d+\) exited early with status 4 \(log .*crash.log: fatal: no'
+        with pytest.raises(NodeExitedError, match=expected):
+            launcher.wait_until(lambda: False, timeout=10)
+        assert launcher.alive == []  # the policy stopped the other one
+
+
 # --- mi launch on the real nodes ---
 
 
 def _started_pids(process, count: int) -> dict[str, int]:
     pattern = re.compile(r'^mi launch: started (\w+) \(pid (\d+)\)', re.M)
-    _wait_for(lambda: len(pattern.findall(process.stdout())) >= count, 30, 'started lines')
+
+    def started() -> bool:
+        if len(pattern.findall(process.stdout())) >= count:
+            return True
+        if process.returncode is not None:
+            raise AssertionError(f'the launcher ended first\n{process.describe()}')
+        return False
+
+    _wait_for(started, 30, 'started lines')
     return {name: int(pid) for name, pid in pattern.findall(process.stdout())}
 
 

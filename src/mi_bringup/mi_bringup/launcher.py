@@ -14,9 +14,10 @@ lines of its log and, by the `on_exit` policy, the rest are stopped ('stop') or 
 
 From Python (the caller's own condition in between)::
 
-    with Launcher(graph_processes(GraphLaunch(nodes=('fdm', 'sensor'))), log_dir) as graph:
-        ...                      # spin a node of your own; check graph.poll() / graph.alive
-    # leaving the block stops every child
+    launch = GraphLaunch(nodes=('fdm', 'sensor'), overrides=('fdm.pacing=lockstep',))
+    with Launcher(graph_processes(launch), log_dir, env=env) as graph:
+        crossed = graph.wait_until(my_condition, timeout=120.0)  # NodeExitedError if one dies
+    # leaving the block stops every child (SIGINT, SIGKILL after stop_timeout)
 
 No rclpy here: the launcher only manages processes.
 """
@@ -29,7 +30,7 @@ import os
 import signal
 import subprocess
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -46,6 +47,10 @@ from mi_bringup.graph_nodes import (
 ON_EXIT_POLICIES = ('stop', 'continue')
 _PR_SET_PDEATHSIG = 1
 _POLL_INTERVAL = 0.02  # [s] while waiting for children to exit
+
+
+class NodeExitedError(LaunchError):
+    """A started process ended before it was asked to stop."""
 
 
 @dataclass(frozen=True)
@@ -205,6 +210,25 @@ class Launcher:
         if any(e.early for e in new) and self.on_exit == 'stop':
             new += self.stop()
         return new
+
+    def wait_until(self, condition: Callable[[], bool], timeout: float,
+                   interval: float = 0.05) -> bool:
+        """Call `condition()` every `interval` [s] until it is true (True) or `timeout` [s]
+        passed (False); NodeExitedError (status and log tail) if a child exits early meanwhile.
+
+        The condition may spin the caller's own node (e.g. until the aircraft crossed the field).
+        """
+        deadline = time.monotonic() + timeout
+        while True:
+            early = [e for e in self.poll() if e.early]
+            if early:
+                tail = '; '.join(early[0].log_tail[-3:])
+                raise NodeExitedError(f'{early[0].describe()} (log {early[0].log_path}: {tail})')
+            if condition():
+                return True
+            if time.monotonic() >= deadline:
+                return False
+            time.sleep(interval)
 
     def stop(self, sig: int = signal.SIGINT) -> list[ChildExit]:
         """Send `sig` to every live child's group, SIGKILL after `stop_timeout`; reap them all.
