@@ -67,8 +67,16 @@ class KinematicTracker:
 def reference_pose(trajectory: Trajectory, plan_time: float) -> AircraftPose:
     """The reference pose at plan time [s], interpolated between samples (held at the ends)."""
     t = trajectory.time
-    position = np.array([np.interp(plan_time, t, trajectory.position[:, i]) for i in range(3)])
-    return AircraftPose(position, float(np.interp(plan_time, t, trajectory.heading)))
+    if plan_time <= t[0] or plan_time >= t[-1] or len(t) < 2:
+        k = 0 if plan_time <= t[0] else len(t) - 1
+        return AircraftPose(trajectory.position[k].copy(), float(trajectory.heading[k]))
+    # np.interp's formula on the bracketing samples, for the four columns at once
+    k = min(int(np.searchsorted(t, plan_time, side='right')) - 1, len(t) - 2)
+    ends = np.empty((2, 4))
+    ends[:, :3] = trajectory.position[k:k + 2]
+    ends[:, 3] = trajectory.heading[k:k + 2]
+    value = (ends[1] - ends[0]) / (t[k + 1] - t[k]) * (plan_time - t[k]) + ends[0]
+    return AircraftPose(value[:3], float(value[3]))
 
 
 @dataclass(frozen=True)

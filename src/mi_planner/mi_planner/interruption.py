@@ -164,7 +164,8 @@ def connection_queue(connections: ConnectionLibrary, maneuver: int, sample: int,
     target differ by a sample or two and would fail or succeed alike); self-connections to the
     same sample are dropped."""
     c = connections
-    rows = c.leaving(maneuver, sample)
+    # in the arrays' dtype: a Python int makes searchsorted convert all K rows (ms per call)
+    rows = c.leaving(c.from_maneuver.dtype.type(maneuver), sample)
     rows = rows[c.from_sample[rows] <= clear_until]
     rows = rows[~((c.to_maneuver[rows] == maneuver) & (c.to_sample[rows] == c.from_sample[rows]))]
     # best t_ab first within each (switch sample, target maneuver), then one row per pair
