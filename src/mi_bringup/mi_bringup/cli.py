@@ -22,6 +22,7 @@ COMMAND_MODULES = (
     'mi_planner.connection_commands',
     'mi_planner.commands',
     'mi_planner.montecarlo_commands',
+    'mi_planner.experiment_commands',
 )
 
 
