@@ -69,6 +69,8 @@ def _launch(args: argparse.Namespace) -> int:
     stop = threading.Event()
 
     def on_signal(signum: int, _frame: object) -> None:
+        if stop.is_set():  # a second Ctrl-C: no more waiting
+            launcher.kill()
         received.append(signum)
         stop.set()
 
@@ -91,7 +93,7 @@ def _launch(args: argparse.Namespace) -> int:
             for exit_ in launcher.stop(sig):
                 _report(exit_, verbose_tail=exit_.killed)
     finally:
-        launcher.stop()  # idempotent; also on errors and a second Ctrl-C
+        launcher.stop()  # idempotent; stops what is left after an error too
         for sig, handler in previous.items():
             signal.signal(sig, handler)
     return 1 if early else 0

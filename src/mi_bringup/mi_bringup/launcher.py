@@ -75,11 +75,12 @@ class ChildExit:
 
     def describe(self) -> str:
         """One line, e.g. `fdm (pid 123) exited early with status 2`."""
-        how = (f'killed by signal {-self.returncode}' if self.returncode < 0
-               else f'status {self.returncode}')
+        how = (f'ended by signal {signal.Signals(-self.returncode).name}'
+               if self.returncode < 0 else f'status {self.returncode}')
         when = 'exited early with' if self.early else 'stopped,'
-        return f'{self.name} (pid {self.pid}) {when} {how}' + (
-            ' after SIGKILL' if self.killed else '')
+        if self.killed:
+            how = 'killed (SIGKILL) after the stop timeout'
+        return f'{self.name} (pid {self.pid}) {when} {how}'
 
 
 @dataclass(frozen=True)
@@ -252,6 +253,11 @@ class Launcher:
             child.popen.wait()
             collected.append(self._reap(child, killed=True))
         return collected
+
+    def kill(self) -> None:
+        """SIGKILL every live child's group now (a running `stop()` then reaps them)."""
+        for child in self.alive:
+            _signal_group(child.pid, signal.SIGKILL)
 
     def _reap(self, child: Child, killed: bool) -> ChildExit:
         # The leader is a zombie until reaped, so its group id cannot be reused yet: clear any
