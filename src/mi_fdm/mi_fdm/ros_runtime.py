@@ -14,9 +14,9 @@ from dataclasses import fields, replace
 from typing import TypeVar
 
 import rclpy
-from rcl_interfaces.msg import ParameterDescriptor, ParameterType
 from rclpy.context import Context
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
 
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
@@ -45,10 +45,9 @@ def settings_from_parameters(node: Node, defaults: SettingsT) -> SettingsT:
     values = {}
     for field in fields(defaults):
         default = getattr(defaults, field.name)
-        if isinstance(default, tuple):
-            descriptor = ParameterDescriptor(type=ParameterType.PARAMETER_STRING_ARRAY)
-            value = node.declare_parameter(field.name, list(default), descriptor).value
-            values[field.name] = tuple(value or ())
+        if isinstance(default, tuple):  # an empty list would be typed as a byte array
+            value = node.declare_parameter(field.name, Parameter.Type.STRING_ARRAY).value
+            values[field.name] = default if value is None else tuple(value)
         else:
             values[field.name] = node.declare_parameter(field.name, default).value
     return replace(defaults, **values)
