@@ -1,5 +1,7 @@
 """The four nodes (FDM, sensor, planner, controller) as four OS processes fly a field.
 
+Lockstep pacing waits for the controller's command and for the sensor's and the planner's
+acknowledgement of every state, so the planner's decisions land at the sim time they were made.
 Field seed 3 is one that needs maneuver interruption: the kinematic harness with interruption
 off collides at about 310 m, with it on the aircraft crosses (tests/test_harness.py covers the
 harness itself). Here the real graph, lockstep-paced, must plan, interrupt at least once and
@@ -28,14 +30,16 @@ def test_four_node_graph_crosses_a_field_with_an_interruption(graph):
     plans = graph.collect('/plan', MotionPlan, LATCHED)
     events = graph.collect('/interruptions', InterruptionEvent)
     graph.start(graph.module('mi_sensor.sensor_node', '--ros-args', '-p',
-                             f'field_seed:={FIELD_SEED}'), 'sensor')
-    planner = graph.start(graph.module('mi_planner.planner_node'), 'planner')
+                             f'field_seed:={FIELD_SEED}', '-p', 'lockstep_ack:=true'), 'sensor')
+    planner = graph.start(graph.module('mi_planner.planner_node', '--ros-args', '-p',
+                                       'lockstep_ack:=true'), 'planner')
     controller = graph.start(graph.module('mi_controller.controller_node'), 'controller')
     graph.wait_for_publishers('/plan')
     graph.wait_for_subscribers('/aircraft/state', count=4)  # sensor, planner, controller, test
     fdm = graph.start(graph.module('mi_fdm.fdm_node', '--ros-args', '-p', 'pacing:=lockstep',
                                    '-p', f'initial_altitude:={ALTITUDE}', '-p',
-                                   f'max_steps:={MAX_STEPS}'), 'fdm')
+                                   f'max_steps:={MAX_STEPS}', '-p',
+                                   'lockstep_acks:=[mi_sensor_node,mi_planner]'), 'fdm')
 
     def crossed() -> bool:
         return bool(states) and states[-1][0].position.y >= field.length

@@ -62,21 +62,32 @@ def _yaml_section(key: str) -> dict:
     return node_parameters(params, graph_node(key).name)
 
 
+def _defaults(settings: object) -> dict:
+    """Settings fields as a YAML file holds them (tuples are string arrays: lists)."""
+    return {k: list(v) if isinstance(v, tuple) else v
+            for k, v in dataclasses.asdict(settings).items()}
+
+
 def test_graph_yaml_holds_the_settings_defaults():
     fdm = _yaml_section('fdm')
     assert fdm.pop('use_sim_time') is False  # the clock source runs on wall time
-    assert fdm == dataclasses.asdict(FdmNodeSettings())
-    assert all(type(fdm[k]) is type(v) for k, v in dataclasses.asdict(FdmNodeSettings()).items())
+    defaults = _defaults(FdmNodeSettings())
+    assert set(fdm) == set(defaults), f'graph.yaml lacks {set(defaults) - set(fdm)}, ' \
+                                      f'has extra {set(fdm) - set(defaults)}'
+    for name, value in defaults.items():
+        assert fdm[name] == value and type(fdm[name]) is type(value), name
     sensor = _yaml_section('sensor')
     assert sensor.pop('use_sim_time') is True
     for settings in (SensorSettings(), FieldSettings()):
-        for name, value in dataclasses.asdict(settings).items():
+        for name, value in _defaults(settings).items():
             assert sensor[name] == value and type(sensor[name]) is type(value), name
     for key in ('planner', 'controller'):
         assert _yaml_section(key) == {'use_sim_time': True}
 
 
 def _declared_parameters(graph, node_name: str) -> dict:
+    """name -> value of every parameter the node declares (None where the node's parameter
+    service returns no value, as rclpy does for an empty string array)."""
     from rclpy.parameter import parameter_value_to_python
     from rclpy.parameter_client import AsyncParameterClient
 
@@ -84,11 +95,13 @@ def _declared_parameters(graph, node_name: str) -> dict:
     graph.spin_until(lambda: client.services_are_ready(), 20, f'parameter services of {node_name}')
     listed = client.list_parameters()
     graph.spin_until(listed.done, 10, f'list_parameters of {node_name}')
-    names = sorted(listed.result().result.names)
-    values = client.get_parameters(names)
-    graph.spin_until(values.done, 10, f'get_parameters of {node_name}')
-    return {n: parameter_value_to_python(v) for n, v in zip(names, values.result().values,
-                                                                    strict=True)}
+    declared = {}
+    for name in listed.result().result.names:
+        value = client.get_parameters([name])
+        graph.spin_until(value.done, 10, f'parameter {name} of {node_name}')
+        values = value.result().values
+        declared[name] = parameter_value_to_python(values[0]) if values else None
+    return declared
 
 
 @pytest.mark.graph
@@ -101,6 +114,9 @@ def test_graph_yaml_names_every_parameter_the_nodes_declare(graph):
         declared = _declared_parameters(graph, graph_node(key).name)
         declared.pop('start_type_description_service', None)  # rclpy's own, not the node's
         section = _yaml_section(key)
-        assert set(declared) == set(section), key
-        assert {k: v for k, v in declared.items() if k != 'use_sim_time'} == {
-            k: v for k, v in section.items() if k != 'use_sim_time'}, key
+        assert set(declared) == set(section), (
+            f'{key}: graph.yaml lacks {set(declared) - set(section)}, '
+            f'has extra {set(section) - set(declared)}')
+        for name, value in declared.items():
+            if name != 'use_sim_time' and value is not None:
+                assert section[name] == value, f'{key}.{name}'

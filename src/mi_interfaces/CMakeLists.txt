@@ -46,6 +46,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/InterruptionEvent.msg"
   "msg/FdmStatus.msg"
   "msg/TrackingError.msg"
+  "msg/LockstepAck.msg"
   DEPENDENCIES std_msgs geometry_msgs
 )
 

@@ -14,6 +14,7 @@ mi_fdm:
     rate_hz: 100.0                # [Hz] integration rate (dt = 1 / rate_hz)
     pacing: realtime              # 'realtime' (wall timer) or 'lockstep' (step on each command)
     lockstep_timeout: 0.5         # [s] wall time to wait for the answering command (lockstep)
+    lockstep_acks: []             # lockstep: also wait for these nodes' LockstepAck (names)
     initial_airspeed: 22.0        # [m/s] start in level trim at this airspeed
     initial_altitude: 100.0       # [m] above the ground
     initial_north: 0.0            # [m] start position, world NED x
@@ -37,6 +38,7 @@ mi_sensor_node:
     frame_id: map                 # frame of /obstacles and /obstacles/markers (ENU)
     marker_period: 0.5            # [s] least interval of marker updates without news
     show_unknown: true            # also draw the obstacles not seen yet (faded)
+    lockstep_ack: false           # answer each state on /lockstep/ack (FDM lockstep pacing)
     sensing_range: 100.0          # [m] horizontal detection radius (paper Sec. IV.A.2)
     wall_growth_step: 1.0         # [m] least growth of a partly seen wall that counts as news
     # Generated field (used when field_file is ''); the paper's counts and sizes.

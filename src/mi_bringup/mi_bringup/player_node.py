@@ -24,7 +24,7 @@ from rosgraph_msgs.msg import Clock
 
 from mi_bringup.bag_io import BagError, BagInfo, absolute_topic, read_info, read_messages
 from mi_bringup.conversions import matching_qos, message_class
-from mi_bringup.ros_runtime import ros_session, settings_from_parameters
+from mi_fdm.ros_runtime import ros_session, settings_from_parameters
 
 CLOCK_TOPIC = '/clock'
 _NS_PER_S = 1_000_000_000

@@ -22,7 +22,7 @@ from rclpy.subscription import MessageInfo, Subscription
 
 from mi_bringup.bag_io import BagError, BagWriter, absolute_topic
 from mi_bringup.conversions import matching_qos, message_class, qos_to_bag
-from mi_bringup.ros_runtime import ros_session, settings_from_parameters
+from mi_fdm.ros_runtime import ros_session, settings_from_parameters
 
 # Topics every rclpy node creates; recorded only when named explicitly.
 INFRASTRUCTURE_TOPICS = frozenset({'/rosout', '/parameter_events'})

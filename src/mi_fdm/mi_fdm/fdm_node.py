@@ -1,9 +1,10 @@
 """The Drift flight-model node: integrates the FDM and publishes its state, odometry and /clock.
 
 Pacing `realtime`: a wall timer steps at `rate_hz` with the latest command. Pacing `lockstep`:
-step k+1 is integrated as soon as the ControlSurfaces answering state k (its `step` field) arrives;
-if none arrives within `lockstep_timeout` wall seconds the model steps on the last command and
-warns. Before the first command the node keeps re-publishing state 0 (waiting for a controller).
+step k+1 is integrated as soon as the ControlSurfaces answering state k (its `step` field) has
+arrived and every node named in `lockstep_acks` has answered state k on `lockstep/ack`
+(LockstepAck); if that takes longer than `lockstep_timeout` wall seconds the model steps on the
+last command and warns. Before the first command the node keeps re-publishing state 0.
 The node is the clock source: it never uses sim time itself.
 """
 
@@ -26,7 +27,7 @@ from mi_fdm.frames import euler_to_quat
 from mi_fdm.ros_runtime import settings_from_parameters
 from mi_fdm.simulator import Simulator
 from mi_fdm.trim import trim
-from mi_interfaces.msg import AircraftState, ControlSurfaces, FdmStatus
+from mi_interfaces.msg import AircraftState, ControlSurfaces, FdmStatus, LockstepAck
 
 PACINGS = ('realtime', 'lockstep')
 
@@ -38,6 +39,7 @@ class FdmNodeSettings:
     rate_hz: float = 100.0               # [Hz] integration rate (dt = 1 / rate_hz)
     pacing: str = 'realtime'             # 'realtime' or 'lockstep'
     lockstep_timeout: float = 0.5        # [s] wall time to wait for the answering command
+    lockstep_acks: tuple[str, ...] = ()  # lockstep: also wait for these nodes' LockstepAck
     initial_airspeed: float = 22.0       # [m/s] start in level trim at this airspeed
     initial_altitude: float = 100.0      # [m] above the ground
     initial_north: float = 0.0           # [m] start position, world NED x
@@ -88,8 +90,9 @@ class FdmNode(Node):
         self.commands_rejected = 0
         self.commands_clamped = 0
         self.lockstep_timeouts = 0
-        self.answered = False        # lockstep: a command answering the current step arrived
         self.any_command = False
+        self.commanded_step = -1     # lockstep: step the latest accepted command answers
+        self.acks: dict[int, set[str]] = {}  # lockstep: step -> nodes that answered it
         self.last_publish_wall = time.monotonic()
         self._last_warning: dict[str, float] = {}
 
@@ -107,6 +110,8 @@ class FdmNode(Node):
             self.get_logger().info(f'FlightGear native FDM to {s.flightgear_host}:'
                                    f'{s.flightgear_port} ({where}) at {s.flightgear_rate_hz:g} Hz')
         self.create_subscription(ControlSurfaces, 'controls', self.controls_callback, 10)
+        if s.lockstep_acks:
+            self.create_subscription(LockstepAck, 'lockstep/ack', self.ack_callback, 100)
         if s.pacing == 'realtime':
             self.timer = self.create_timer(1.0 / s.rate_hz, self.realtime_callback)
         else:
@@ -139,10 +144,24 @@ class FdmNode(Node):
                 return  # answers an older state: stale
             self.command = clamped
             self.any_command = True
-            self.advance()
+            self.commanded_step = msg.step
+            self.advance_when_answered()
         else:
             self.command = clamped
             self.any_command = True
+
+    def ack_callback(self, msg: LockstepAck) -> None:
+        if msg.step >= self.sim.step_index:
+            self.acks.setdefault(msg.step, set()).add(msg.node)
+            self.advance_when_answered()
+
+    def advance_when_answered(self) -> None:
+        """Lockstep: integrate once the command and every awaited ack of this step are in."""
+        k = self.sim.step_index
+        if self.commanded_step == k and set(self.settings.lockstep_acks) <= self.acks.get(k,
+                                                                                        set()):
+            self.acks.pop(k, None)
+            self.advance()
 
     def realtime_callback(self) -> None:
         self.advance()
@@ -157,8 +176,12 @@ class FdmNode(Node):
             self.publish_state()  # nobody is answering yet: re-offer state 0
             return
         self.lockstep_timeouts += 1
-        self.warn('timeout', f'no command for step {self.sim.step_index} within '
-                             f'{self.settings.lockstep_timeout:g} s: stepping on the last one')
+        k = self.sim.step_index
+        missing = sorted(set(self.settings.lockstep_acks) - self.acks.pop(k, set()))
+        if self.commanded_step != k:
+            missing.insert(0, 'controls')
+        self.warn('timeout', f'step {k}: no answer from {", ".join(missing)} within '
+                             f'{self.settings.lockstep_timeout:g} s: stepping on the last command')
         self.advance()
 
     # --- core ---

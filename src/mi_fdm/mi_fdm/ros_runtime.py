@@ -1,4 +1,5 @@
-"""A ROS context whose SIGINT/SIGTERM ask the owner to stop instead of tearing rclpy down.
+"""ROS node support shared by every node: parameters from settings dataclasses, and a ROS
+context whose SIGINT/SIGTERM ask the owner to stop instead of tearing rclpy down.
 
 Tools that must finish cleanly on a signal (the bag recorder finalizes its file, the player waits
 for acknowledgements) poll the returned event between `spin_once` calls and shut down themselves.
@@ -15,9 +16,12 @@ from typing import TypeVar
 
 import rclpy
 from rclpy.context import Context
+from rclpy.exceptions import ParameterException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
+
+from mi_fdm.errors import MiError
 
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 SettingsT = TypeVar('SettingsT')
@@ -41,13 +45,20 @@ def ros_session(args: Sequence[str] | None = None) -> Iterator[tuple[Context, th
 
 
 def settings_from_parameters(node: Node, defaults: SettingsT) -> SettingsT:
-    """Declare one ROS parameter per field of a settings dataclass (tuples as string arrays)."""
+    """Declare one ROS parameter per field of a settings dataclass (tuples as string arrays).
+
+    Raises MiError naming the parameter when a given value has the wrong type, or when the
+    settings dataclass rejects the values.
+    """
     values = {}
     for field in fields(defaults):
         default = getattr(defaults, field.name)
-        if isinstance(default, tuple):  # an empty list would be typed as a byte array
-            value = node.declare_parameter(field.name, Parameter.Type.STRING_ARRAY).value
-            values[field.name] = default if value is None else tuple(value)
-        else:
-            values[field.name] = node.declare_parameter(field.name, default).value
+        try:
+            if isinstance(default, tuple):  # an empty list would be typed as a byte array
+                value = node.declare_parameter(field.name, Parameter.Type.STRING_ARRAY).value
+                values[field.name] = default if value is None else tuple(value)
+            else:
+                values[field.name] = node.declare_parameter(field.name, default).value
+        except ParameterException as error:
+            raise MiError(f'parameter {field.name}: {error}') from None
     return replace(defaults, **values)

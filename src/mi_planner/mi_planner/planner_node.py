@@ -26,7 +26,13 @@ from mi_fdm.errors import MiError
 from mi_fdm.frames import enu_to_ned
 from mi_fdm.params import DRIFT, params_hash
 from mi_fdm.ros_runtime import settings_from_parameters
-from mi_interfaces.msg import AircraftState, InterruptionEvent, MotionPlan, ObstacleArray
+from mi_interfaces.msg import (
+    AircraftState,
+    InterruptionEvent,
+    LockstepAck,
+    MotionPlan,
+    ObstacleArray,
+)
 from mi_planner import conversions
 from mi_planner.connections import load_connections
 from mi_planner.errors import PlanningError
@@ -49,6 +55,7 @@ class PlannerNodeSettings:
     step_period: float = 0.1      # [s] sim time between Algorithm 1 steps
     frame_id: str = 'map'
     warn_period: float = 2.0      # [s] wall, minimum spacing of repeated warnings
+    lockstep_ack: bool = False    # answer every state on lockstep/ack (FDM lockstep pacing)
 
 
 class PlannerNode(Node):
@@ -87,6 +94,8 @@ class PlannerNode(Node):
         self.path_pub = self.create_publisher(Path, 'plan/path', latched)
         self.markers_pub = self.create_publisher(MarkerArray, 'plan/markers', latched)
         self.event_pub = self.create_publisher(InterruptionEvent, 'interruptions', 10)
+        self.ack_pub = (self.create_publisher(LockstepAck, 'lockstep/ack', 10)
+                        if s.lockstep_ack else None)
         self.create_subscription(ObstacleArray, 'obstacles', self.obstacles_callback, latched)
         self.create_subscription(AircraftState, 'aircraft/state', self.state_callback,
                                  qos_profile_sensor_data)
@@ -107,6 +116,12 @@ class PlannerNode(Node):
         self.revision = int(msg.revision)
 
     def state_callback(self, msg: AircraftState) -> None:
+        self.process_state(msg)
+        if self.ack_pub is not None:
+            self.ack_pub.publish(LockstepAck(header=msg.header, node=self.get_name(),
+                                             step=msg.step))
+
+    def process_state(self, msg: AircraftState) -> None:
         now = nanoseconds(msg.header.stamp) * 1e-9
         position = enu_to_ned(np.array([msg.position.x, msg.position.y, msg.position.z]))
         if not (np.all(np.isfinite(position)) and math.isfinite(msg.heading)):

@@ -7,8 +7,11 @@ transient-local, depth 1: once at start, the empty map, then only when something
 and a visualization_msgs/MarkerArray on /obstacles/markers (same QoS; on news and every
 `marker_period` seconds for the moving sensing circle).
 
-Parameters: field_file, field_seed, frame_id, marker_period, show_unknown, one per field of
-SensorSettings (sensing_range, wall_growth_step) and of FieldSettings (length, width, ...).
+With `lockstep_ack` it answers every state on /lockstep/ack (LockstepAck) once it has published
+what that state revealed, for the FDM's lockstep pacing.
+
+Parameters: field_file, field_seed, frame_id, marker_period, show_unknown, lockstep_ack, one per
+field of SensorSettings (sensing_range, wall_growth_step) and of FieldSettings (length, ...).
 They are read at start; a bad value or field file logs one clear error and the node exits with
 status 1. A state with a non-finite position is counted, warned about (rate-limited) and ignored.
 """
@@ -28,7 +31,7 @@ from visualization_msgs.msg import MarkerArray
 
 from mi_fdm.errors import MiError
 from mi_fdm.frames import enu_to_ned
-from mi_interfaces.msg import AircraftState, ObstacleArray
+from mi_interfaces.msg import AircraftState, LockstepAck, ObstacleArray
 from mi_sensor.conversions import field_markers, obstacles_to_msg
 from mi_sensor.errors import InvalidPositionError
 from mi_sensor.field import FieldSettings, field_from_seed, load_field
@@ -51,6 +54,7 @@ class SensorNode(Node):
         self.marker_period = Duration(
             seconds=self.declare_parameter('marker_period', 0.5).value)
         self.show_unknown = self.declare_parameter('show_unknown', True).value
+        lockstep_ack = self.declare_parameter('lockstep_ack', False).value
         sensor_settings = self._settings(SensorSettings)
         field_settings = self._settings(FieldSettings)
         if field_file:
@@ -66,6 +70,8 @@ class SensorNode(Node):
 
         self.obstacles_pub = self.create_publisher(ObstacleArray, '/obstacles', LATCHED)
         self.markers_pub = self.create_publisher(MarkerArray, '/obstacles/markers', LATCHED)
+        self.ack_pub = (self.create_publisher(LockstepAck, '/lockstep/ack', 10)
+                        if lockstep_ack else None)
         self.create_subscription(AircraftState, '/aircraft/state', self._state_callback,
                                  qos_profile_sensor_data)
         now = self.get_clock().now()
@@ -104,6 +110,12 @@ class SensorNode(Node):
         self.last_markers = self.get_clock().now()
 
     def _state_callback(self, msg: AircraftState) -> None:
+        self._process_state(msg)
+        if self.ack_pub is not None:
+            self.ack_pub.publish(LockstepAck(header=msg.header, node=self.get_name(),
+                                             step=msg.step))
+
+    def _process_state(self, msg: AircraftState) -> None:
         p = msg.position
         position = enu_to_ned(np.array([p.x, p.y, p.z]))
         try:

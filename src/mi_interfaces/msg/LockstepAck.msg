@@ -1,0 +1,6 @@
+# A node has finished processing one AircraftState (lockstep pacing: the FDM node integrates the
+# next step only once every node it waits for has answered the current one).
+
+std_msgs/Header header   # stamp: sim time of the state answered
+string node              # name of the answering node, e.g. "mi_planner"
+uint64 step              # AircraftState.step answered
