@@ -70,6 +70,8 @@ def test_graph_argv_has_the_yaml_the_node_name_and_typed_overrides():
     assert argv['sensor'][5:] == ('__node:=mi_sensor_node', '-p', "frame_id:='true'", '-p',
                                   "field_file:='my field.yaml'")
     assert list(argv) == ['fdm', 'sensor']
+    assert _argv('fdm.lockstep_acks=[mi_sensor_node, mi_planner]', nodes=('fdm',))['fdm'][6:] \
+        == ('-p', "lockstep_acks:=['mi_sensor_node', 'mi_planner']")
     assert list(_argv(nodes=('sensor', 'fdm'))) == ['fdm', 'sensor']  # the table's start order
 
 
@@ -77,6 +79,7 @@ def test_graph_argv_has_the_yaml_the_node_name_and_typed_overrides():
     (('fdm.rate_hz=fast',), ('fdm',), 'expected a number'),
     (('fdm.max_steps=1.5',), ('fdm',), 'expected an integer'),
     (('fdm.publish_clock=1',), ('fdm',), 'expected true or false'),
+    (('fdm.lockstep_acks=mi_sensor_node',), ('fdm',), 'expected a YAML list'),
     (('fdm.rate=50.0',), ('fdm',), "no 'rate' for mi_fdm"),
     (('sensor.field_seed=3',), ('fdm',), 'not among the started nodes'),
     (('rate_hz=50.0',), ('fdm',), 'expected node.param=value'),
