@@ -124,8 +124,22 @@ def test_resume_runs_only_the_missing_chunks(files, library, connections, refere
     assert sorted(ran) == [0, 2]
     np.testing.assert_array_equal(tally.utility, utility)
     saved = load_tally(checkpoint)
-    assert saved.complete and saved.chunks_done == {0, 1, 2}
+    assert saved.complete and set(saved.chunks) == {0, 1, 2}
     np.testing.assert_array_equal(saved.utility, utility)
+
+
+def test_a_longer_runs_checkpoint_serves_a_shorter_run(files, reference, tmp_path):
+    chunks, utility = reference
+    longer = MonteCarloSettings(decisions=60, chunk_decisions=12)
+    checkpoint = tmp_path / 'checkpoint.npz'
+    run_on(2, files, checkpoint, settings=longer)
+    before = checkpoint.read_bytes()
+    ran = []
+    tally = run_on(1, files, checkpoint, progress=lambda chunk: ran.append(chunk.chunk))
+    assert ran == [] and tally.complete  # the first 3 of its 5 chunks are this run
+    np.testing.assert_array_equal(tally.utility, utility)
+    assert load_tally(checkpoint).chunks.keys() == {0, 1, 2, 3, 4}
+    assert checkpoint.read_bytes() == before  # only read
 
 
 @pytest.mark.parametrize('change, named', [

@@ -49,7 +49,7 @@ from mi_planner.npz_format import read_npz, write_npz
 from mi_sensor.field import Field, FieldSettings, generate_field
 
 TALLY_FORMAT = 'mi-montecarlo-tally'
-TALLY_VERSION = 1
+TALLY_VERSION = 2
 
 
 class MonteCarloError(PlanningError):
@@ -149,38 +149,51 @@ class ChunkTally:
         return self.interrupted + self.from_trim + self.failed
 
 
+_COUNTERS = ('interrupted', 'from_trim', 'failed', 'flights', 'crossed')
+
+
 @dataclass
 class Tally:
-    """The Monte Carlo result (or a checkpoint of one): utility (K,) int64 per connection row
-    of the connection library `connections_id`, the chunks done and the counters summed over
-    them. `fingerprint` identifies seed, settings and libraries."""
+    """The Monte Carlo result (or a checkpoint of one): the done chunks' results by chunk
+    index, for a run of `chunks_total` chunks on the connection library `connections_id`.
+    `fingerprint` identifies seed, settings (all but the total decisions) and libraries, so a
+    checkpoint of a longer run serves a shorter one: its first chunks are the same."""
 
     fingerprint: str
     seed: int
     settings: dict
     library_id: str
     connections_id: str
-    utility: np.ndarray
+    connection_count: int
     chunks_total: int
-    chunks_done: set[int]
-    counters: dict[str, int]
+    chunks: dict[int, ChunkTally]
 
     @property
     def complete(self) -> bool:
-        return len(self.chunks_done) == self.chunks_total
+        return all(k in self.chunks for k in range(self.chunks_total))
+
+    @property
+    def counters(self) -> dict[str, int]:
+        """Decisions by kind, flights and crossed fields summed over the done chunks."""
+        return {name: sum(getattr(c, name) for c in self.chunks.values()) for name in _COUNTERS}
 
     @property
     def decisions(self) -> int:
-        return sum(self.counters[k] for k in ('interrupted', 'from_trim', 'failed'))
+        return sum(c.decisions for c in self.chunks.values())
+
+    @property
+    def utility(self) -> np.ndarray:
+        """Tally (K,) int64 of every connection row over the done chunks."""
+        utility = np.zeros(self.connection_count, np.int64)
+        for chunk in self.chunks.values():
+            np.add.at(utility, chunk.rows, chunk.counts)
+        return utility
 
     def add(self, chunk: ChunkTally) -> None:
         """Add a chunk not yet done."""
-        if chunk.chunk in self.chunks_done:
+        if chunk.chunk in self.chunks:
             raise MonteCarloError(f'chunk {chunk.chunk} is already in the tally')
-        np.add.at(self.utility, chunk.rows, chunk.counts)
-        self.chunks_done.add(chunk.chunk)
-        for name in self.counters:
-            self.counters[name] += getattr(chunk, name)
+        self.chunks[chunk.chunk] = chunk
 
 
 def connections_id(connections: ConnectionLibrary) -> str:
@@ -201,38 +214,50 @@ def new_tally(settings: MonteCarloSettings, seed: int, library_id: str,
     """An empty tally of a run of `settings` from `seed` on `connections`."""
     cid = connections_id(connections)
     plain = settings_dict(settings)
-    key = json.dumps({'seed': seed, 'settings': plain, 'library_id': library_id,
+    identity = {k: v for k, v in plain.items() if k != 'decisions'}
+    key = json.dumps({'seed': seed, 'settings': identity, 'library_id': library_id,
                       'connections_id': cid}, sort_keys=True)
     return Tally(fingerprint=hashlib.sha256(key.encode()).hexdigest()[:16], seed=seed,
                  settings=plain, library_id=library_id, connections_id=cid,
-                 utility=np.zeros(len(connections), np.int64), chunks_total=settings.chunks,
-                 chunks_done=set(),
-                 counters=dict(interrupted=0, from_trim=0, failed=0, flights=0, crossed=0))
+                 connection_count=len(connections), chunks_total=settings.chunks, chunks={})
 
 
 def save_tally(path: Path, tally: Tally, overwrite: bool = True) -> None:
-    """Write a tally or checkpoint atomically (rows with a non-zero tally only)."""
-    rows = np.flatnonzero(tally.utility)
+    """Write a tally or checkpoint atomically: every done chunk's rows, counts and counters."""
+    done = [tally.chunks[k] for k in sorted(tally.chunks)]
+    arrays = {
+        'chunk': np.array([c.chunk for c in done], np.int64),
+        'offsets': np.cumsum([0] + [len(c.rows) for c in done]).astype(np.int64),
+        'rows': np.concatenate([c.rows for c in done] + [np.zeros(0, np.int64)]),
+        'counts': np.concatenate([c.counts for c in done] + [np.zeros(0, np.int64)]),
+        'counters': np.array([[getattr(c, n) for n in _COUNTERS] for c in done],
+                             np.int64).reshape(-1, len(_COUNTERS)),
+    }
     meta = {'fingerprint': tally.fingerprint, 'seed': tally.seed, 'settings': tally.settings,
             'library_id': tally.library_id, 'connections_id': tally.connections_id,
-            'connections': len(tally.utility), 'chunks_total': tally.chunks_total,
-            'chunks_done': sorted(tally.chunks_done), 'counters': tally.counters}
-    write_npz(path, TALLY_FORMAT, TALLY_VERSION,
-              {'rows': rows.astype(np.int64), 'counts': tally.utility[rows]}, meta, overwrite)
+            'connections': tally.connection_count, 'chunks_total': tally.chunks_total,
+            'counters_columns': list(_COUNTERS), 'totals': tally.counters}
+    write_npz(path, TALLY_FORMAT, TALLY_VERSION, arrays, meta, overwrite)
 
 
 def load_tally(path: Path) -> Tally:
     """Read a tally or checkpoint written by `save_tally`; raises LibraryError if unreadable."""
     data, meta = read_npz(path, TALLY_FORMAT, TALLY_VERSION, 'Monte Carlo tally')
     try:
-        utility = np.zeros(int(meta['connections']), np.int64)
-        utility[data['rows']] = data['counts']
+        if meta['counters_columns'] != list(_COUNTERS):
+            raise ValueError(f'counter columns {meta["counters_columns"]}')
+        offsets, count = data['offsets'], int(meta['connections'])
+        if len(data['rows']) and (data['rows'].min() < 0 or data['rows'].max() >= count):
+            raise ValueError('connection rows out of range')
+        chunks = {}
+        for i, k in enumerate(data['chunk'].tolist()):
+            part = slice(int(offsets[i]), int(offsets[i + 1]))
+            chunks[k] = ChunkTally(k, data['rows'][part], data['counts'][part],
+                                   *(int(v) for v in data['counters'][i]))
         return Tally(fingerprint=str(meta['fingerprint']), seed=int(meta['seed']),
                      settings=meta['settings'], library_id=str(meta['library_id']),
-                     connections_id=str(meta['connections_id']), utility=utility,
-                     chunks_total=int(meta['chunks_total']),
-                     chunks_done={int(k) for k in meta['chunks_done']},
-                     counters={str(k): int(v) for k, v in meta['counters'].items()})
+                     connections_id=str(meta['connections_id']), connection_count=count,
+                     chunks_total=int(meta['chunks_total']), chunks=chunks)
     except (KeyError, TypeError, ValueError, IndexError) as error:
         raise LibraryError(f'{path}: inconsistent Monte Carlo tally ({error!r})') from None
 
@@ -311,7 +336,11 @@ def chunk_task(files: LibraryFiles, settings: MonteCarloSettings, seed: int,
 
 def open_tally(settings: MonteCarloSettings, seed: int, library: Library,
                connections: ConnectionLibrary, checkpoint: Path | None) -> Tally:
-    """The checkpoint at `checkpoint` if there is one (it must be of this run), else empty."""
+    """The tally of this run holding the chunks `checkpoint` has of it, if any.
+
+    The checkpoint must be of the same seed, settings and libraries; the total number of
+    decisions may differ: its chunks that this run has too (same index, same quota) are kept.
+    """
     tally = new_tally(settings, seed, library.library_id, connections)
     if checkpoint is None or not Path(checkpoint).exists():
         return tally
@@ -320,11 +349,14 @@ def open_tally(settings: MonteCarloSettings, seed: int, library: Library,
         differ = [k for k in ('seed', 'library_id', 'connections_id')
                   if getattr(found, k) != getattr(tally, k)]
         differ += [f'settings.{k}' for k in tally.settings
-                   if found.settings.get(k) != tally.settings[k]]
+                   if k != 'decisions' and found.settings.get(k) != tally.settings[k]]
         raise MonteCarloError(f'{checkpoint}: checkpoint of another run (differs in '
                               f'{", ".join(differ) or "fingerprint"}); delete it or pass '
                               'another --checkpoint')
-    return found
+    for k, chunk in found.chunks.items():
+        if k < settings.chunks and chunk.decisions == settings.quota(k):
+            tally.add(chunk)
+    return tally
 
 
 def run_montecarlo(client, files: LibraryFiles, settings: MonteCarloSettings, seed: int,
@@ -333,13 +365,17 @@ def run_montecarlo(client, files: LibraryFiles, settings: MonteCarloSettings, se
     """Run the chunks not yet in `checkpoint` on the Dask `client` and return the full tally.
 
     The checkpoint (if given) is rewritten atomically at most every `checkpoint_interval` [s]
-    of wall time and when the run ends or is interrupted; `progress` is called per chunk done.
+    of wall time and when the run ends or is interrupted, unless it holds chunks this run does
+    not use (a longer run's): that one is only read. `progress` is called per chunk done.
     """
     from distributed import as_completed
 
     library, connections = worker_libraries(files)
     tally = open_tally(settings, seed, library, connections, checkpoint)
-    pending = [k for k in range(settings.chunks) if k not in tally.chunks_done]
+    if checkpoint is not None and Path(checkpoint).exists() \
+            and len(load_tally(checkpoint).chunks) > len(tally.chunks):
+        checkpoint = None
+    pending = [k for k in range(settings.chunks) if k not in tally.chunks]
     futures = client.map(chunk_task, [files] * len(pending), [settings] * len(pending),
                          [seed] * len(pending), pending, pure=False)
     last_write = time.monotonic()
@@ -397,7 +433,7 @@ def prune_random(connections: ConnectionLibrary, fraction: float,
 def tally_for(tally: Tally, connections: ConnectionLibrary) -> np.ndarray:
     """The utility of a complete `tally`, checked to belong to `connections`."""
     if not tally.complete:
-        raise MonteCarloError(f'the tally is a checkpoint: {len(tally.chunks_done)} of '
+        raise MonteCarloError(f'the tally is a checkpoint: {len(tally.chunks)} of '
                               f'{tally.chunks_total} chunks done; finish the run first')
     if tally.connections_id != connections_id(connections):
         raise MonteCarloError(f'the tally is of connection library {tally.connections_id}, '

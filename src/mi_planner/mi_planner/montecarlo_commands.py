@@ -12,6 +12,7 @@ import csv
 import io
 import math
 import os
+import signal
 import sys
 import time
 from pathlib import Path
@@ -50,6 +51,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     _library_arguments(run)
     _dask_arguments(run)
     run.set_defaults(handler=_run)
+
+    info = commands.add_parser('info', help='what a tally or checkpoint holds')
+    info.add_argument('tally', type=Path)
+    info.set_defaults(handler=_info)
 
     prune = commands.add_parser('prune', help='connection library of the top-utility rows')
     prune.add_argument('--tally', type=Path, required=True, help='tally of `montecarlo run`')
@@ -143,12 +148,18 @@ def _run(args: argparse.Namespace) -> int:
                                                        + '.checkpoint.npz')
     library, connections = worker_libraries(files)
     done = open_tally(settings, args.seed, library, connections, checkpoint)  # refuses others
+    signal.signal(signal.SIGTERM, _interrupted)  # `kill` saves the checkpoint like Ctrl-C
     start = time.perf_counter()
-    with tqdm(total=settings.decisions, initial=done.decisions, unit='dec', smoothing=0.05,
-              desc='Monte Carlo', dynamic_ncols=True) as bar, \
-            dask_client(args.workers, args.scheduler) as client:
-        tally = run_montecarlo(client, files, settings, args.seed, checkpoint,
-                               progress=lambda chunk: bar.update(chunk.decisions))
+    try:
+        with tqdm(total=settings.decisions, initial=done.decisions, unit='dec',
+                  smoothing=0.05, desc='Monte Carlo', dynamic_ncols=True) as bar, \
+                dask_client(args.workers, args.scheduler) as client:
+            tally = run_montecarlo(client, files, settings, args.seed, checkpoint,
+                                   progress=lambda chunk: bar.update(chunk.decisions))
+    except KeyboardInterrupt:
+        print(f'interrupted: progress is in {checkpoint}; run the same command to resume',
+              file=sys.stderr)
+        raise
     elapsed = time.perf_counter() - start
     save_tally(args.out, tally, overwrite=args.overwrite)
     c = tally.counters
@@ -159,6 +170,30 @@ def _run(args: argparse.Namespace) -> int:
           f'{len(tally.utility)} connections used; {new} decisions in {elapsed:.0f} s '
           f'({new / max(elapsed, 1e-9):.1f} /s) -> {args.out}')
     return 0
+
+
+def _info(args: argparse.Namespace) -> int:
+    from mi_planner.montecarlo import load_tally
+
+    tally = load_tally(args.tally)
+    c = tally.counters
+    prefix = next(k for k in range(tally.chunks_total + 1) if k not in tally.chunks)
+    chunk_decisions = int(tally.settings['chunk_decisions'])
+    print(f'{args.tally}: seed {tally.seed}, {len(tally.chunks)} of {tally.chunks_total} chunks '
+          f'({"complete" if tally.complete else "checkpoint"}), {tally.decisions} of '
+          f'{tally.settings["decisions"]} decisions ({c["interrupted"]} interrupted, '
+          f'{c["from_trim"]} from trims, {c["failed"]} failed) on {c["flights"]} fields')
+    print(f'  connections {tally.connections_id} ({tally.connection_count} rows), '
+          f'{int(np.count_nonzero(tally.utility))} used')
+    if not tally.complete:
+        print(f'  chunks 0..{prefix - 1} are done: `mi montecarlo run --decisions '
+              f'{prefix * chunk_decisions} --seed {tally.seed} --checkpoint {args.tally} ...` '
+              'makes the complete tally of that many decisions now')
+    return 0
+
+
+def _interrupted(signum, frame) -> None:
+    raise KeyboardInterrupt
 
 
 def _prune(args: argparse.Namespace) -> int:
