@@ -33,7 +33,7 @@ def warm(files: LibraryFiles, settings: MonteCarloSettings) -> None:
 
 def measure(workers: int, files: LibraryFiles, settings: MonteCarloSettings, seed: int):
     with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                      dashboard_address=None, silence_logs=logging.ERROR) as cluster, \
+                      dashboard_address=':0', silence_logs=logging.ERROR) as cluster, \
             Client(cluster) as client:
         client.run(warm, files, settings)
         start = time.perf_counter()

@@ -1,5 +1,7 @@
 """Monte Carlo tallies (mi_planner.montecarlo): determinism over workers and resumes, pruning."""
 
+import csv
+
 import numpy as np
 import pytest
 from distributed import Client, LocalCluster
@@ -62,7 +64,7 @@ def reference(library, connections):
 
 def run_on(workers, files, checkpoint=None, settings=SETTINGS, seed=SEED, progress=None):
     with LocalCluster(n_workers=workers, threads_per_worker=1, processes=False,
-                      dashboard_address=None) as cluster, Client(cluster) as client:
+                      dashboard_address=':0') as cluster, Client(cluster) as client:
         return run_montecarlo(client, files, settings, seed, checkpoint, progress=progress)
 
 
@@ -183,12 +185,20 @@ def test_random_pruning_is_seeded_and_of_the_same_size(connections):
         prune_random(connections, 0.0, np.random.default_rng(0))
 
 
-def test_pruned_file_loads_and_flies(files, library, connections, tmp_path):
+@pytest.fixture(scope='module')
+def scheduler():
+    """Address of a running Dask scheduler (in-process workers), as --scheduler takes it."""
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=False,
+                      dashboard_address=':0') as cluster:
+        yield cluster.scheduler_address
+
+
+def test_pruned_file_loads_and_flies(files, library, connections, scheduler, tmp_path):
     tally_file = tmp_path / 'tally.npz'
     pruned_file = tmp_path / 'pruned.npz'
     assert mi(['montecarlo', 'run', '--decisions', '24', '--chunk-decisions', '12', '--seed',
-               str(SEED), '--workers', '1', '--library', files.library, '--connections',
-               files.connections, '--out', str(tally_file)]) == 0
+               str(SEED), '--scheduler', scheduler, '--library', files.library,
+               '--connections', files.connections, '--out', str(tally_file)]) == 0
     tally = load_tally(tally_file)
     assert tally.complete and tally.decisions == 24 and tally.utility.sum() > 0
     assert mi(['montecarlo', 'prune', '--tally', str(tally_file), '--fraction', '0.2',
@@ -204,3 +214,37 @@ def test_pruned_file_loads_and_flies(files, library, connections, tmp_path):
     # a pruned library is not pruned again
     with pytest.raises(MonteCarloError, match='full connection library'):
         prune_top(pruned, pruned.utility, 0.5)
+
+
+def test_experiment_writes_pass_rates(files, scheduler, tmp_path):
+    tally_file = tmp_path / 'tally.npz'
+    out = tmp_path / 'results'
+    common = ['--library', files.library, '--connections', files.connections,
+              '--scheduler', scheduler]
+    assert mi(['montecarlo', 'run', '--decisions', '24', '--chunk-decisions', '12', '--seed',
+               str(SEED), '--out', str(tally_file)] + common) == 0
+    assert mi(['montecarlo', 'experiment', '--tally', str(tally_file), '--fields', '3',
+               '--sizes', '2', '--fraction-min', '0.01', '--fraction-max', '0.2',
+               '--first-seed', '1', '--out-dir', str(out)] + common) == 0
+    rows = list(csv.DictReader((out / 'pass_rates.csv').open()))
+    assert [(r['library'], r['connections']) for r in rows] == [
+        ('full', str(len(load_connections(files.connections)))), ('none', '0'),
+        ('mc', str(round(0.01 * int(rows[0]['connections'])))),
+        ('random', str(round(0.01 * int(rows[0]['connections'])))),
+        ('mc', str(round(0.2 * int(rows[0]['connections'])))),
+        ('random', str(round(0.2 * int(rows[0]['connections']))))]
+    flights = list(csv.DictReader((out / 'flights.csv').open()))
+    assert len(flights) == 6 * 3
+    for r in rows:  # pass rates are the per-flight passes
+        mine = [int(f['passed']) for f in flights
+                if f['library'] == r['library'] and float(f['percent']) == float(r['percent'])]
+        assert len(mine) == 3 and int(r['passed']) == sum(mine)
+    # the full library flies exactly as harness.fly with the counting clock
+    full = [f for f in flights if f['library'] == 'full']
+    library, connections = synthetic_library(), load_connections(files.connections)
+    for f in full:
+        outcome = fly_counted(field_from_seed(int(f['field_seed'])), library, connections,
+                              PlannerSettings())
+        assert int(f['passed']) == outcome.success
+    assert (out / 'pass_rate.png').stat().st_size > 10_000
+    assert 'Target: MC-pruned library' in (out / 'summary.md').read_text()

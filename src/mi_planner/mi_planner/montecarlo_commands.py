@@ -120,7 +120,7 @@ def dask_client(workers: int | None, scheduler: str | None):
             yield client
         return
     with LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1,
-                      processes=True, dashboard_address=None,
+                      processes=True, dashboard_address=':0',
                       silence_logs=logging.ERROR) as cluster, Client(cluster) as client:
         yield client
 
@@ -319,6 +319,9 @@ def _plot(rows: list[dict], path: Path, tally, settings) -> None:
                  label='no connections (Maneuver Automaton)')
     axes.axvline(100 * TARGET_FRACTION, color='grey', lw=0.8, ls='-.', label='1.5 %')
     axes.set_xscale('log')
+    ticks = [0.83, 1, 1.5, 2, 3, 5, 7, 10, 14]
+    axes.set_xticks(ticks, [f'{t:g}' for t in ticks])
+    axes.minorticks_off()
     axes.set_xlabel('library size [% of the full library]')
     axes.set_ylabel(f'pass rate over {settings.fields} fields [%]')
     axes.set_title(f'Pruned connection libraries (Monte Carlo: {tally.decisions} decisions)',
