@@ -37,7 +37,12 @@ from mi_planner.connection_search import (  # noqa: E402
     indexed_pairs,
     sample_points,
 )
-from mi_planner.connections import ROW_BYTES, ConnectionSettings  # noqa: E402
+from mi_planner.connections import (  # noqa: E402
+    MAX_CONNECTIONS,
+    ROW_BYTES,
+    ConnectionLibrary,
+    ConnectionSettings,
+)
 from mi_planner.library import load_library  # noqa: E402
 from mi_planner.weights import measure_weights  # noqa: E402
 
@@ -53,12 +58,13 @@ def main() -> int:
                         help='closed-loop settling of mi_controller (default) or the test '
                              'stand-in settling times')
     parser.add_argument('--repeat', type=int, default=3,
-                        help='best of this many runs for the index and the full search')
+                        help='best of this many runs of each timed search')
     parser.add_argument('--threshold', type=float, default=2.5)
     parser.add_argument('--stride', type=int, default=4)
     parser.add_argument('--literal', action='store_true')
     parser.add_argument('--sources', type=int, default=0,
                         help='brute force on this many random source samples (0: all)')
+    parser.add_argument('--max-connections', type=int, default=MAX_CONNECTIONS)
     parser.add_argument('--seed', type=int, default=0)
     args = parser.parse_args()
 
@@ -92,8 +98,12 @@ def main() -> int:
           f'{"literal" if settings.literal else "as symmetry"}')
 
     rss_before = _peak_rss()
-    t_full = _best(args.repeat, lambda: find_connections(library, weights, settings))
-    connections = find_connections(library, weights, settings)
+    def full() -> ConnectionLibrary:
+        return find_connections(library, weights, settings,
+                                max_connections=args.max_connections)
+
+    t_full = _best(args.repeat, full)
+    connections = full()
     rss_peak = _peak_rss()
     t_index = _best(args.repeat, lambda: indexed_pairs(points, weights, settings))
     indexed = indexed_pairs(points, weights, settings)
@@ -102,9 +112,9 @@ def main() -> int:
     sources = None
     if 0 < args.sources < len(points):
         sources = np.sort(rng.choice(len(points), args.sources, replace=False))
-    start = time.perf_counter()
+    t_brute = _best(args.repeat,
+                    lambda: brute_force_pairs(points, weights, settings, sources=sources))
     brute = brute_force_pairs(points, weights, settings, sources=sources)
-    t_brute = time.perf_counter() - start
 
     keys_index = indexed.keys(points)
     if sources is not None:
@@ -128,8 +138,8 @@ def main() -> int:
     assert len(connections) == len(indexed)
 
     print(f'pair search, cKDTree:          {t_index:8.3f} s (best of {args.repeat})')
-    print(f'pair search, brute-force NumPy:{t_brute * scale:8.3f} s'
-          + ('' if sources is None else ' (extrapolated)'))
+    print(f'pair search, brute-force NumPy:{t_brute * scale:8.3f} s (best of {args.repeat}'
+          + (')' if sources is None else ', extrapolated)'))
     print(f'speed-up:                      {t_brute * scale / t_index:8.1f} x')
     print(f'full search (count bound, pairs, splices, sort): {t_full:.3f} s (best of '
           f'{args.repeat}) -> {len(connections)} connections (paper: 339,969 with 255 '
