@@ -41,7 +41,7 @@ class WeightSettings:
 
 
 class WeightsError(LibraryError):
-    """The eq. 1 weights cannot be measured or read (no settling function, bad settling time)."""
+    """The eq. 1 weights cannot be measured or read (run not settled, bad values, bad metadata)."""
 
 
 @dataclass(frozen=True)
