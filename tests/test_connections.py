@@ -392,6 +392,11 @@ def test_commands_build_and_info(tmp_path, library, connections, capsys):
     assert cli.main(['connections', 'build', str(lib_path), '--out', str(second),
                      '--weights-from', str(first)]) == 2
     assert 'exists' in capsys.readouterr().err
+    assert cli.main(['connections', 'count', str(lib_path), '--weights-from', str(first),
+                     '--thresholds', '1.0', '2.5']) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[-1].split()[:3] == ['2.500', 's', str(len(connections))]
+    assert lines[-2].split()[:3] == ['1.000', 's', str(np.count_nonzero(connections.t_ab < 1))]
     assert cli.main(['connections', 'info', str(second), '--library', str(lib_path)]) == 0
     out = capsys.readouterr().out
     assert f'{len(built)} connections' in out and 'matches --library' in out

@@ -10,6 +10,7 @@ import numpy as np
 from mi_fdm.fileio import FileExistsRefusedError
 from mi_planner.connections import (
     MAX_CONNECTIONS,
+    ROW_BYTES,
     ConnectionSettings,
     load_connections,
     save_connections,
@@ -45,6 +46,16 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     build.add_argument('--overwrite', action='store_true', help='replace an existing --out')
     build.set_defaults(handler=_build)
 
+    count = commands.add_parser('count', help='connections per threshold, without a search')
+    count.add_argument('library', type=Path, help='primitive library file')
+    count.add_argument('--thresholds', type=float, nargs='+',
+                       default=[0.05, 0.1, 0.25, 0.5, 1.0, 1.5, 2.0, 2.5], help='[s]')
+    count.add_argument('--stride', type=int, default=DEFAULTS.stride)
+    count.add_argument('--literal', action='store_true')
+    count.add_argument('--weights-from', type=Path, default=None, metavar='FILE',
+                       help='weights of an existing connection file (default: measure them)')
+    count.set_defaults(handler=_count)
+
     info = commands.add_parser('info', help='counts, settings, weights of a connection file')
     info.add_argument('file', type=Path)
     info.add_argument('--library', type=Path, default=None,
@@ -52,21 +63,27 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     info.set_defaults(handler=_info)
 
 
+def _weights(path: Path | None) -> ConnectionWeights:
+    """Weights measured now, or those stored in the connection file `path`."""
+    from mi_planner.weights import measure_weights
+
+    if path is None:
+        return measure_weights()
+    weights = load_connections(path).weights
+    if weights is None:
+        raise WeightsError(f'{path} holds no weights')
+    return weights
+
+
 def _build(args: argparse.Namespace) -> int:
     from mi_planner.connection_search import find_connections
-    from mi_planner.weights import measure_weights
 
     settings = ConnectionSettings(threshold=args.threshold, stride=args.stride,
                                   literal=args.literal)
     if args.out.exists() and not args.overwrite:
         raise FileExistsRefusedError(f'{args.out} exists; pass --overwrite to replace it')
     library = load_library(args.library)
-    if args.weights_from is None:
-        weights = measure_weights()
-    else:
-        weights = load_connections(args.weights_from).weights
-        if weights is None:
-            raise WeightsError(f'{args.weights_from} holds no weights')
+    weights = _weights(args.weights_from)
     start = time.perf_counter()
     connections = find_connections(library, weights, settings,
                                    max_connections=args.max_connections)
@@ -76,6 +93,22 @@ def _build(args: argparse.Namespace) -> int:
           f'(t_ab < {settings.threshold:g} s, stride {settings.stride}, '
           f'{"literal psi" if settings.literal else "psi as symmetry"}) in {elapsed:.2f} s, '
           f'{connections.nbytes / 1e6:.1f} MB -> {args.out}')
+    return 0
+
+
+def _count(args: argparse.Namespace) -> int:
+    from mi_planner.connection_search import connection_counts, sample_points
+
+    ConnectionSettings(stride=args.stride)  # validates the stride
+    library = load_library(args.library)
+    weights = _weights(args.weights_from)
+    points = sample_points(library, args.stride)
+    counts = connection_counts(points, weights, np.array(args.thresholds), args.literal)
+    print(f'{len(points)} candidate samples (stride {args.stride}) of {len(library.maneuvers)} '
+          f'maneuvers; psi {"literal (eq. 1)" if args.literal else "as splice symmetry"}')
+    print(f'  {"t_ab <":>8} {"connections":>12} {"stored":>10}')
+    for threshold, n in zip(args.thresholds, counts, strict=True):
+        print(f'  {threshold:6.3f} s {n:12d} {n * ROW_BYTES / 1e6:7.1f} MB')
     return 0
 
 
