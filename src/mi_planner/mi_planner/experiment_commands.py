@@ -12,6 +12,7 @@ PNGs and fighter.md. Development seeds are 0-99 (`mi experiment fields --seed-ba
 
 import argparse
 import csv
+import dataclasses
 import io
 import math
 import os
@@ -45,6 +46,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         help='Fig. 8-style PNGs of the first N fields (4)')
     fields.add_argument('--out', type=Path, default=Path('results/fields'),
                         help='results folder (default results/fields)')
+    fields.add_argument('--t-h', type=float, default=None,
+                        help='Algorithm 1 t_h [s] (default: the reported settings, 1 s)')
+    fields.add_argument('--max-connections', type=int, default=None,
+                        help='connections tried per decision (default: reported, 400)')
+    fields.add_argument('--bumper', type=float, default=None,
+                        help='obstacle bumper [m] (default 10)')
+    fields.add_argument('--kinematic', action='store_true',
+                        help='perfect tracking instead of the FDM (for comparison)')
     _library_arguments(fields)
     fields.set_defaults(handler=_fields)
     fighter = commands.add_parser('fighter', help='Sec. IV.E: interruption between basic '
@@ -90,12 +99,24 @@ def _worker_init(library_path: Path, connections_path: Path) -> None:
     _WORKER['connections'] = load_connections(connections_path, library.library_id)
 
 
-def _worker_fly(job: tuple[int, bool, bool]):
+def _worker_fly(job: tuple):
     from mi_planner.experiments import run_field
 
-    seed, interruption, keep = job
-    result, flight = run_field(seed, interruption, _WORKER['library'], _WORKER['connections'])
+    seed, interruption, keep, settings = job
+    result, flight = run_field(seed, interruption, _WORKER['library'], _WORKER['connections'],
+                               settings)
     return result, (flight if keep else None)
+
+
+def _field_settings(args: argparse.Namespace):
+    from mi_planner.experiments import FieldSettings
+
+    base = FieldSettings()
+    changes = {name: value for name, value in (('t_h', args.t_h),
+                                               ('max_connections', args.max_connections),
+                                               ('bumper', args.bumper)) if value is not None}
+    return FieldSettings(replanner=dataclasses.replace(base.replanner, **changes),
+                         fdm=not args.kinematic)
 
 
 def _fields(args: argparse.Namespace) -> int:
@@ -111,7 +132,8 @@ def _fields(args: argparse.Namespace) -> int:
         print(f'note: seeds {seeds[0]}-{seeds[-1]} overlap the development seeds '
               f'{DEVELOPMENT_SEEDS[0]}-{DEVELOPMENT_SEEDS[1]}', file=sys.stderr)
     plotted = set(seeds[:args.plots])
-    jobs = [(seed, mode, seed in plotted) for seed in seeds for mode in (True, False)]
+    settings = _field_settings(args)
+    jobs = [(seed, mode, seed in plotted, settings) for seed in seeds for mode in (True, False)]
     results, flights = [], {}
     start = time.perf_counter()
     with ProcessPoolExecutor(args.workers, initializer=_worker_init,
@@ -127,7 +149,7 @@ def _fields(args: argparse.Namespace) -> int:
     args.out.mkdir(parents=True, exist_ok=True)
     _write_csv(args.out / 'fields.csv', results)
     summaries = (summarize(results, True), summarize(results, False))
-    text = _summary_markdown(summaries, seeds, wall, args.workers)
+    text = _summary_markdown(summaries, seeds, wall, settings, _command_line(args))
     _write_text(args.out / 'summary.md', text)
     if plotted:
         library, _ = _load(args)
@@ -137,6 +159,18 @@ def _fields(args: argparse.Namespace) -> int:
     print(text)
     print(f'-> {args.out}/fields.csv, summary.md, {len(plotted)} PNGs')
     return 0
+
+
+def _command_line(args: argparse.Namespace) -> str:
+    words = ['mi experiment fields', f'--fields {args.fields}', f'--seed-base {args.seed_base}',
+             f'--workers {args.workers}', f'--plots {args.plots}', f'--out {args.out}']
+    for option, value in (('--t-h', args.t_h), ('--max-connections', args.max_connections),
+                          ('--bumper', args.bumper)):
+        if value is not None:
+            words.append(f'{option} {value}')
+    if args.kinematic:
+        words.append('--kinematic')
+    return ' '.join(words)
 
 
 def _write_text(path: Path, text: str) -> None:
@@ -155,9 +189,8 @@ def _write_csv(path: Path, results) -> None:
     _write_text(path, buffer.getvalue())
 
 
-def _summary_markdown(summaries, seeds: range, wall: float, workers: int) -> str:
+def _summary_markdown(summaries, seeds: range, wall: float, settings, command: str) -> str:
     from mi_planner.experiments import (
-        CLOCK_TICK,
         PAPER_WITH,
         PAPER_WITHOUT,
         TARGET_ERROR,
@@ -165,18 +198,24 @@ def _summary_markdown(summaries, seeds: range, wall: float, workers: int) -> str
     )
 
     with_mi, without = summaries
+    r, s = settings.replanner, settings.search
     overlap = ('overlapping' if seeds[0] <= DEVELOPMENT_SEEDS[1]
                and seeds[-1] >= DEVELOPMENT_SEEDS[0] else 'disjoint from')
     lines = [
-        '# Sec. IV.D: random fields with the FDM and the controller in the loop',
+        '# Sec. IV.D: random fields, '
+        + ('the FDM and the controller in the loop' if settings.fdm else 'kinematic loop'),
         '',
         f'{with_mi.fields} paper-like fields (750 m, 3 circles r 30-100 m, 4 walls 60-200 m, '
         f'400 m corridor, 100 m sensor), seeds {seeds[0]}-{seeds[-1]} ({overlap} the '
-        f'development seeds {DEVELOPMENT_SEEDS[0]}-{DEVELOPMENT_SEEDS[1]}). Drift FDM '
-        '(RK4, 100 Hz) under the primitive tracker; default planner, search and controller '
-        f'settings (bumper 10 m, t_h 2 s); planner budgets on a counting clock of '
-        f'{CLOCK_TICK * 1e6:.0f} us per call. Command: `mi experiment fields --fields '
-        f'{len(seeds)} --seed-base {seeds[0]} --workers {workers}` ({wall / 60:.1f} min wall).',
+        f'development seeds {DEVELOPMENT_SEEDS[0]}-{DEVELOPMENT_SEEDS[1]}). '
+        + ('Drift FDM (RK4, 100 Hz) under the primitive tracker (default controller '
+           'settings)' if settings.fdm else 'Kinematic loop (perfect tracking), no FDM')
+        + f'; Algorithm 1 with t_h {r.t_h:g} s, bumper {r.bumper:g} m, '
+        f'{r.max_connections} connections per decision, priority {r.priority!r}, '
+        f'{r.decision_budget * 1e3:.0f} ms per decision; Hybrid A* defaults '
+        f'({s.max_expansions} expansions, {s.time_budget * 1e3:.0f} ms); the budgets run on a '
+        f'counting clock of {settings.clock_tick * 1e6:.0f} us per call, so the numbers '
+        f'reproduce exactly. Command: `{command}` ({wall / 60:.1f} min wall).',
         '',
         '| | ours, with interruption | paper, with | ours, without | paper, without |',
         '| --- | --- | --- | --- | --- |',

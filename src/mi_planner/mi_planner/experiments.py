@@ -32,8 +32,14 @@ from mi_controller.controller import DEFAULT_SETTINGS, ControllerSettings
 from mi_planner.connection_search import find_connections
 from mi_planner.connections import ConnectionLibrary, ConnectionSettings
 from mi_planner.errors import PlanningError
-from mi_planner.fdm_tracker import FdmTracker, counting_clock, fly_fdm, trim_start_state
-from mi_planner.harness import HarnessSettings
+from mi_planner.fdm_tracker import (
+    FdmFlight,
+    FdmTracker,
+    counting_clock,
+    fly_fdm,
+    trim_start_state,
+)
+from mi_planner.harness import HarnessSettings, fly
 from mi_planner.hybrid_astar import SearchSettings
 from mi_planner.interruption import DecisionKind, ReplannerSettings
 from mi_planner.library import KIND_FIGHTER, Library, rotate_z
@@ -60,15 +66,25 @@ TARGET_SUCCESS = 80.0
 TARGET_ERROR = 4.0
 
 
+# Algorithm 1 settings of the reported runs, chosen on the development seeds 0-99 only (see
+# docs/results/fields/tuning.md): t_h 1 s instead of 2 s lets the planner interrupt again
+# sooner when the next obstacle appears, and 400 instead of 200 connections per decision reach
+# further down the queue within the same 80 ms budget. The bumper stays 10 m (the FDM's
+# largest tracking error on those seeds is about half of it).
+REPORTED_REPLANNER = ReplannerSettings(t_h=1.0, max_connections=400)
+
+
 @dataclass(frozen=True)
 class FieldSettings:
-    """Settings of one field flight: planner, search, harness and controller."""
+    """Settings of one field flight: planner, search, harness and controller; fdm False flies
+    the kinematic (perfect tracking) loop instead, for comparison."""
 
-    replanner: ReplannerSettings = ReplannerSettings()
+    replanner: ReplannerSettings = REPORTED_REPLANNER
     search: SearchSettings = SearchSettings()
     harness: HarnessSettings = HarnessSettings()
     controller: ControllerSettings = DEFAULT_SETTINGS
     clock_tick: float = CLOCK_TICK
+    fdm: bool = True
 
 
 @dataclass(frozen=True)
@@ -96,11 +112,21 @@ class FieldResult:
 def run_field(seed: int, interruption: bool, library: Library,
               connections: ConnectionLibrary | None,
               settings: FieldSettings = FieldSettings()):
-    """Fly the paper-like field of `seed` with the FDM in the loop; (FieldResult, FdmFlight)."""
+    """Fly the paper-like field of `seed` with the FDM in the loop (or kinematically when
+    settings.fdm is False); (FieldResult, FdmFlight)."""
     replanner = dataclasses.replace(settings.replanner, interruption=interruption)
-    flight = fly_fdm(field_from_seed(seed), library, connections if interruption else None,
-                     replanner, settings.search, harness=settings.harness,
-                     controller=settings.controller, clock=counting_clock(settings.clock_tick))
+    field = field_from_seed(seed)
+    connections = connections if interruption else None
+    clock = counting_clock(settings.clock_tick)
+    if settings.fdm:
+        flight = fly_fdm(field, library, connections, replanner, settings.search,
+                         harness=settings.harness, controller=settings.controller, clock=clock)
+    else:
+        outcome = fly(field, library, connections, replanner, settings.search,
+                      harness=settings.harness, clock=clock)
+        flight = FdmFlight(outcome=outcome, time=settings.harness.dt * np.arange(
+            len(outcome.path)), path=outcome.path, position_error=np.zeros(len(outcome.path)),
+            mean_position_error=0.0, failure=None)
     o = flight.outcome
     result = FieldResult(
         seed=seed, interruption=interruption, success=o.success, reason=o.reason,
