@@ -224,7 +224,7 @@ def test_early_exit_is_reported_and_stops_the_others(graph, tmp_path):
     assert launcher.wait(60) == 1
     pids = _started_pids(launcher, 2)
     out = launcher.stdout()
-    assert f'fdm (pid {pids["fdm"]}) exited early with status 2' in out
+    assert f'fdm (pid {pids["fdm"]}) exited early with status 1' in out
     assert 'rate_hz must be positive, got -1.0' in out  # from the last lines of its log
     assert f'sensor (pid {pids["sensor"]}) stopped' in out
     assert all(_gone(p) for p in pids.values())

@@ -11,7 +11,6 @@ import sys
 import time
 from dataclasses import dataclass
 
-import rclpy
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
@@ -20,7 +19,7 @@ from mi_controller.controller import DEFAULT_SETTINGS, PrimitiveTracker
 from mi_controller.scenarios import level_hold_reference
 from mi_fdm.conversions import controls_msg, nanoseconds
 from mi_fdm.errors import MiError
-from mi_fdm.ros_runtime import settings_from_parameters
+from mi_fdm.ros_runtime import run_node, settings_from_parameters
 from mi_interfaces.msg import AircraftState, ControlSurfaces, MotionPlan, TrackingError
 
 
@@ -90,21 +89,7 @@ class ControllerNode(Node):
 
 
 def main(args: list[str] | None = None) -> int:
-    rclpy.init(args=args)
-    try:
-        node = ControllerNode()
-    except MiError as error:
-        print(f'mi_controller_node: {error}', file=sys.stderr)
-        rclpy.try_shutdown()
-        return 2
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return run_node(ControllerNode, args)
 
 
 if __name__ == '__main__':

@@ -14,7 +14,6 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
-import rclpy
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
@@ -24,7 +23,7 @@ from mi_fdm import conversions
 from mi_fdm.errors import FdmError, GroundContactError, InvalidCommandError
 from mi_fdm.flightgear import FlightGearError, FlightGearSender, FlightGearSettings
 from mi_fdm.frames import euler_to_quat
-from mi_fdm.ros_runtime import settings_from_parameters
+from mi_fdm.ros_runtime import run_node, settings_from_parameters
 from mi_fdm.simulator import Simulator
 from mi_fdm.trim import trim
 from mi_interfaces.msg import AircraftState, ControlSurfaces, FdmStatus, LockstepAck
@@ -244,21 +243,7 @@ class FdmNode(Node):
 
 
 def main(args: list[str] | None = None) -> int:
-    rclpy.init(args=args)
-    try:
-        node = FdmNode()
-    except FdmError as error:
-        print(f'mi_fdm_node: {error}', file=sys.stderr)
-        rclpy.try_shutdown()
-        return 2
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return run_node(FdmNode, args)
 
 
 if __name__ == '__main__':

@@ -7,9 +7,11 @@ for acknowledgements) poll the returned event between `spin_once` calls and shut
 
 from __future__ import annotations
 
+import os
 import signal
+import sys
 import threading
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import fields, replace
 from typing import TypeVar
@@ -62,3 +64,30 @@ def settings_from_parameters(node: Node, defaults: SettingsT) -> SettingsT:
         except ParameterException as error:
             raise MiError(f'parameter {field.name}: {error}') from None
     return replace(defaults, **values)
+
+
+def run_node(make_node: Callable[[], Node], args: Sequence[str] | None = None) -> int:
+    """main() of a node: init, build the node, spin until Ctrl-C/SIGTERM, shut down quietly.
+
+    A node that cannot start (MiError: bad parameter, bad file) logs one line and returns 1.
+    A callback cut short by the shutdown itself is not an error: the exit status is then 0.
+    """
+    rclpy.init(args=list(args) if args is not None else None)
+    try:
+        node = make_node()
+    except (MiError, ParameterException) as error:
+        name = os.path.basename(sys.argv[0]) or 'node'
+        rclpy.logging.get_logger(name).error(f'cannot start: {error}')
+        rclpy.try_shutdown()
+        return 1
+    try:
+        rclpy.spin(node)
+    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
+        pass
+    except Exception:
+        if rclpy.ok():
+            raise  # a real failure, not the shutdown interrupting a callback
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0

@@ -15,7 +15,6 @@ from dataclasses import dataclass
 from pathlib import Path as FilePath
 
 import numpy as np
-import rclpy
 from nav_msgs.msg import Path
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
@@ -25,7 +24,7 @@ from mi_fdm.conversions import nanoseconds
 from mi_fdm.errors import MiError
 from mi_fdm.frames import enu_to_ned
 from mi_fdm.params import DRIFT, params_hash
-from mi_fdm.ros_runtime import settings_from_parameters
+from mi_fdm.ros_runtime import run_node, settings_from_parameters
 from mi_interfaces.msg import (
     AircraftState,
     InterruptionEvent,
@@ -170,21 +169,7 @@ class PlannerNode(Node):
 
 
 def main(args: list[str] | None = None) -> int:
-    rclpy.init(args=args)
-    try:
-        node = PlannerNode()
-    except MiError as error:
-        print(f'mi_planner_node: {error}', file=sys.stderr)
-        rclpy.try_shutdown()
-        return 2
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return run_node(PlannerNode, args)
 
 
 if __name__ == '__main__':

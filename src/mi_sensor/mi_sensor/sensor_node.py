@@ -20,17 +20,14 @@ import dataclasses
 import sys
 
 import numpy as np
-import rclpy
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.duration import Duration
-from rclpy.exceptions import ParameterException
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from visualization_msgs.msg import MarkerArray
 
-from mi_fdm.errors import MiError
 from mi_fdm.frames import enu_to_ned
+from mi_fdm.ros_runtime import run_node
 from mi_interfaces.msg import AircraftState, LockstepAck, ObstacleArray
 from mi_sensor.conversions import field_markers, obstacles_to_msg
 from mi_sensor.errors import InvalidPositionError
@@ -132,21 +129,7 @@ class SensorNode(Node):
 
 
 def main(args: list[str] | None = None) -> int:
-    rclpy.init(args=args)
-    try:
-        node = SensorNode()
-    except (MiError, ParameterException) as error:
-        rclpy.logging.get_logger('mi_sensor_node').error(f'cannot start: {error}')
-        rclpy.try_shutdown()
-        return 1
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return run_node(SensorNode, args)
 
 
 if __name__ == '__main__':
