@@ -4,7 +4,8 @@ Pacing `realtime`: a wall timer steps at `rate_hz` with the latest command. Paci
 step k+1 is integrated as soon as the ControlSurfaces answering state k (its `step` field) has
 arrived and every node named in `lockstep_acks` has answered state k on `lockstep/ack`
 (LockstepAck); if that takes longer than `lockstep_timeout` wall seconds the model steps on the
-last command and warns. Before the first command the node keeps re-publishing state 0.
+last command and warns. Before the first command, and until `wait_for_subscribers` nodes
+subscribe to the state, the node keeps re-publishing state 0.
 The node is the clock source: it never uses sim time itself.
 """
 
@@ -39,6 +40,7 @@ class FdmNodeSettings:
     pacing: str = 'realtime'             # 'realtime' or 'lockstep'
     lockstep_timeout: float = 0.5        # [s] wall time to wait for the answering command
     lockstep_acks: tuple[str, ...] = ()  # lockstep: also wait for these nodes' LockstepAck
+    wait_for_subscribers: int = 0        # lockstep: hold state 0 until this many subscribe to it
     initial_airspeed: float = 22.0       # [m/s] start in level trim at this airspeed
     initial_altitude: float = 100.0      # [m] above the ground
     initial_north: float = 0.0           # [m] start position, world NED x
@@ -154,9 +156,15 @@ class FdmNode(Node):
             self.acks.setdefault(msg.step, set()).add(msg.node)
             self.advance_when_answered()
 
+    def subscribers_ready(self) -> bool:
+        """Lockstep: enough subscribers (e.g. a bag recorder) see the state before it moves."""
+        return self.state_pub.get_subscription_count() >= self.settings.wait_for_subscribers
+
     def advance_when_answered(self) -> None:
         """Lockstep: integrate once the command and every awaited ack of this step are in."""
         k = self.sim.step_index
+        if k == 0 and not self.subscribers_ready():
+            return
         if self.commanded_step == k and set(self.settings.lockstep_acks) <= self.acks.get(k,
                                                                                         set()):
             self.acks.pop(k, None)
@@ -171,7 +179,7 @@ class FdmNode(Node):
         waited = time.monotonic() - self.last_publish_wall
         if waited < self.settings.lockstep_timeout:
             return
-        if not self.any_command:
+        if not self.any_command or not self.subscribers_ready():
             self.publish_state()  # nobody is answering yet: re-offer state 0
             return
         self.lockstep_timeouts += 1
