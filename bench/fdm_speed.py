@@ -1,7 +1,8 @@
 """FDM speed: steps/s and real-time factor at 100 Hz, ours in-process beside JSBSim's c172x.
 
 Run: .venv/bin/python bench/fdm_speed.py [--seconds S]
-Targets (issue 3 point 8): in-process >= 500x real time at 100 Hz and at least JSBSim's steps/s.
+Targets (issue 3 point 8): in-process >= 500x real time at 100 Hz and at least JSBSim's steps/s;
+the FDM node + controller node lockstep loop over DDS >= 5x real time.
 Each measurement excludes a warm-up (numba compilation or JSBSim initialisation, plus a few
 simulated seconds) and then times a wall-clock window of about --seconds.
 """
@@ -76,13 +77,49 @@ def jsbsim_c172x(seconds: float) -> float:
     return steps / (time.perf_counter() - start)
 
 
-# DDS lockstep loop (FDM node + controller node over DDS): its measurement is added here by the
-# node owner.
+def dds_lockstep(steps: int) -> float:
+    """Steps/s of the FDM node and the controller node in lockstep over DDS (two processes).
+
+    The FDM integrates step k+1 only once the controller's command for state k has arrived;
+    the bench listens to the state stream (best effort, keep last 1) in a third process and
+    times the steps after the first 200 (start-up and discovery excluded).
+    """
+    import os
+    import tempfile
+
+    import rclpy
+    from rclpy.qos import qos_profile_sensor_data
+
+    from mi_bringup.launcher import GraphLaunch, Launcher, graph_processes
+    from mi_interfaces.msg import AircraftState
+
+    os.environ['ROS_DOMAIN_ID'] = str(100 + os.getpid() % 100)  # private to this run
+    launch = GraphLaunch(nodes=('fdm', 'controller'),
+                         overrides=('fdm.pacing=lockstep', f'fdm.max_steps={steps}'))
+    seen: list[tuple[int, float]] = []
+    with tempfile.TemporaryDirectory() as logs, Launcher(graph_processes(launch), logs):
+        rclpy.init()
+        node = rclpy.create_node('fdm_speed_bench')
+        node.create_subscription(AircraftState, 'aircraft/state',
+                                 lambda m: seen.append((m.step, time.perf_counter())),
+                                 qos_profile_sensor_data)
+        deadline = time.monotonic() + 120 + steps / 100
+        while (not seen or seen[-1][0] < steps) and time.monotonic() < deadline:
+            rclpy.spin_once(node, timeout_sec=0.1)
+        node.destroy_node()
+        rclpy.shutdown()
+    first = next((s, t) for s, t in seen if s >= 200)
+    last = seen[-1]
+    if last[0] < steps:
+        raise RuntimeError(f'the lockstep loop reached step {last[0]} of {steps} only')
+    return (last[0] - first[0]) / (last[1] - first[1])
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--seconds', type=float, default=3.0, help='timing window per case [s]')
+    parser.add_argument('--lockstep-steps', type=int, default=3000,
+                        help='steps of the two-node DDS lockstep loop')
     args = parser.parse_args()
     results = {
         'mi_fdm Simulator.step() from Python': simulator_step(args.seconds),
@@ -94,9 +131,13 @@ def main() -> None:
     print(f'{"case":40} {"steps/s":>12} {"x real time":>12} {"/ JSBSim":>9}')
     for name, rate in results.items():
         print(f'{name:40} {rate:12,.0f} {rate / RATE:12,.0f} {rate / reference:9.2f}')
+    loop = dds_lockstep(args.lockstep_steps)
+    print(f'{"FDM node + controller node, DDS lockstep":40} {loop:12,.0f} {loop / RATE:12,.1f} '
+          f'{loop / reference:9.2f}')
     step = results['mi_fdm Simulator.step() from Python']
-    print(f'targets: >= 500x real time: {"met" if step / RATE >= 500 else "NOT met"}; '
-          f'>= JSBSim: {"met" if step >= reference else "NOT met"}')
+    print(f'targets: in-process >= 500x real time: {"met" if step / RATE >= 500 else "NOT met"}; '
+          f'>= JSBSim: {"met" if step >= reference else "NOT met"}; two-node lockstep >= 5x '
+          f'real time: {"met" if loop / RATE >= 5 else "NOT met"}')
 
 
 if __name__ == '__main__':
