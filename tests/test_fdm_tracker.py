@@ -11,8 +11,10 @@ import pytest
 
 from mi_fdm.params import DRIFT
 from mi_planner.connections import load_connections
+from mi_planner.experiments import REPORTED_REPLANNER
 from mi_planner.fdm_tracker import (
     FAILURE_PREFIX,
+    FINISH_TIME,
     FdmTracker,
     counting_clock,
     fly_fdm,
@@ -137,3 +139,20 @@ def test_tracker_keeps_the_last_pose_after_a_failure(library):
     np.testing.assert_array_equal(first.position, [0.0, 0.0, -50.0])
     np.testing.assert_array_equal(second.position, first.position)
     assert tracker.failure_time == 0.0
+
+
+def test_plan_reaching_the_goal_is_flown_until_the_fdm_crosses(library, connections):
+    # seed 11: the last plan ends just past the goal line while the FDM is a few decimetres
+    # behind its reference, so the bare harness stops with the plan run out short of 750 m
+    field = field_from_seed(11)
+    settings = REPORTED_REPLANNER
+    tracker = FdmTracker.at_field_start(field, library)
+    bare = fly(field, library, connections, settings, tracker=tracker,
+               clock=counting_clock(TICK))
+    assert bare.reason == 'plan ran out' and bare.plans[-1].reaches_goal
+    assert 749.0 < bare.path[-1, 0] < 750.0
+    flight = fly_fdm(field, library, connections, settings, clock=counting_clock(TICK))
+    assert flight.outcome.success and flight.outcome.reason == 'goal'
+    assert flight.outcome.path[-1, 0] >= 750.0
+    assert flight.outcome.flight_time - bare.flight_time <= FINISH_TIME
+    assert field.obstacle_set().first_collision(flight.path) is None

@@ -9,6 +9,11 @@ aircraft. At every FDM step it records the aircraft position and its distance to
 position at the same plan time (the paper's "mean position error between the FDM and the plan",
 Sec. IV.D).
 
+A plan that reaches the goal ends just past the goal line, and the FDM, a few tenths of a metre
+behind its reference, may not have crossed it when the harness finds the plan run out. `fly_fdm`
+then flies on along the last reference (its final trim, continued along the end velocity) for at
+most `FINISH_TIME`, checking the true obstacles, until the aircraft crosses.
+
 A flight-model failure (ground contact, divergence, or a non-finite state the controller
 rejects) does not raise out of the harness: the tracker records it and from then on returns the
 last good pose. `fly_fdm` wraps `harness.fly` and turns such a flight into a failed `Outcome`
@@ -34,6 +39,7 @@ from mi_fdm.errors import MiError
 from mi_fdm.frames import euler_to_quat, quat_to_euler
 from mi_fdm.params import DRIFT, DriftParams
 from mi_fdm.simulator import Simulator
+from mi_planner.collision import PackedObstacles
 from mi_planner.connections import ConnectionLibrary
 from mi_planner.errors import PlanningError
 from mi_planner.harness import (
@@ -51,6 +57,7 @@ from mi_sensor.field import Field
 from mi_sensor.sensor import SensorSettings
 
 FAILURE_PREFIX = 'fdm failure'
+FINISH_TIME = 2.0  # [s] longest flight past the end of a plan that reaches the goal
 
 
 def trim_start_state(library: Library, trim_id: int, position: np.ndarray,
@@ -98,6 +105,11 @@ class FdmTracker:
         state, controls = trim_start_state(library, straight_level_trim(library),
                                            np.array([0.0, 0.0, -field.start_altitude]), 0.0)
         return cls(state, controls, settings, params)
+
+    @property
+    def trajectory(self) -> Trajectory | None:
+        """The trajectory of the last step (the current plan's reference)."""
+        return self._trajectory
 
     @property
     def time(self) -> np.ndarray:
@@ -180,11 +192,40 @@ def fly_fdm(field: Field, library: Library, connections: ConnectionLibrary | Non
     tracker = FdmTracker.at_field_start(field, library, controller, params)
     outcome = fly(field, library, connections, settings, search_settings, sensor_settings,
                   harness, tracker, clock)
+    if (outcome.reason == 'plan ran out' and outcome.plans[-1].reaches_goal
+            and tracker.failure is None):
+        outcome = _finish(outcome, tracker, field, harness.dt)
     if tracker.failure is not None:
         outcome = _cut_at_failure(outcome, tracker, harness.dt)
     return FdmFlight(outcome=outcome, time=tracker.time, path=tracker.path,
                      position_error=tracker.position_error,
                      mean_position_error=tracker.mean_position_error, failure=tracker.failure)
+
+
+def _finish(outcome: Outcome, tracker: FdmTracker, field: Field, dt: float) -> Outcome:
+    """Fly on past the end of a plan that reaches the goal (module docstring)."""
+    truth = PackedObstacles(field.obstacle_set())
+    path = [outcome.path[-1]]
+    plan_time = outcome.flight_time - outcome.plans[-1].start_time
+    reason, collided = outcome.reason, ()
+    for k in range(int(round(FINISH_TIME / dt))):
+        pose = tracker.step(tracker.trajectory, plan_time + k * dt, dt)
+        if tracker.failure is not None:
+            break
+        index, ids = truth.path_hits(np.vstack([path[-1], pose.position]), 0.0)
+        if index is not None:
+            reason, collided = 'collision', tuple(ids)
+            break
+        path.append(pose.position)
+        if pose.position[0] >= field.length:
+            reason = 'goal'
+            break
+    flown = np.vstack([outcome.path, path[1:]])
+    return dataclasses.replace(
+        outcome, success=reason == 'goal', reason=reason, collided_with=collided,
+        distance=float(np.clip(flown[:, 0].max(), 0.0, field.length)),
+        path_length=float(np.linalg.norm(np.diff(flown, axis=0), axis=1).sum()),
+        flight_time=outcome.flight_time + (len(path) - 1) * dt, path=flown)
 
 
 def _cut_at_failure(outcome: Outcome, tracker: FdmTracker, dt: float) -> Outcome:
