@@ -95,6 +95,7 @@ class FdmNode(Node):
         self.commanded_step = -1     # lockstep: step the latest accepted command answers
         self.acks: dict[int, set[str]] = {}  # lockstep: step -> nodes that answered it
         self.last_publish_wall = time.monotonic()
+        self.offered_to_all = False  # lockstep: state 0 was published with every subscriber in
         self._last_warning: dict[str, float] = {}
 
         self.state_pub = self.create_publisher(AircraftState, 'aircraft/state', 10)
@@ -163,7 +164,7 @@ class FdmNode(Node):
     def advance_when_answered(self) -> None:
         """Lockstep: integrate once the command and every awaited ack of this step are in."""
         k = self.sim.step_index
-        if k == 0 and not self.subscribers_ready():
+        if k == 0 and not self.offered_to_all:
             return
         if self.commanded_step == k and set(self.settings.lockstep_acks) <= self.acks.get(k,
                                                                                         set()):
@@ -179,7 +180,7 @@ class FdmNode(Node):
         waited = time.monotonic() - self.last_publish_wall
         if waited < self.settings.lockstep_timeout:
             return
-        if not self.any_command or not self.subscribers_ready():
+        if not self.any_command or not self.offered_to_all:
             self.publish_state()  # nobody is answering yet: re-offer state 0
             return
         self.lockstep_timeouts += 1
@@ -231,6 +232,8 @@ class FdmNode(Node):
             except FlightGearError as error:
                 self.warn('flightgear', str(error))
         self.last_publish_wall = time.monotonic()
+        if self.sim.step_index == 0:
+            self.offered_to_all = self.subscribers_ready()
 
     def publish_status(self, status: int, message: str) -> None:
         msg = FdmStatus(status=status, message=message, step=self.sim.step_index,

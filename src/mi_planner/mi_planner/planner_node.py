@@ -35,6 +35,7 @@ from mi_interfaces.msg import (
 from mi_planner import conversions
 from mi_planner.connections import load_connections
 from mi_planner.errors import PlanningError
+from mi_planner.fdm_tracker import counting_clock
 from mi_planner.interruption import Corridor, DecisionKind, Replanner, ReplannerSettings
 from mi_planner.library import load_library
 from mi_planner.library_commands import DEFAULT_CONNECTIONS, DEFAULT_LIBRARY
@@ -55,6 +56,8 @@ class PlannerNodeSettings:
     frame_id: str = 'map'
     warn_period: float = 2.0      # [s] wall, minimum spacing of repeated warnings
     lockstep_ack: bool = False    # answer every state on lockstep/ack (FDM lockstep pacing)
+    clock_tick: float = 0.0       # [s] > 0: the wall-time budgets run on a counting clock that
+    #                               advances this much per call (deterministic; 0 = wall clock)
 
 
 class PlannerNode(Node):
@@ -78,7 +81,9 @@ class PlannerNode(Node):
         self.start_trim = names[s.start_trim]
         corridor = Corridor(goal_x=s.field_length, x_min=0.0, y_min=-s.field_width / 2,
                             y_max=s.field_width / 2)
-        self.replanner = Replanner(library, connections, corridor, replanner_settings)
+        clock = counting_clock(s.clock_tick) if s.clock_tick > 0 else time.perf_counter
+        self.replanner = Replanner(library, connections, corridor, replanner_settings,
+                                   clock=clock)
         self.obstacles = ObstacleSet()
         self.revision: int | None = 0
         self.next_step_time = -math.inf
