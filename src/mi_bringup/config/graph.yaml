@@ -30,6 +30,8 @@ mi_fdm:
     flightgear_host: 127.0.0.1    # FlightGear's host; a non-loopback host is logged as such
     flightgear_port: 5550         # [UDP port] fgfs --native-fdm=socket,in,30,,5550,udp
     flightgear_rate_hz: 30.0      # [Hz] of simulation time, packets sent to FlightGear
+    command_timeout: 0.5          # [s] sim without a command before the failsafe (README)
+    failsafe_hold: 1.0            # [s] sim the failsafe holds the last command, then safe trim
 
 mi_sensor_node:
   ros__parameters:

@@ -18,6 +18,7 @@ from mi_fdm.simulator import Observation
 from mi_interfaces.msg import AircraftState, ControlSurfaces
 
 NS_PER_S = 1_000_000_000
+CONTROL_FIELDS = ('elevator', 'aileron', 'rudder', 'throttle')  # the order of a controls array
 
 
 def time_msg(nanoseconds: int) -> Time:
@@ -58,7 +59,7 @@ def controls_msg(controls: np.ndarray, step: int, stamp_ns: int) -> ControlSurfa
 def controls_from_msg(msg: ControlSurfaces) -> np.ndarray:
     """[elevator aileron rudder throttle] of a message; raises naming a non-finite field."""
     values = np.array([msg.elevator, msg.aileron, msg.rudder, msg.throttle], dtype=np.float64)
-    for name, value in zip(('elevator', 'aileron', 'rudder', 'throttle'), values, strict=True):
+    for name, value in zip(CONTROL_FIELDS, values, strict=True):
         if not math.isfinite(value):
             raise InvalidCommandError(f'ControlSurfaces.{name} is {value}')
     return values

@@ -7,6 +7,16 @@ arrived and every node named in `lockstep_acks` has answered state k on `lockste
 last command and warns. Before the first command, and until `wait_for_subscribers` nodes
 subscribe to the state, the node keeps re-publishing state 0.
 The node is the clock source: it never uses sim time itself.
+
+Failsafe (mi_fdm.failsafe): once commands have started, `command_timeout` sim seconds without an
+accepted command switch to holding the last command for `failsafe_hold` s, then to the
+wings-level safe trim at `initial_airspeed`; /fdm/status says FAILSAFE (with the phase) until a
+command is accepted again, then RUNNING.
+
+Bad input is dropped and counted on `~/health` (mi_fdm.ros_runtime.InputHealth): non-finite
+controls (`controls.<field>`), realtime commands stamped before the last accepted one
+(`controls.header.stamp`), lockstep commands answering another step (`controls.step`), acks of
+nodes not awaited (`lockstep/ack.node`) or of steps not published yet (`lockstep/ack.step`).
 """
 
 import math
@@ -22,9 +32,10 @@ from rosgraph_msgs.msg import Clock
 
 from mi_fdm import conversions
 from mi_fdm.errors import FdmError, GroundContactError, InvalidCommandError
+from mi_fdm.failsafe import FailsafePhase, FailsafeSettings, failsafe_phase, safe_trim_controls
 from mi_fdm.flightgear import FlightGearError, FlightGearSender, FlightGearSettings
 from mi_fdm.frames import euler_to_quat
-from mi_fdm.ros_runtime import run_node, settings_from_parameters
+from mi_fdm.ros_runtime import InputHealth, run_node, settings_from_parameters
 from mi_fdm.simulator import Simulator
 from mi_fdm.trim import trim
 from mi_interfaces.msg import AircraftState, ControlSurfaces, FdmStatus, LockstepAck
@@ -55,6 +66,8 @@ class FdmNodeSettings:
     flightgear_host: str = '127.0.0.1'   # a non-loopback host is the user's explicit choice
     flightgear_port: int = 5550
     flightgear_rate_hz: float = 30.0     # [Hz] of simulation time
+    command_timeout: float = 0.5         # [s] sim without a command before the failsafe
+    failsafe_hold: float = 1.0           # [s] sim the failsafe holds the last command
 
 
 def validate(settings: FdmNodeSettings) -> None:
@@ -85,7 +98,13 @@ class FdmNode(Node):
         phi, theta = start.phi, start.theta
         state[6:10] = euler_to_quat(phi, theta, s.initial_heading)
         self.sim.reset(state, start.controls)
+        self.trim = start
+        self.failsafe = FailsafeSettings(command_timeout=s.command_timeout, hold=s.failsafe_hold)
+        self.phase = FailsafePhase.COMMANDED
+        self.status = FdmStatus.RUNNING
         self.command = start.controls.copy()
+        self.last_command_step = 0   # step at which the latest command was accepted
+        self.last_command_ns = -1    # realtime: stamp of the latest accepted command
         self.running = True
         self.commands_received = 0
         self.commands_rejected = 0
@@ -96,7 +115,7 @@ class FdmNode(Node):
         self.acks: dict[int, set[str]] = {}  # lockstep: step -> nodes that answered it
         self.last_publish_wall = time.monotonic()
         self.offered_to_all = False  # lockstep: state 0 was published with every subscriber in
-        self._last_warning: dict[str, float] = {}
+        self.health = InputHealth(self, s.warn_period)
 
         self.state_pub = self.create_publisher(AircraftState, 'aircraft/state', 10)
         self.odom_pub = self.create_publisher(Odometry, 'aircraft/odom', 10)
@@ -128,11 +147,14 @@ class FdmNode(Node):
 
     def controls_callback(self, msg: ControlSurfaces) -> None:
         self.commands_received += 1
+        self.health.count_received('controls')
         try:
             command = conversions.controls_from_msg(msg)
         except InvalidCommandError as error:
             self.commands_rejected += 1
-            self.warn('rejected', f'command rejected: {error}')
+            field = next(n for n in conversions.CONTROL_FIELDS
+                         if not math.isfinite(getattr(msg, n)))
+            self.health.drop(f'controls.{field}', str(error))
             return
         limits = np.array([self.sim.params.elevator_limit, self.sim.params.aileron_limit,
                            self.sim.params.rudder_limit])
@@ -143,17 +165,37 @@ class FdmNode(Node):
             self.warn('clamped', f'command out of range, clamped: {command.tolist()}')
         if self.settings.pacing == 'lockstep':
             if msg.step != self.sim.step_index:
-                return  # answers an older state: stale
-            self.command = clamped
-            self.any_command = True
+                self.health.drop('controls.step', f'answers step {msg.step}, the state is '
+                                                  f'step {self.sim.step_index}')
+                return
+            self.accept(clamped)
             self.commanded_step = msg.step
             self.advance_when_answered()
         else:
-            self.command = clamped
-            self.any_command = True
+            stamp_ns = conversions.nanoseconds(msg.header.stamp)
+            if stamp_ns < self.last_command_ns:
+                self.health.drop('controls.header.stamp',
+                                 f'stamp {stamp_ns} ns before the last command\'s '
+                                 f'{self.last_command_ns} ns')
+                return
+            self.last_command_ns = stamp_ns
+            self.accept(clamped)
+
+    def accept(self, command: np.ndarray) -> None:
+        self.command = command
+        self.any_command = True
+        self.last_command_step = self.sim.step_index
 
     def ack_callback(self, msg: LockstepAck) -> None:
-        if msg.step >= self.sim.step_index:
+        self.health.count_received('lockstep/ack')
+        if msg.node not in self.settings.lockstep_acks:
+            self.health.drop('lockstep/ack.node', f'{msg.node!r} is not awaited')
+            return
+        if msg.step > self.sim.step_index:
+            self.health.drop('lockstep/ack.step', f'step {msg.step} is not published yet '
+                                                  f'(state is step {self.sim.step_index})')
+            return
+        if msg.step == self.sim.step_index:
             self.acks.setdefault(msg.step, set()).add(msg.node)
             self.advance_when_answered()
 
@@ -194,11 +236,36 @@ class FdmNode(Node):
 
     # --- core ---
 
+    def applied_command(self) -> np.ndarray:
+        """The command, or the failsafe's controls after a command timeout (module docstring)."""
+        if not self.any_command:
+            return self.command
+        silence = (self.sim.step_index - self.last_command_step) * self.dt_ns * 1e-9
+        phase = failsafe_phase(self.failsafe, silence)
+        if phase is not self.phase:
+            self.phase = phase
+            if phase is FailsafePhase.COMMANDED:
+                self.status = FdmStatus.RUNNING
+                self.get_logger().info(f'step {self.sim.step_index}: commands resumed')
+                self.publish_status(FdmStatus.RUNNING, 'commands resumed')
+            else:
+                self.status = FdmStatus.FAILSAFE
+                text = (f'step {self.sim.step_index}: no command for {silence:.2f} s: ' + (
+                    'holding the last command' if phase is FailsafePhase.HOLD
+                    else f'safe trim, wings level at {self.settings.initial_airspeed:g} m/s'))
+                self.get_logger().warning(text)
+                self.publish_status(FdmStatus.FAILSAFE, f'failsafe {phase.value}: {text}')
+        if phase is FailsafePhase.SAFE_TRIM:
+            o = self.sim.observe()
+            return safe_trim_controls(self.failsafe, self.trim.controls, self.trim.theta,
+                                      o.phi, o.theta, o.p, o.q)
+        return self.command
+
     def advance(self) -> None:
         if not self.running:
             return
         try:
-            self.sim.step(self.command)
+            self.sim.step(self.applied_command())
         except GroundContactError as error:
             self.stop(FdmStatus.GROUND_CONTACT, str(error))
             return
@@ -224,8 +291,11 @@ class FdmNode(Node):
             self.settings.frame_id, self.settings.child_frame_id)
         if self.clock_pub is not None:
             self.clock_pub.publish(conversions.clock_msg(stamp_ns))
+            self.health.count_published('/clock')
         self.state_pub.publish(msg)
         self.odom_pub.publish(conversions.odometry_msg(msg, state[3:6]))
+        self.health.count_published('aircraft/state')
+        self.health.count_published('aircraft/odom')
         if self.flightgear is not None:
             try:
                 self.flightgear.update(stamp_ns * 1e-9, state, self.sim.controls)
@@ -243,14 +313,13 @@ class FdmNode(Node):
                         lockstep_timeouts=self.lockstep_timeouts)
         msg.header.stamp = conversions.time_msg(self.sim.step_index * self.dt_ns)
         self.status_pub.publish(msg)
+        self.health.count_published('fdm/status')
+        self.health.publish()
 
     def warn(self, key: str, text: str) -> None:
-        """Log a warning at most once per warn_period for each kind of problem."""
-        now = time.monotonic()
-        if now - self._last_warning.get(key, -math.inf) >= self.settings.warn_period:
-            self._last_warning[key] = now
-            self.get_logger().warning(text)
-            self.publish_status(FdmStatus.RUNNING, text)
+        """Log a warning (rate-limited per key) and publish it in the current status."""
+        if self.health.warn(key, text):
+            self.publish_status(self.status, text)
 
 
 def main(args: list[str] | None = None) -> int:

@@ -1,5 +1,6 @@
-"""ROS node support shared by every node: parameters from settings dataclasses, and a ROS
-context whose SIGINT/SIGTERM ask the owner to stop instead of tearing rclpy down.
+"""ROS node support shared by every node: parameters from settings dataclasses, a ROS
+context whose SIGINT/SIGTERM ask the owner to stop instead of tearing rclpy down, and the
+input-health counters every node publishes on `~/health`.
 
 Tools that must finish cleanly on a signal (the bag recorder finalizes its file, the player waits
 for acknowledgements) poll the returned event between `spin_once` calls and shut down themselves.
@@ -7,6 +8,8 @@ for acknowledgements) poll the returned event between `spin_once` calls and shut
 
 from __future__ import annotations
 
+import json
+import math
 import os
 import signal
 import sys
@@ -14,19 +17,26 @@ import threading
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import fields, replace
+from time import monotonic
 from typing import TypeVar
 
 import rclpy
+from rclpy.clock import Clock, ClockType
 from rclpy.context import Context
 from rclpy.exceptions import ParameterException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
+from std_msgs.msg import String
 
 from mi_fdm.errors import MiError
 
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 SettingsT = TypeVar('SettingsT')
+LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
+HEALTH_PERIOD = 1.0  # [s] wall, between two ~/health messages
 
 
 @contextmanager
@@ -64,6 +74,53 @@ def settings_from_parameters(node: Node, defaults: SettingsT) -> SettingsT:
         except ParameterException as error:
             raise MiError(f'parameter {field.name}: {error}') from None
     return replace(defaults, **values)
+
+
+class InputHealth:
+    """A node's counters of dropped input and of published messages, with rate-limited warnings.
+
+    `drop(reason, detail)` counts one rejected message under `reason` (`<topic>.<field>`, e.g.
+    `aircraft/state.position`) and warns at most once per `warn_period` wall seconds per reason,
+    naming the field and the count so far. The counters go out as JSON in a std_msgs/String on
+    `~/health` (reliable, transient local) every HEALTH_PERIOD wall seconds and on `publish()`:
+    `{"node", "dropped": {reason: n}, "published": {topic: n}, "received": {topic: n}}`.
+    """
+
+    def __init__(self, node: Node, warn_period: float) -> None:
+        self.node = node
+        self.warn_period = warn_period
+        self.dropped: dict[str, int] = {}
+        self.published: dict[str, int] = {}
+        self.received: dict[str, int] = {}
+        self._last_warning: dict[str, float] = {}
+        self._pub = node.create_publisher(String, '~/health', LATCHED)
+        node.create_timer(HEALTH_PERIOD, self.publish,
+                          clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    def drop(self, reason: str, detail: str) -> None:
+        """Count one dropped message under `reason` and warn (rate-limited) with `detail`."""
+        count = self.dropped[reason] = self.dropped.get(reason, 0) + 1
+        self.warn(reason, f'dropped {reason} ({count} so far): {detail}')
+
+    def warn(self, key: str, text: str) -> bool:
+        """Log a warning at most once per warn_period for each key; True if it was logged."""
+        now = monotonic()
+        if now - self._last_warning.get(key, -math.inf) < self.warn_period:
+            return False
+        self._last_warning[key] = now
+        self.node.get_logger().warning(text)
+        return True
+
+    def count_received(self, topic: str) -> None:
+        self.received[topic] = self.received.get(topic, 0) + 1
+
+    def count_published(self, topic: str, count: int = 1) -> None:
+        self.published[topic] = self.published.get(topic, 0) + count
+
+    def publish(self) -> None:
+        self._pub.publish(String(data=json.dumps({
+            'node': self.node.get_name(), 'dropped': self.dropped,
+            'published': self.published, 'received': self.received}, sort_keys=True)))
 
 
 def run_node(make_node: Callable[[], Node], args: Sequence[str] | None = None) -> int:
