@@ -52,6 +52,10 @@ lint: setup
 test: lint
 	$(PY) -m pytest tests
 
+# The main job: the four nodes fly the default field (seed 3) with a recording under bags/.
+run: setup
+	$(VENV)/bin/mi run
+
 # Regenerate requirements.lock from requirements.in in a scratch venv.
 lock:
 	rm -rf $(VENV)-lock && $(PYTHON) -m venv $(VENV)-lock

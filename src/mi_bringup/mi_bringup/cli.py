@@ -17,6 +17,7 @@ COMMAND_MODULES = (
     'mi_controller.commands',
     'mi_bringup.commands',
     'mi_bringup.graph_commands',
+    'mi_bringup.run_commands',
     'mi_sensor.commands',
     'mi_planner.library_commands',
     'mi_planner.connection_commands',

@@ -1,0 +1,346 @@
+"""`mi run`: the main job. The four nodes fly an obstacle field as four OS processes, every topic
+is recorded into a new MCAP bag under bags/, and the outcome is printed with a PNG of the flight.
+
+Layout of one run (never overwritten: the directory name holds the date, time and field)::
+
+    bags/<YYYYmmdd-HHMMSS>_seed3/
+        bag/            rosbag2 directory (metadata.yaml + MCAP), every topic
+        flight.png      field, plans (orange), flown path (blue), interruption points
+        summary.json    run settings and outcome; summary.md the same as a page
+        logs/           one log file per process
+
+Lockstep pacing (default): the FDM steps once the controller answered the state and the sensor
+and the planner acknowledged it, and holds state 0 until every subscriber (the recorder and this
+command's monitor included) is matched, so the bag starts at step 0 and has every step. The
+planner's time budgets then run on a counting clock, so a seed flies the same way every time.
+Real-time pacing runs on wall time (wall budgets; the first states may precede the recorder).
+
+`mi replay-planner BAG` replays a bag's states and obstacle maps into a fresh planner and checks
+that its plans and InterruptionEvents are the recorded ones (mi_bringup.replay_node).
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import json
+import math
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+from mi_fdm.errors import MiError
+
+DEFAULT_SEED = 3          # a field that needs an interruption (tests/test_graph_flight.py)
+DEFAULT_MAX_TIME = 90.0   # [s] sim time
+CLOCK_TICK = 3e-5         # [s] per planner clock call in lockstep (as mi_planner.montecarlo)
+RATE_HZ = 100.0           # [Hz] FDM rate (graph.yaml default)
+LOCKSTEP_TIMEOUT = 5.0    # [s] wall: a slow planner decision is waited for, never skipped
+LOCKSTEP_ACKS = ('mi_sensor_node', 'mi_planner')
+STATE_SUBSCRIBERS = 5     # sensor, planner, controller, recorder, the run monitor
+QUIET_TIME = 0.5          # [s] wall without messages after the FDM stopped: nothing in flight
+STOP_TIMEOUT = 10.0       # [s] from SIGINT to SIGKILL
+
+
+class RunError(MiError):
+    """A run that cannot start or did not finish (bad options, a node exited early, hung)."""
+
+
+@dataclass(frozen=True)
+class RunOptions:
+    """What `mi run` flies. field_file '' = the generated field of field_seed; max_time [s]
+    sim time; bags_dir: parent of the run directory; name: appended to its name."""
+
+    field_seed: int = DEFAULT_SEED
+    field_file: str = ''
+    interruption: bool = True
+    pacing: str = 'lockstep'
+    bags_dir: str = 'bags'
+    max_time: float = DEFAULT_MAX_TIME
+    name: str = ''
+
+    def __post_init__(self) -> None:
+        if self.pacing not in ('lockstep', 'realtime'):
+            raise RunError(f'pacing must be lockstep or realtime, got {self.pacing!r}')
+        if not (math.isfinite(self.max_time) and self.max_time > 0):
+            raise RunError(f'--max-time must be > 0 s, got {self.max_time}')
+        if self.name and not all(c.isalnum() or c in '-_.' for c in self.name):
+            raise RunError(f'--name {self.name!r}: use letters, digits, - _ . only')
+
+    @property
+    def max_steps(self) -> int:
+        return round(self.max_time * RATE_HZ)
+
+    def describe(self) -> dict:
+        """JSON-ready settings of the run."""
+        return {'field': self.field_file or f'seed {self.field_seed}',
+                'interruption': self.interruption, 'pacing': self.pacing,
+                'max_time': self.max_time, 'rate_hz': RATE_HZ,
+                'planner_clock_tick': CLOCK_TICK if self.pacing == 'lockstep' else 0.0,
+                'name': self.name}
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    run = subparsers.add_parser(
+        'run', help='fly an obstacle field with the four nodes, record a bag, print the outcome',
+        description='Start the FDM, sensor, planner and controller as separate processes and a '
+                    'bag recorder on every topic; fly until the goal line, a collision with the '
+                    'field, the ground or --max-time; print the outcome and write a PNG and a '
+                    'summary beside the bag. Exit status 0 when the flight was flown to its end '
+                    '(crossed or not), 1 when a node failed, 2 on a usage error.')
+    where = run.add_mutually_exclusive_group()
+    where.add_argument('--field-seed', type=int, default=DEFAULT_SEED, metavar='N',
+                       help=f'generated field of seed N (default {DEFAULT_SEED})')
+    where.add_argument('--field', metavar='FILE', default='',
+                       help='obstacle field YAML (mi sensor field ...)')
+    run.add_argument('--no-interruption', action='store_true',
+                     help='fly the baseline Maneuver Automaton (no switching mid-maneuver)')
+    run.add_argument('--pacing', choices=('lockstep', 'realtime'), default='lockstep',
+                     help='lockstep: as fast as possible, deterministic (default); '
+                          'realtime: wall-clock 100 Hz')
+    run.add_argument('--bags-dir', default='bags', metavar='DIR',
+                     help='where the run directory is created (default bags)')
+    run.add_argument('--max-time', type=float, default=DEFAULT_MAX_TIME, metavar='S',
+                     help=f'sim-time limit [s] (default {DEFAULT_MAX_TIME:g})')
+    run.add_argument('--name', default='', help='appended to the run directory name')
+    run.set_defaults(handler=_run)
+
+    replay = subparsers.add_parser(
+        'replay-planner', help='replay a bag\'s states and obstacles into a fresh planner and '
+                               'compare its plans and interruptions with the recorded ones',
+        description='Lockstep, as fast as possible: state k is sent once the planner '
+                    'acknowledged state k-1. Exit status 0 when every plan (ids, primitives, '
+                    'stamps) and InterruptionEvent (primitives, switch samples) is reproduced.')
+    replay.add_argument('bag', metavar='BAG_DIR')
+    replay.set_defaults(handler=_replay)
+
+
+def _say(text: str) -> None:
+    print(f'mi run: {text}', flush=True)
+
+
+def _load_field(options: RunOptions):
+    from mi_sensor.field import field_from_seed, load_field
+
+    return load_field(options.field_file) if options.field_file else field_from_seed(
+        options.field_seed)
+
+
+def new_run_dir(options: RunOptions, now: datetime.datetime | None = None) -> Path:
+    """Create and return a new directory `<bags_dir>/<date-time>_<field>[_nomi][_name][-k]`."""
+    now = now or datetime.datetime.now()
+    field = f'seed{options.field_seed}' if not options.field_file else Path(
+        options.field_file).stem
+    parts = [now.strftime('%Y%m%d-%H%M%S'), field]
+    if not options.interruption:
+        parts.append('nomi')
+    if options.pacing == 'realtime':
+        parts.append('realtime')
+    if options.name:
+        parts.append(options.name)
+    base = Path(options.bags_dir) / '_'.join(parts)
+    Path(options.bags_dir).mkdir(parents=True, exist_ok=True)
+    for k in range(1, 1000):
+        path = base if k == 1 else base.with_name(f'{base.name}-{k}')
+        try:
+            path.mkdir()
+        except FileExistsError:
+            continue
+        return path
+    raise RunError(f'no free run directory name beside {base}')
+
+
+def _param(name: str, value: object) -> str:
+    if isinstance(value, bool):
+        text = 'true' if value else 'false'
+    elif isinstance(value, (list, tuple)):
+        text = '[' + ','.join(map(str, value)) + ']'
+    elif isinstance(value, str):
+        text = "'" + value.replace("'", "''") + "'"
+    else:
+        text = repr(value)
+    return f'{name}:={text}'
+
+
+def graph_specs(options: RunOptions, field, bag: Path) -> tuple[list, list]:
+    """(processes of the sensor, planner, controller and recorder; the FDM's), with the run's
+    parameters after graph.yaml's."""
+    from mi_bringup.graph_nodes import GraphNode, find_executable
+    from mi_bringup.launcher import GraphLaunch, ProcessSpec, graph_processes
+
+    lockstep = options.pacing == 'lockstep'
+    sensor = {'lockstep_ack': lockstep}
+    sensor.update({'field_file': str(Path(options.field_file).resolve())}
+                  if options.field_file else {'field_seed': options.field_seed})
+    extra = {
+        'fdm': {'pacing': options.pacing, 'initial_altitude': float(field.start_altitude),
+                'max_steps': options.max_steps, 'lockstep_timeout': LOCKSTEP_TIMEOUT,
+                'lockstep_acks': list(LOCKSTEP_ACKS) if lockstep else [],
+                'wait_for_subscribers': STATE_SUBSCRIBERS if lockstep else 0},
+        'sensor': sensor,
+        'planner': {'lockstep_ack': lockstep, 'interruption': options.interruption,
+                    'field_length': float(field.length), 'field_width': float(field.width),
+                    'clock_tick': CLOCK_TICK if lockstep else 0.0},
+        'controller': {},
+    }
+    specs = []
+    for spec in graph_processes(GraphLaunch()):
+        argv = list(spec.argv)
+        for name, value in extra[spec.name].items():
+            argv += ['-p', _param(name, value)]
+        specs.append(ProcessSpec(spec.name, tuple(argv)))
+    recorder = find_executable(GraphNode('recorder', 'mi_bag_recorder', 'mi_bringup',
+                                         'mi_bag_recorder'))
+    specs.append(ProcessSpec('recorder', (str(recorder), '--ros-args', '-p',
+                                          _param('output', str(bag)))))
+    fdm = [s for s in specs if s.name == 'fdm']
+    return [s for s in specs if s.name != 'fdm'], fdm
+
+
+def fly_graph(options: RunOptions, field, run_dir: Path, wall_timeout: float) -> str:
+    """Run the graph until the flight is over; return the monitor's end reason. Every process
+    is stopped on return (the FDM first, the rest once nothing is in flight)."""
+    from rclpy.executors import SingleThreadedExecutor
+
+    from mi_bringup.launcher import Launcher
+    from mi_bringup.run_monitor_node import RunMonitor
+    from mi_fdm.ros_runtime import ros_session
+
+    others, fdm_spec = graph_specs(options, field, run_dir / 'bag')
+    logs = run_dir / 'logs'
+    with ros_session([]) as (context, stop):
+        monitor = RunMonitor(field, options.max_time, context=context)
+        executor = SingleThreadedExecutor(context=context)
+        executor.add_node(monitor)
+        graph = Launcher(others, logs, stop_timeout=STOP_TIMEOUT)
+        fdm = Launcher(fdm_spec, logs, stop_timeout=STOP_TIMEOUT)
+        failure = None
+        try:
+            graph.start()
+            fdm.start()
+            deadline = time.monotonic() + wall_timeout
+            while monitor.end is None and not stop.is_set():
+                executor.spin_once(timeout_sec=0.05)
+                early = [e for e in graph.poll() + fdm.poll() if e.early]
+                if early:
+                    tail = '; '.join(early[0].log_tail[-3:])
+                    failure = f'{early[0].describe()} (log {early[0].log_path}: {tail})'
+                    break
+                if time.monotonic() > deadline:
+                    failure = (f'no end of flight after {wall_timeout:g} s wall time (at step '
+                               f'{monitor.last_step}); logs in {logs}')
+                    break
+        finally:
+            fdm.stop()
+            quiet_deadline = time.monotonic() + STOP_TIMEOUT
+            while monitor.quiet_for() < QUIET_TIME and time.monotonic() < quiet_deadline:
+                executor.spin_once(timeout_sec=0.05)
+            graph.stop()
+            executor.shutdown()
+            monitor.destroy_node()
+        if failure is not None:
+            raise RunError(failure)
+        return monitor.end or 'interrupted'
+
+
+def plot_flight(path: Path, field, record, outcome, title: str) -> None:
+    """PNG of the flight: field (true obstacles), plans orange, flown path blue, interruption
+    points; east to the right, north up."""
+    import matplotlib
+
+    matplotlib.use('Agg')
+    from matplotlib import pyplot as plt
+    from matplotlib.patches import Circle as CirclePatch
+
+    from mi_fdm.fileio import atomic_write
+    from mi_sensor.geometry import Circle
+
+    figure, axes = plt.subplots(figsize=(6, 2 + 8 * field.length / 750.0))
+    x_min, y_min, x_max, y_max = field.corridor
+    axes.plot([y_min, y_max, y_max, y_min, y_min], [x_min, x_min, x_max, x_max, x_min],
+              color='0.5', lw=0.8, label='corridor')
+    axes.plot([y_min, y_max], [x_max, x_max], color='tab:green', lw=2, label='goal line')
+    for obstacle in field.obstacles:
+        if isinstance(obstacle, Circle):
+            axes.add_patch(CirclePatch((obstacle.cy, obstacle.cx), obstacle.radius,
+                                       color='tab:red', alpha=0.5))
+        else:
+            axes.plot([obstacle.y0, obstacle.y1], [obstacle.x0, obstacle.x1], color='tab:red',
+                      lw=2.5)
+    for k, plan in enumerate(record.plans):
+        if plan.time <= outcome.end_time + 1e-9:
+            axes.plot(plan.path[:, 1], plan.path[:, 0], color='tab:orange', lw=0.8, alpha=0.6,
+                      label='plans' if k == 0 else None)
+    flown = record.path[record.steps <= outcome.end_step]
+    axes.plot(flown[:, 1], flown[:, 0], color='tab:blue', lw=1.6, label='flown')
+    points = outcome.interruption_points
+    if len(points):
+        axes.plot(points[:, 1], points[:, 0], 's', mfc='none', mec='tab:purple', ms=10,
+                  label='interruption')
+    axes.set_xlabel('east y [m]')
+    axes.set_ylabel('north x [m]')
+    axes.set_aspect('equal')
+    axes.set_xlim(y_min - 50, y_max + 50)
+    axes.set_ylim(x_min - 50, x_max + 50)
+    axes.set_title(title, fontsize='small')
+    axes.legend(loc='lower right', fontsize='small')
+    figure.tight_layout()
+    atomic_write(path, lambda stream: figure.savefig(stream, format='png', dpi=100), True)
+    plt.close(figure)
+
+
+def _run(args: argparse.Namespace) -> int:
+    from mi_bringup.flight_report import assess, describe, load_flight, write_summary
+
+    options = RunOptions(field_seed=args.field_seed, field_file=args.field,
+                         interruption=not args.no_interruption, pacing=args.pacing,
+                         bags_dir=args.bags_dir, max_time=args.max_time, name=args.name)
+    field = _load_field(options)
+    run_dir = new_run_dir(options)
+    what = options.field_file or f'seed {options.field_seed}'
+    _say(f'field {what} ({len(field.obstacles)} obstacles, {field.length:g} m), interruption '
+         f'{"on" if options.interruption else "off"}, {options.pacing} pacing, max '
+         f'{options.max_time:g} s; run directory {run_dir}')
+    started = time.monotonic()
+    try:
+        end = fly_graph(options, field, run_dir, wall_timeout=120.0 + 20.0 * options.max_time)
+    except RunError as error:
+        _say(f'failed: {error}')
+        return 1
+    wall = time.monotonic() - started
+    record = load_flight(run_dir / 'bag')
+    outcome = assess(record, field, options.max_time)
+    run = dict(options.describe(), name=run_dir.name, wall_time=round(wall, 2),
+               monitor_end=end, bag_counts=record.counts)
+    write_summary(outcome, run, run_dir / 'summary.json', run_dir / 'summary.md')
+    title = (f'{what}, interruption {"on" if options.interruption else "off"}: '
+             f'{"crossed" if outcome.crossed else outcome.reason} after '
+             f'{outcome.distance:.0f} m, {outcome.interruptions} interruptions')
+    plot_flight(run_dir / 'flight.png', field, record, outcome, title)
+    _say(describe(outcome))
+    _say(f'crossed: {"yes" if outcome.crossed else "no"}; distance flown {outcome.distance:.1f} '
+         f'm; interruptions {outcome.interruptions}; mean tracking error '
+         f'{outcome.mean_tracking_error:.2f} m')
+    _say(f'{record.counts.get("/aircraft/state", 0)} states (steps 0..{int(record.steps.max())}'
+         f'), {sum(record.counts.values())} messages on {len(record.counts)} topics; '
+         f'{wall:.1f} s wall')
+    _say(f'bag:     {run_dir / "bag"}')
+    _say(f'png:     {run_dir / "flight.png"}')
+    _say(f'summary: {run_dir / "summary.md"} ({run_dir / "summary.json"})')
+    return 0
+
+
+def _replay(args: argparse.Namespace) -> int:
+    from mi_bringup.replay_node import compare_replay
+
+    bag = Path(args.bag)
+    tick = args.clock_tick
+    summary = bag.parent / 'summary.json'
+    if tick is None:
+        tick = CLOCK_TICK
+        if summary.is_file():
+            tick = json.loads(summary.read_text())['run'].get('planner_clock_tick') or CLOCK_TICK
+    report = compare_replay(bag, tick, log_dir=bag.parent / 'replay-logs')
+    for line in report.lines():
+        print(f'mi replay-planner: {line}', flush=True)
+    return 0 if report.identical else 1
