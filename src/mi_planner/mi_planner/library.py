@@ -11,16 +11,16 @@ format version, sample period, FDM parameter hash, generator version, counts and
 other array; maneuver samples are concatenated with an offsets array. Loading checks all of it.
 """
 
+import functools
 import hashlib
 import json
-import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from mi_fdm.fileio import atomic_write
 from mi_planner.errors import LibraryError
+from mi_planner.npz_format import digest, read_npz, write_npz
 
 FORMAT_NAME = 'mi-primitive-library'
 FORMAT_VERSION = 1
@@ -146,12 +146,12 @@ class Library:
         return tuple(m for m in self.maneuvers
                      if m.start_trim == trim_id and m.kind == KIND_MANEUVER)
 
-    @property
+    @functools.cached_property
     def library_id(self) -> str:
-        """Content hash of the library (first 16 hex digits of a SHA-256)."""
-        arrays, meta = _to_arrays(self)
-        digest = hashlib.sha256(json.dumps(meta['digests'], sort_keys=True).encode())
-        return digest.hexdigest()[:16]
+        """Content hash of the library (first 16 hex digits of a SHA-256), computed once."""
+        arrays, _ = _to_arrays(self)
+        digests = {name: digest(array) for name, array in arrays.items()}
+        return hashlib.sha256(json.dumps(digests, sort_keys=True).encode()).hexdigest()[:16]
 
 
 def _to_arrays(lib: Library) -> tuple[dict[str, np.ndarray], dict]:
@@ -181,8 +181,6 @@ def _to_arrays(lib: Library) -> tuple[dict[str, np.ndarray], dict]:
         'sample_controls': cat('controls', 4),
     }
     meta = {
-        'format': FORMAT_NAME,
-        'format_version': FORMAT_VERSION,
         'sample_period': lib.sample_period,
         'fdm_hash': lib.fdm_hash,
         'generator_version': lib.generator_version,
@@ -190,8 +188,6 @@ def _to_arrays(lib: Library) -> tuple[dict[str, np.ndarray], dict]:
         'maneuver_names': [m.name for m in man],
         'maneuver_kinds': [m.kind for m in man],
         'info': lib.info,
-        'digests': {k: hashlib.sha256(np.ascontiguousarray(v).tobytes()).hexdigest()
-                    for k, v in arrays.items()},
     }
     return arrays, meta
 
@@ -199,8 +195,7 @@ def _to_arrays(lib: Library) -> tuple[dict[str, np.ndarray], dict]:
 def save_library(path: Path, lib: Library, overwrite: bool = False) -> None:
     """Save `lib` to `path` (.npz) atomically."""
     arrays, meta = _to_arrays(lib)
-    blob = np.frombuffer(json.dumps(meta).encode(), dtype=np.uint8)
-    atomic_write(path, lambda f: np.savez_compressed(f, meta=blob, **arrays), overwrite)
+    write_npz(path, FORMAT_NAME, FORMAT_VERSION, arrays, meta, overwrite)
 
 
 def load_library(path: Path, fdm_hash: str | None = None) -> Library:
@@ -209,34 +204,10 @@ def load_library(path: Path, fdm_hash: str | None = None) -> Library:
     Raises LibraryError naming the problem: missing, not a library, truncated or corrupt, other
     format version, other FDM parameters.
     """
-    path = Path(path)
-    if not path.is_file():
-        raise LibraryError(f'{path}: no such library file')
-    try:
-        with np.load(path, allow_pickle=False) as npz:
-            data = {k: npz[k] for k in npz.files}
-    except (zipfile.BadZipFile, EOFError, ValueError, OSError, KeyError) as error:
-        raise LibraryError(f'{path}: not a readable library file (truncated or corrupt: '
-                           f'{error})') from None
-    if 'meta' not in data:
-        raise LibraryError(f'{path}: not a primitive library (no metadata)')
-    try:
-        meta = json.loads(data.pop('meta').tobytes().decode())
-    except (UnicodeDecodeError, json.JSONDecodeError) as error:
-        raise LibraryError(f'{path}: corrupt metadata ({error})') from None
-    if meta.get('format') != FORMAT_NAME:
-        raise LibraryError(f'{path}: not a primitive library (format {meta.get("format")!r})')
-    if meta.get('format_version') != FORMAT_VERSION:
-        raise LibraryError(f'{path}: format version {meta.get("format_version")}, this software '
-                           f'reads version {FORMAT_VERSION}: rebuild the library')
-    if fdm_hash is not None and meta['fdm_hash'] != fdm_hash:
-        raise LibraryError(f'{path}: built for other FDM parameters (hash {meta["fdm_hash"]}, '
-                           f'current {fdm_hash}): rebuild the library')
-    for name, digest in meta['digests'].items():
-        if name not in data:
-            raise LibraryError(f'{path}: array {name!r} is missing')
-        if hashlib.sha256(np.ascontiguousarray(data[name]).tobytes()).hexdigest() != digest:
-            raise LibraryError(f'{path}: array {name!r} is corrupt (checksum mismatch)')
+    data, meta = read_npz(path, FORMAT_NAME, FORMAT_VERSION, 'primitive library')
+    if fdm_hash is not None and meta.get('fdm_hash') != fdm_hash:
+        raise LibraryError(f'{path}: built for other FDM parameters (hash {meta.get("fdm_hash")},'
+                           f' current {fdm_hash}): rebuild the library')
     try:
         return _from_arrays(data, meta)
     except (ValueError, IndexError, KeyError) as error:
