@@ -90,7 +90,7 @@ def test_library_of_other_fdm_parameters_is_refused(library, tmp_path):
 
 
 def test_missing_file_names_the_path(tmp_path):
-    with pytest.raises(LibraryError, match='no such library file'):
+    with pytest.raises(LibraryError, match='no such primitive library file'):
         load_library(tmp_path / 'nothing.npz')
 
 
