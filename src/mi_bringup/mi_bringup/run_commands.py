@@ -150,7 +150,8 @@ def new_run_dir(options: RunOptions, now: datetime.datetime | None = None) -> Pa
     raise RunError(f'no free run directory name beside {base}')
 
 
-def _param(name: str, value: object) -> str:
+def ros_parameter(name: str, value: object) -> str:
+    """`name:=value` for `--ros-args -p`, the value in the YAML ROS parses back to its type."""
     if isinstance(value, bool):
         text = 'true' if value else 'false'
     elif isinstance(value, (list, tuple)):
@@ -162,17 +163,13 @@ def _param(name: str, value: object) -> str:
     return f'{name}:={text}'
 
 
-def graph_specs(options: RunOptions, field, bag: Path) -> tuple[list, list]:
-    """(processes of the sensor, planner, controller and recorder; the FDM's), with the run's
-    parameters after graph.yaml's."""
-    from mi_bringup.graph_nodes import GraphNode, find_executable
-    from mi_bringup.launcher import GraphLaunch, ProcessSpec, graph_processes
-
+def node_parameters(options: RunOptions, field) -> dict[str, dict]:
+    """The run's parameters per node key, set after graph.yaml's."""
     lockstep = options.pacing == 'lockstep'
     sensor = {'lockstep_ack': lockstep}
     sensor.update({'field_file': str(Path(options.field_file).resolve())}
                   if options.field_file else {'field_seed': options.field_seed})
-    extra = {
+    return {
         'fdm': {'pacing': options.pacing, 'initial_altitude': float(field.start_altitude),
                 'max_steps': options.max_steps, 'lockstep_timeout': LOCKSTEP_TIMEOUT,
                 'lockstep_acks': list(LOCKSTEP_ACKS) if lockstep else [],
@@ -183,16 +180,24 @@ def graph_specs(options: RunOptions, field, bag: Path) -> tuple[list, list]:
                     'clock_tick': CLOCK_TICK if lockstep else 0.0},
         'controller': {},
     }
+
+
+def graph_specs(options: RunOptions, field, bag: Path) -> tuple[list, list]:
+    """(processes of the sensor, planner, controller and recorder; the FDM's)."""
+    from mi_bringup.graph_nodes import GraphNode, find_executable
+    from mi_bringup.launcher import GraphLaunch, ProcessSpec, graph_processes
+
+    extra = node_parameters(options, field)
     specs = []
     for spec in graph_processes(GraphLaunch()):
         argv = list(spec.argv)
         for name, value in extra[spec.name].items():
-            argv += ['-p', _param(name, value)]
+            argv += ['-p', ros_parameter(name, value)]
         specs.append(ProcessSpec(spec.name, tuple(argv)))
     recorder = find_executable(GraphNode('recorder', 'mi_bag_recorder', 'mi_bringup',
                                          'mi_bag_recorder'))
     specs.append(ProcessSpec('recorder', (str(recorder), '--ros-args', '-p',
-                                          _param('output', str(bag)))))
+                                          ros_parameter('output', str(bag)))))
     fdm = [s for s in specs if s.name == 'fdm']
     return [s for s in specs if s.name != 'fdm'], fdm
 
@@ -311,7 +316,8 @@ def _run(args: argparse.Namespace) -> int:
     record = load_flight(run_dir / 'bag')
     outcome = assess(record, field, options.max_time)
     run = dict(options.describe(), name=run_dir.name, wall_time=round(wall, 2),
-               monitor_end=end, bag_counts=record.counts)
+               monitor_end=end, bag_counts=record.counts,
+               planner_parameters=node_parameters(options, field)['planner'])
     write_summary(outcome, run, run_dir / 'summary.json', run_dir / 'summary.md')
     title = (f'{what}, interruption {"on" if options.interruption else "off"}: '
              f'{"crossed" if outcome.crossed else outcome.reason} after '
@@ -331,16 +337,15 @@ def _run(args: argparse.Namespace) -> int:
 
 
 def _replay(args: argparse.Namespace) -> int:
-    from mi_bringup.replay_node import compare_replay
+    from mi_bringup.replay_node import replay_planner
 
     bag = Path(args.bag)
-    tick = args.clock_tick
     summary = bag.parent / 'summary.json'
-    if tick is None:
-        tick = CLOCK_TICK
-        if summary.is_file():
-            tick = json.loads(summary.read_text())['run'].get('planner_clock_tick') or CLOCK_TICK
-    report = compare_replay(bag, tick, log_dir=bag.parent / 'replay-logs')
+    if not summary.is_file():
+        raise RunError(f'{summary} not found: replay-planner takes the bag of a `mi run` '
+                       f'directory (its planner parameters are in summary.json)')
+    parameters = json.loads(summary.read_text())['run']['planner_parameters']
+    report = replay_planner(bag, parameters, log_dir=bag.parent / 'replay-logs')
     for line in report.lines():
         print(f'mi replay-planner: {line}', flush=True)
     return 0 if report.identical else 1
