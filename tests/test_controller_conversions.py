@@ -6,6 +6,7 @@ from numpy.testing import assert_allclose
 
 from mi_controller.controller import DEFAULT_SETTINGS, outer_loop
 from mi_controller.conversions import (
+    MAX_PLAN_SAMPLES,
     flight_state_from_msg,
     reference_from_msg,
     tracking_error_msg,
@@ -14,18 +15,20 @@ from mi_controller.errors import ControllerError
 from mi_controller.scenarios import build_scenario, flight_state
 from mi_controller.settling import offset_state
 from mi_fdm.conversions import aircraft_state_msg
+from mi_fdm.errors import InvalidMessageError, MiError
 from mi_fdm.frames import ned_to_enu
 from mi_fdm.simulator import observe_state
 from mi_fdm.trim import trim
-from mi_interfaces.msg import MotionPlan, ReferenceSample
+from mi_interfaces.msg import MotionPlan, PrimitiveSegment, ReferenceSample
 
 
 def _plan(reference):
-    plan = MotionPlan(plan_id=7, sample_period=0.02)
-    for t, p, x, c in zip(reference.time, ned_to_enu(reference.position), reference.state,
-                          reference.controls, strict=True):
+    plan = MotionPlan(plan_id=7, sample_period=0.02,
+                      segments=[PrimitiveSegment(last_sample=len(reference.time) - 1)])
+    for k, (t, p, x, c) in enumerate(zip(reference.time, ned_to_enu(reference.position),
+                                         reference.state, reference.controls, strict=True)):
         plan.samples.append(ReferenceSample(
-            time=float(t), position=Point(x=float(p[0]), y=float(p[1]), z=float(p[2])),
+            time=float(t), sample=k, position=Point(x=float(p[0]), y=float(p[1]), z=float(p[2])),
             alpha=x[0], beta=x[1], roll=x[2], pitch=x[3], heading=x[4], u=x[5],
             roll_rate=x[6], pitch_rate=x[7], yaw_rate=x[8], elevator=c[0], aileron=c[1],
             rudder=c[2], throttle=c[3]))
@@ -37,8 +40,26 @@ def test_motion_plan_round_trip():
     back = reference_from_msg(_plan(reference))
     for name in ('time', 'position', 'state', 'controls'):
         assert_allclose(getattr(back, name), getattr(reference, name), atol=1e-12)
-    with pytest.raises(ControllerError, match='samples'):
+    with pytest.raises(MiError, match='samples'):
         reference_from_msg(MotionPlan(plan_id=3))
+
+
+@pytest.mark.parametrize(('field', 'spoil'), [
+    ('samples.roll', lambda plan: setattr(plan.samples[5], 'roll', float('nan'))),
+    ('samples.time', lambda plan: setattr(plan.samples[5], 'time', plan.samples[4].time)),
+    ('samples.segment', lambda plan: setattr(plan.samples[3], 'segment', 1)),
+    ('samples.sample', lambda plan: setattr(plan.samples[3], 'sample', 10_000)),
+    ('segments', lambda plan: plan.segments.clear()),
+    ('segments.origin.x', lambda plan: setattr(plan.segments[0].origin, 'x', float('inf'))),
+    ('samples', lambda plan: plan.samples.extend(plan.samples[-1:] * MAX_PLAN_SAMPLES)),
+    ('sample_period', lambda plan: setattr(plan, 'sample_period', -0.02)),
+])
+def test_malformed_plans_are_refused_naming_the_field(field, spoil):
+    plan = _plan(build_scenario('transition', duration=2.0).reference)
+    spoil(plan)
+    with pytest.raises(InvalidMessageError) as caught:
+        reference_from_msg(plan)
+    assert caught.value.field == field
 
 
 def test_aircraft_state_gives_the_same_flight_state_as_the_fdm():

@@ -16,6 +16,7 @@ from mi_interfaces.msg import (
     AircraftState,
     ControlSurfaces,
     MotionPlan,
+    PrimitiveSegment,
     ReferenceSample,
     TrackingError,
 )
@@ -85,7 +86,7 @@ def test_bad_states_and_plans_are_ignored_and_plans_are_tracked(graph):
     plans.publish(MotionPlan(plan_id=4))  # no samples: ignored
     # A plan of the line scenario, stamped at 0.02 s: the aircraft is 20 m left of it.
     reference = build_scenario('line', duration=4.0).reference
-    plan = MotionPlan(plan_id=5, sample_period=0.02)
+    plan = MotionPlan(plan_id=5, sample_period=0.02, segments=[PrimitiveSegment()])
     plan.header.stamp = time_msg(20_000_000)
     for t, p, x in zip(reference.time, ned_to_enu(reference.position + [0.0, 20.0, 0.0]),
                        reference.state, strict=True):
@@ -108,4 +109,5 @@ def test_bad_states_and_plans_are_ignored_and_plans_are_tracked(graph):
     assert error.blend == 1.0
     assert answer.aileron > 0.0  # the path is to the right: roll right
     assert controller.returncode is None
-    assert 'ignored' in controller.stderr() and 'not answered' in controller.stderr()
+    log = controller.stderr()
+    assert 'dropped aircraft/state.alpha' in log and 'dropped plan.samples' in log

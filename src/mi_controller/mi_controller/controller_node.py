@@ -4,11 +4,16 @@ Subscribes `plan` (MotionPlan, latched) and `aircraft/state` (AircraftState); pu
 `controls` (ControlSurfaces, `step` = the state's step, for lockstep pacing) and `tracking_error`
 (TrackingError) once per state. Plan time is the state stamp minus the plan's stamp. Before the
 first plan it holds level flight at `hold_airspeed` along the first state's heading.
+
+A restarted controller gets the latest plan at once (latched) and resumes tracking it. Bad input
+is dropped and counted on `~/health` (mi_fdm.ros_runtime.InputHealth), by reason: plans that
+fail mi_controller.conversions.check_plan_msg (`plan.<field>`) or are stamped before the current
+plan (`plan.header.stamp`); states with a non-finite field (`aircraft/state.<field>`) or a
+stamp before the last state answered (`aircraft/state.header.stamp`). A dropped state is not
+answered (in lockstep the FDM steps on after its timeout).
 """
 
-import math
 import sys
-import time
 from dataclasses import dataclass
 
 from rclpy.node import Node
@@ -17,9 +22,9 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from mi_controller import conversions
 from mi_controller.controller import DEFAULT_SETTINGS, PrimitiveTracker
 from mi_controller.scenarios import level_hold_reference
-from mi_fdm.conversions import controls_msg, nanoseconds
-from mi_fdm.errors import MiError
-from mi_fdm.ros_runtime import run_node, settings_from_parameters
+from mi_fdm.conversions import check_state_msg, controls_msg, nanoseconds
+from mi_fdm.errors import InvalidMessageError, MiError
+from mi_fdm.ros_runtime import InputHealth, run_node, settings_from_parameters
 from mi_interfaces.msg import AircraftState, ControlSurfaces, MotionPlan, TrackingError
 
 
@@ -42,7 +47,8 @@ class ControllerNode(Node):
         self.reference = None
         self.plan_id = 0
         self.plan_stamp_ns = 0
-        self._last_warning: dict[str, float] = {}
+        self.last_state_ns = -1
+        self.health = InputHealth(self, self.settings.warn_period)
         latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self.controls_pub = self.create_publisher(ControlSurfaces, 'controls', 10)
@@ -53,18 +59,33 @@ class ControllerNode(Node):
                                f'{self.settings.hold_airspeed:g} m/s until the first one')
 
     def plan_callback(self, msg: MotionPlan) -> None:
+        self.health.count_received('plan')
+        stamp_ns = nanoseconds(msg.header.stamp)
+        if self.plan_id and stamp_ns < self.plan_stamp_ns:
+            self.health.drop('plan.header.stamp', f'plan {msg.plan_id} stamped {stamp_ns} ns, '
+                                                  f'before plan {self.plan_id}')
+            return
         try:
             self.reference = conversions.reference_from_msg(msg)
+        except InvalidMessageError as error:
+            self.health.drop(f'plan.{error.field}', f'plan {msg.plan_id}: {error}')
+            return
         except MiError as error:
-            self.warn('plan', f'plan {msg.plan_id} ignored: {error}')
+            self.health.drop('plan', f'plan {msg.plan_id}: {error}')
             return
         self.plan_id = msg.plan_id
-        self.plan_stamp_ns = nanoseconds(msg.header.stamp)
+        self.plan_stamp_ns = stamp_ns
         self.get_logger().info(f'plan {msg.plan_id}: {len(msg.samples)} samples, '
                                f'{self.reference.duration:.1f} s')
 
     def state_callback(self, msg: AircraftState) -> None:
-        stamp_ns = nanoseconds(msg.header.stamp)
+        self.health.count_received('aircraft/state')
+        try:
+            stamp_ns = check_state_msg(msg, self.last_state_ns)
+        except InvalidMessageError as error:
+            self.health.drop(f'aircraft/state.{error.field}', str(error))
+            return
+        self.last_state_ns = stamp_ns
         try:
             aircraft = conversions.flight_state_from_msg(msg)
             if self.reference is None:
@@ -74,18 +95,13 @@ class ControllerNode(Node):
             t = (stamp_ns - self.plan_stamp_ns) * 1e-9
             controls, tracking = self.tracker.command(t, aircraft, self.reference)
         except MiError as error:
-            self.warn('state', f'state {msg.step} not answered: {error}')
+            self.health.drop('aircraft/state', f'state {msg.step} not answered: {error}')
             return
         self.controls_pub.publish(controls_msg(controls, msg.step, stamp_ns))
         self.tracking_pub.publish(conversions.tracking_error_msg(
             tracking, self.plan_id, stamp_ns, self.settings.frame_id))
-
-    def warn(self, key: str, text: str) -> None:
-        """Log a warning at most once per warn_period for each kind of problem."""
-        now = time.monotonic()
-        if now - self._last_warning.get(key, -math.inf) >= self.settings.warn_period:
-            self._last_warning[key] = now
-            self.get_logger().warning(text)
+        self.health.count_published('controls')
+        self.health.count_published('tracking_error')
 
 
 def main(args: list[str] | None = None) -> int:

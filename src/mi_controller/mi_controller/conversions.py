@@ -9,19 +9,73 @@ import numpy as np
 from geometry_msgs.msg import Vector3
 
 from mi_controller.controller import FlightState, TrackingError
-from mi_controller.errors import ControllerError
 from mi_controller.reference import Reference
-from mi_fdm.conversions import time_msg
+from mi_fdm.conversions import first_nonfinite, time_msg
+from mi_fdm.errors import InvalidMessageError
 from mi_fdm.frames import enu_to_ned, ned_to_enu
 from mi_interfaces.msg import AircraftState, MotionPlan
 from mi_interfaces.msg import TrackingError as TrackingErrorMsg
 
+MAX_PLAN_SAMPLES = 200_000  # 2000 s of reference at the library's 10 ms: larger is refused
+MAX_PLAN_SEGMENTS = 10_000
+SEGMENT_FIELDS = ('start_time', 'duration', 'origin.x', 'origin.y', 'origin.z', 'heading',
+                  'connection_t_ab')
+SAMPLE_FIELDS = ('time', 'position.x', 'position.y', 'position.z', 'alpha', 'beta', 'roll',
+                 'pitch', 'heading', 'u', 'roll_rate', 'pitch_rate', 'yaw_rate', 'elevator',
+                 'aileron', 'rudder', 'throttle')
+
+
+def check_plan_msg(msg: MotionPlan) -> None:
+    """Raise InvalidMessageError naming the field when a MotionPlan is not self-consistent.
+
+    Checks sizes (2..MAX_PLAN_SAMPLES samples, 1..MAX_PLAN_SEGMENTS segments), finiteness,
+    strictly increasing sample times, and that every sample names an existing segment and a
+    library sample within that segment's [first_sample, last_sample]. (The controller holds no
+    library, so primitive ids are the planner's to check.)
+    """
+    n, m = len(msg.samples), len(msg.segments)
+    if not 2 <= n <= MAX_PLAN_SAMPLES:
+        raise InvalidMessageError('samples', f'{n} samples, expected 2..{MAX_PLAN_SAMPLES}')
+    if not 1 <= m <= MAX_PLAN_SEGMENTS:
+        raise InvalidMessageError('segments', f'{m} segments, expected 1..{MAX_PLAN_SEGMENTS}')
+    if not (np.isfinite(msg.sample_period) and msg.sample_period > 0):
+        raise InvalidMessageError('sample_period', f'{msg.sample_period} is not a positive '
+                                                   'period')
+    for i, segment in enumerate(msg.segments):
+        name = first_nonfinite(segment, SEGMENT_FIELDS)
+        if name is not None:
+            raise InvalidMessageError(f'segments.{name}', f'segments[{i}].{name} not finite')
+        if segment.first_sample > segment.last_sample:
+            raise InvalidMessageError('segments.first_sample', f'segments[{i}] runs from '
+                                      f'sample {segment.first_sample} to {segment.last_sample}')
+    for k, sample in enumerate(msg.samples):
+        name = first_nonfinite(sample, SAMPLE_FIELDS)
+        if name is not None:
+            raise InvalidMessageError(f'samples.{name}', f'samples[{k}].{name} not finite')
+    index = np.array([s.segment for s in msg.samples])
+    bad = np.flatnonzero(index >= m)
+    if bad.size:
+        raise InvalidMessageError('samples.segment', f'samples[{bad[0]}] names segment '
+                                  f'{index[bad[0]]} of a {m}-segment plan')
+    sample = np.array([s.sample for s in msg.samples])
+    first = np.array([s.first_sample for s in msg.segments])[index]
+    last = np.array([s.last_sample for s in msg.segments])[index]
+    bad = np.flatnonzero((sample < first) | (sample > last))
+    if bad.size:
+        k = bad[0]
+        raise InvalidMessageError('samples.sample', f'samples[{k}] names sample {sample[k]}, '
+                                  f'outside {first[k]}..{last[k]} of segment {index[k]}')
+    bad = np.flatnonzero(np.diff([s.time for s in msg.samples]) <= 0)
+    if bad.size:
+        raise InvalidMessageError('samples.time', f'samples[{bad[0] + 1}].time does not '
+                                                  'increase')
+
 
 def reference_from_msg(msg: MotionPlan) -> Reference:
-    """The reference trajectory a MotionPlan carries (plan time, NED positions)."""
+    """The reference trajectory a MotionPlan carries (plan time, NED positions); raises
+    InvalidMessageError naming the field of a plan that fails check_plan_msg."""
+    check_plan_msg(msg)
     samples = msg.samples
-    if len(samples) < 2:
-        raise ControllerError(f'MotionPlan {msg.plan_id} has {len(samples)} samples, need >= 2')
     time = np.array([s.time for s in samples])
     position = enu_to_ned(np.array([[s.position.x, s.position.y, s.position.z]
                                     for s in samples]))

@@ -13,12 +13,16 @@ from nav_msgs.msg import Odometry
 from rosgraph_msgs.msg import Clock
 
 from mi_fdm import frames
-from mi_fdm.errors import InvalidCommandError
+from mi_fdm.errors import InvalidCommandError, InvalidMessageError
 from mi_fdm.simulator import Observation
 from mi_interfaces.msg import AircraftState, ControlSurfaces
 
 NS_PER_S = 1_000_000_000
 CONTROL_FIELDS = ('elevator', 'aileron', 'rudder', 'throttle')  # the order of a controls array
+STATE_FIELDS = ('position.x', 'position.y', 'position.z', 'velocity.x', 'velocity.y',
+                'velocity.z', 'orientation.w', 'orientation.x', 'orientation.y', 'orientation.z',
+                'roll', 'pitch', 'heading', 'roll_rate', 'pitch_rate', 'yaw_rate', 'alpha',
+                'beta', 'airspeed', 'u')  # the floats of an AircraftState its readers use
 
 
 def time_msg(nanoseconds: int) -> Time:
@@ -29,6 +33,30 @@ def time_msg(nanoseconds: int) -> Time:
 def nanoseconds(stamp: Time) -> int:
     """Integer nanoseconds of a builtin_interfaces/Time."""
     return stamp.sec * NS_PER_S + stamp.nanosec
+
+
+def first_nonfinite(msg: object, names: tuple[str, ...]) -> str | None:
+    """The first of the dotted field names (e.g. 'position.x') whose value is not finite."""
+    for name in names:
+        value = msg
+        for part in name.split('.'):
+            value = getattr(value, part)
+        if not math.isfinite(value):
+            return name
+    return None
+
+
+def check_state_msg(msg: AircraftState, last_stamp_ns: int) -> int:
+    """Stamp [ns] of a usable AircraftState: every float finite, stamp not before
+    `last_stamp_ns`; raises InvalidMessageError naming the field otherwise."""
+    name = first_nonfinite(msg, STATE_FIELDS)
+    if name is not None:
+        raise InvalidMessageError(name, f'{name} is not finite (step {msg.step})')
+    stamp_ns = nanoseconds(msg.header.stamp)
+    if stamp_ns < last_stamp_ns:
+        raise InvalidMessageError('header.stamp', f'stamp {stamp_ns} ns goes back from '
+                                                  f'{last_stamp_ns} ns (step {msg.step})')
+    return stamp_ns
 
 
 def clock_msg(nanoseconds_: int) -> Clock:

@@ -9,6 +9,14 @@ class MiError(Exception):
     """
 
 
+class InvalidMessageError(MiError):
+    """A received message fails validation; `field` names the offending field (dotted path)."""
+
+    def __init__(self, field: str, detail: str) -> None:
+        super().__init__(f'{field}: {detail}')
+        self.field = field
+
+
 class FdmError(MiError):
     """Base of the flight model's errors (mi_fdm)."""
 
