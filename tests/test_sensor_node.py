@@ -58,7 +58,7 @@ def test_latched_map_news_late_joiner_and_bad_input(graph, field_file):
 
     # A non-finite position: warned about and ignored; the node keeps running.
     states.publish(_state(math.nan, 0.0, step=7))
-    graph.spin_until(lambda: 'ignored state 7' in node.stderr() + node.stdout(), 10,
+    graph.spin_until(lambda: 'aircraft/state.position.x' in node.stderr() + node.stdout(), 10,
                      'the warning about the non-finite state')
     assert node.returncode is None
 

@@ -44,14 +44,14 @@ def check_plan_msg(msg: MotionPlan) -> None:
     for i, segment in enumerate(msg.segments):
         name = first_nonfinite(segment, SEGMENT_FIELDS)
         if name is not None:
-            raise InvalidMessageError(f'segments.{name}', f'segments[{i}].{name} not finite')
+            raise InvalidMessageError(f'segments.{name}', f'segments[{i}] not finite')
         if segment.first_sample > segment.last_sample:
             raise InvalidMessageError('segments.first_sample', f'segments[{i}] runs from '
                                       f'sample {segment.first_sample} to {segment.last_sample}')
     for k, sample in enumerate(msg.samples):
         name = first_nonfinite(sample, SAMPLE_FIELDS)
         if name is not None:
-            raise InvalidMessageError(f'samples.{name}', f'samples[{k}].{name} not finite')
+            raise InvalidMessageError(f'samples.{name}', f'samples[{k}] not finite')
     index = np.array([s.segment for s in msg.samples])
     bad = np.flatnonzero(index >= m)
     if bad.size:

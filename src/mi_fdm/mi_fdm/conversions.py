@@ -51,10 +51,10 @@ def check_state_msg(msg: AircraftState, last_stamp_ns: int) -> int:
     `last_stamp_ns`; raises InvalidMessageError naming the field otherwise."""
     name = first_nonfinite(msg, STATE_FIELDS)
     if name is not None:
-        raise InvalidMessageError(name, f'{name} is not finite (step {msg.step})')
+        raise InvalidMessageError(name, f'not finite (step {msg.step})')
     stamp_ns = nanoseconds(msg.header.stamp)
     if stamp_ns < last_stamp_ns:
-        raise InvalidMessageError('header.stamp', f'stamp {stamp_ns} ns goes back from '
+        raise InvalidMessageError('header.stamp', f'{stamp_ns} ns goes back from '
                                                   f'{last_stamp_ns} ns (step {msg.step})')
     return stamp_ns
 

@@ -13,7 +13,12 @@ what that state revealed, for the FDM's lockstep pacing.
 Parameters: field_file, field_seed, frame_id, marker_period, show_unknown, lockstep_ack, one per
 field of SensorSettings (sensing_range, wall_growth_step) and of FieldSettings (length, ...).
 They are read at start; a bad value or field file logs one clear error and the node exits with
-status 1. A state with a non-finite position is counted, warned about (rate-limited) and ignored.
+status 1. A state with a non-finite field (`aircraft/state.<field>`) or a stamp before the last
+state used (`aircraft/state.header.stamp`) is dropped, not acknowledged, counted on `~/health`
+(mi_fdm.ros_runtime.InputHealth) and warned about (rate-limited).
+
+A restarted sensor starts from an empty map again and re-publishes what it sees; the planner
+keeps the obstacles it already knew (it merges maps by obstacle id).
 """
 
 import dataclasses
@@ -26,8 +31,10 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from visualization_msgs.msg import MarkerArray
 
+from mi_fdm.conversions import check_state_msg
+from mi_fdm.errors import InvalidMessageError
 from mi_fdm.frames import enu_to_ned
-from mi_fdm.ros_runtime import run_node
+from mi_fdm.ros_runtime import InputHealth, run_node
 from mi_interfaces.msg import AircraftState, LockstepAck, ObstacleArray
 from mi_sensor.conversions import field_markers, obstacles_to_msg
 from mi_sensor.errors import InvalidPositionError
@@ -61,7 +68,8 @@ class SensorNode(Node):
             self.field = field_from_seed(field_seed, field_settings)
             source = f'seed {field_seed}'
         self.sensor = RangeSensor(self.field, sensor_settings)
-        self.bad_states = 0
+        self.last_state_ns = -1
+        self.health = InputHealth(self, WARN_PERIOD)
         self.own_parameters = set(self.list_parameters([], 0).names) - inherited
         self.add_on_set_parameters_callback(self._parameters_callback)
 
@@ -98,34 +106,42 @@ class SensorNode(Node):
         self.obstacles_pub.publish(obstacles_to_msg(
             known, stamp, self.frame_id, self.sensor.settings.sensing_range,
             self.sensor.revision))
+        self.health.count_published('obstacles')
         self._publish_markers(stamp, position)
 
     def _publish_markers(self, stamp, position: np.ndarray | None) -> None:
         self.markers_pub.publish(field_markers(
             self.field, self.sensor.known.obstacles, stamp, self.frame_id, position,
             self.sensor.settings.sensing_range, self.show_unknown))
+        self.health.count_published('obstacles/markers')
         self.last_markers = self.get_clock().now()
 
     def _state_callback(self, msg: AircraftState) -> None:
-        self._process_state(msg)
-        if self.ack_pub is not None:
+        self.health.count_received('aircraft/state')
+        if self._process_state(msg) and self.ack_pub is not None:
             self.ack_pub.publish(LockstepAck(header=msg.header, node=self.get_name(),
                                              step=msg.step))
+            self.health.count_published('lockstep/ack')
 
-    def _process_state(self, msg: AircraftState) -> None:
+    def _process_state(self, msg: AircraftState) -> bool:
+        """Sense from one state; False if it was dropped."""
+        try:
+            self.last_state_ns = check_state_msg(msg, self.last_state_ns)
+        except InvalidMessageError as error:
+            self.health.drop(f'aircraft/state.{error.field}', str(error))
+            return False
         p = msg.position
         position = enu_to_ned(np.array([p.x, p.y, p.z]))
         try:
             news = self.sensor.update(position)
         except InvalidPositionError as error:
-            self.bad_states += 1
-            self.get_logger().warning(f'ignored state {msg.step} ({self.bad_states} so far): '
-                                      f'{error}', throttle_duration_sec=WARN_PERIOD)
-            return
+            self.health.drop('aircraft/state.position', f'state {msg.step}: {error}')
+            return False
         if news:
             self._publish(msg.header.stamp, position)
         elif self.get_clock().now() - self.last_markers >= self.marker_period:
             self._publish_markers(msg.header.stamp, position)
+        return True
 
 
 def main(args: list[str] | None = None) -> int:
