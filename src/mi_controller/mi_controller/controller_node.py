@@ -10,7 +10,9 @@ is dropped and counted on `~/health` (mi_fdm.ros_runtime.InputHealth), by reason
 fail mi_controller.conversions.check_plan_msg (`plan.<field>`) or are stamped before the current
 plan (`plan.header.stamp`); states with a non-finite field (`aircraft/state.<field>`) or a
 stamp before the last state answered (`aircraft/state.header.stamp`). A dropped state is not
-answered (in lockstep the FDM steps on after its timeout).
+answered (in lockstep the FDM steps on after its timeout). A state re-offered with the last
+answered stamp (the lockstep FDM re-offers state 0 until everyone listens) gets the same answer
+again, without stepping the tracker's integrators: the flight does not depend on how often.
 """
 
 import sys
@@ -48,6 +50,7 @@ class ControllerNode(Node):
         self.plan_id = 0
         self.plan_stamp_ns = 0
         self.last_state_ns = -1
+        self.last_answer = None  # (controls, tracking) of the last state answered
         self.health = InputHealth(self, self.settings.warn_period)
         latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -85,6 +88,9 @@ class ControllerNode(Node):
         except InvalidMessageError as error:
             self.health.drop(f'aircraft/state.{error.field}', str(error))
             return
+        if stamp_ns == self.last_state_ns and self.last_answer is not None:
+            self.publish_answer(msg.step, stamp_ns, *self.last_answer)  # a re-offered state:
+            return                                                      # integrators step once
         self.last_state_ns = stamp_ns
         try:
             aircraft = conversions.flight_state_from_msg(msg)
@@ -97,7 +103,11 @@ class ControllerNode(Node):
         except MiError as error:
             self.health.drop('aircraft/state', f'state {msg.step} not answered: {error}')
             return
-        self.controls_pub.publish(controls_msg(controls, msg.step, stamp_ns))
+        self.last_answer = (controls, tracking)
+        self.publish_answer(msg.step, stamp_ns, controls, tracking)
+
+    def publish_answer(self, step: int, stamp_ns: int, controls, tracking) -> None:
+        self.controls_pub.publish(controls_msg(controls, step, stamp_ns))
         self.tracking_pub.publish(conversions.tracking_error_msg(
             tracking, self.plan_id, stamp_ns, self.settings.frame_id))
         self.health.count_published('controls')
