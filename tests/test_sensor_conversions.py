@@ -36,9 +36,9 @@ def _bad(change):
 
 @pytest.mark.parametrize(('change', 'words'), [
     (lambda m: setattr(m.obstacles[0], 'radius', -1.0),
-     r'obstacles\[0\]: circle 2: radius must be > 0'),
+     r'obstacles\[0\]\.radius: must be > 0'),
     (lambda m: setattr(m.obstacles[0], 'radius', math.nan),
-     r'obstacles\[0\]: circle 2: radius must be finite'),
+     r'obstacles\[0\]\.radius: must be finite'),
     (lambda m: setattr(m.obstacles[0].center, 'y', math.inf), r'obstacles\[0\].center.y'),
     (lambda m: setattr(m.obstacles[1].end, 'x', math.nan), r'obstacles\[1\].end.x'),
     (lambda m: setattr(m.obstacles[1], 'end', m.obstacles[1].start),

@@ -5,10 +5,21 @@ Holds the primitive and connection libraries; subscribes `aircraft/state` (Aircr
 (mi_planner.interruption.Replanner) and publishes, when the plan changes, `plan` (MotionPlan,
 reliable + transient local), `plan/path` (nav_msgs/Path) and `plan/markers`; and
 `interruptions` (InterruptionEvent) whenever connections were tried. The first plan starts from
-the first state received, in the start trim.
+the first state received: in the start trim when that state is step 0 (a fresh flight), else
+(a planner restarted mid-flight) in the library trim nearest to the aircraft's current airspeed,
+flight-path angle and turn rate (mi_planner.recovery), at the current pose.
+
+Obstacle maps are merged by obstacle id: obstacles stay known once received, so a restarted
+sensor (which starts over from an empty map) takes nothing away; a map of a restarted planner
+arrives at once (latched). Bad input is dropped and counted on `~/health`
+(mi_fdm.ros_runtime.InputHealth): states with a non-finite field (`aircraft/state.<field>`) or a
+stamp before the last state used (`aircraft/state.header.stamp`), which are then not
+acknowledged; maps with an invalid obstacle (`obstacles.obstacles.<field>`) or more than
+MAX_OBSTACLES obstacles (`obstacles.obstacles`).
 """
 
 import math
+import re
 import sys
 import time
 from dataclasses import dataclass
@@ -20,11 +31,11 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from visualization_msgs.msg import MarkerArray
 
-from mi_fdm.conversions import nanoseconds
-from mi_fdm.errors import MiError
+from mi_fdm.conversions import check_state_msg
+from mi_fdm.errors import InvalidMessageError, MiError
 from mi_fdm.frames import enu_to_ned
 from mi_fdm.params import DRIFT, params_hash
-from mi_fdm.ros_runtime import run_node, settings_from_parameters
+from mi_fdm.ros_runtime import InputHealth, run_node, settings_from_parameters
 from mi_interfaces.msg import (
     AircraftState,
     InterruptionEvent,
@@ -39,8 +50,11 @@ from mi_planner.fdm_tracker import counting_clock
 from mi_planner.interruption import Corridor, DecisionKind, Replanner, ReplannerSettings
 from mi_planner.library import load_library
 from mi_planner.library_commands import DEFAULT_CONNECTIONS, DEFAULT_LIBRARY
+from mi_planner.recovery import nearest_trim, turn_rate_of
 from mi_sensor.conversions import obstacles_from_msg
-from mi_sensor.geometry import ObstacleSet
+from mi_sensor.geometry import Obstacle, ObstacleSet
+
+MAX_OBSTACLES = 10_000  # an obstacle map with more is refused as malformed
 
 
 @dataclass(frozen=True)
@@ -84,13 +98,15 @@ class PlannerNode(Node):
         clock = counting_clock(s.clock_tick) if s.clock_tick > 0 else time.perf_counter
         self.replanner = Replanner(library, connections, corridor, replanner_settings,
                                    clock=clock)
+        self.library = library
+        self.known: dict[int, Obstacle] = {}
         self.obstacles = ObstacleSet()
-        self.revision: int | None = 0
+        self.revision = 0              # counts the changes of the merged map
+        self.last_state_ns = -1
         self.next_step_time = -math.inf
         self.published_plan_id = 0
-        self.counters = {'states_rejected': 0, 'obstacles_rejected': 0, 'interruptions': 0,
-                         'replans': 0, 'failed_decisions': 0}
-        self._last_warning: dict[str, float] = {}
+        self.counters = {'interruptions': 0, 'replans': 0, 'failed_decisions': 0}
+        self.health = InputHealth(self, s.warn_period)
 
         latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -111,36 +127,62 @@ class PlannerNode(Node):
             f'{replanner_settings.bumper:g} m')
 
     def obstacles_callback(self, msg: ObstacleArray) -> None:
-        try:
-            self.obstacles = ObstacleSet(obstacles_from_msg(msg))
-        except MiError as error:
-            self.counters['obstacles_rejected'] += 1
-            self.warn('obstacles', f'obstacle map rejected: {error}')
+        self.health.count_received('obstacles')
+        if len(msg.obstacles) > MAX_OBSTACLES:
+            self.health.drop('obstacles.obstacles', f'{len(msg.obstacles)} obstacles, more '
+                                                    f'than {MAX_OBSTACLES}')
             return
-        self.revision = int(msg.revision)
+        try:
+            obstacles = obstacles_from_msg(msg)
+        except MiError as error:
+            field = re.sub(r'\[\d+\]', '', str(error).split(':', 1)[0])
+            self.health.drop(f'obstacles.{field}', str(error))
+            return
+        changed = [o for o in obstacles if self.known.get(o.id) != o]
+        if changed:
+            self.known.update((o.id, o) for o in changed)
+            self.obstacles = ObstacleSet(self.known.values())
+            self.revision += 1
 
     def state_callback(self, msg: AircraftState) -> None:
-        self.process_state(msg)
-        if self.ack_pub is not None:
+        self.health.count_received('aircraft/state')
+        if self.process_state(msg) and self.ack_pub is not None:
             self.ack_pub.publish(LockstepAck(header=msg.header, node=self.get_name(),
                                              step=msg.step))
+            self.health.count_published('lockstep/ack')
 
-    def process_state(self, msg: AircraftState) -> None:
-        now = nanoseconds(msg.header.stamp) * 1e-9
-        position = enu_to_ned(np.array([msg.position.x, msg.position.y, msg.position.z]))
-        if not (np.all(np.isfinite(position)) and math.isfinite(msg.heading)):
-            self.counters['states_rejected'] += 1
-            self.warn('state', 'aircraft state rejected: non-finite position or heading')
-            return
+    def process_state(self, msg: AircraftState) -> bool:
+        """One Algorithm 1 step when due; False if the state was dropped."""
+        try:
+            stamp_ns = check_state_msg(msg, self.last_state_ns)
+        except InvalidMessageError as error:
+            self.health.drop(f'aircraft/state.{error.field}', str(error))
+            return False
+        self.last_state_ns = stamp_ns
+        now = stamp_ns * 1e-9
         if now < self.next_step_time:
-            return
+            return True
         self.next_step_time = now + self.settings.step_period
         if self.replanner.plan is None:
-            decision = self.replanner.start(now, self.start_trim, position, msg.heading,
+            position = enu_to_ned(np.array([msg.position.x, msg.position.y, msg.position.z]))
+            decision = self.replanner.start(now, self.first_trim(msg), position, msg.heading,
                                             self.obstacles)
         else:
             decision = self.replanner.step(now, self.obstacles, self.revision)
         self.publish(decision)
+        return True
+
+    def first_trim(self, msg: AircraftState) -> int:
+        """The start trim on a fresh flight (step 0), else the trim nearest the motion."""
+        if msg.step == 0:
+            return self.start_trim
+        v = msg.velocity  # ENU
+        trim = nearest_trim(self.library.trims, msg.airspeed,
+                            math.atan2(v.z, math.hypot(v.x, v.y)),
+                            turn_rate_of(msg.roll, msg.pitch, msg.pitch_rate, msg.yaw_rate))
+        self.get_logger().info(f'started mid-flight (step {msg.step}): planning from trim '
+                               f'{self.library.trims[trim].name} at the current pose')
+        return trim
 
     def publish(self, decision) -> None:
         kind = decision.kind
@@ -150,10 +192,11 @@ class PlannerNode(Node):
             self.counters['replans'] += 1
         elif kind is DecisionKind.FAILED:
             self.counters['failed_decisions'] += 1
-            self.warn('failed', f'planning failed at t = {decision.time:.1f} s: '
-                                f'{decision.reason}')
+            self.health.warn('failed', f'planning failed at t = {decision.time:.1f} s: '
+                                       f'{decision.reason}')
         if decision.connections_tried > 0:
             self.event_pub.publish(conversions.interruption_msg(decision, self.settings.frame_id))
+            self.health.count_published('interruptions')
         plan, trajectory = self.replanner.plan, self.replanner.trajectory
         if plan is None or plan.plan_id == self.published_plan_id:
             return
@@ -161,16 +204,10 @@ class PlannerNode(Node):
         self.plan_pub.publish(conversions.plan_msg(plan, trajectory, frame))
         self.path_pub.publish(conversions.path_msg(plan, trajectory, frame))
         self.markers_pub.publish(conversions.plan_markers(plan, trajectory, frame))
+        self.health.count_published('plan')
         self.published_plan_id = plan.plan_id
         self.get_logger().info(f'plan {plan.plan_id} ({kind.value}): {len(plan.segments)} '
                                f'segments, {plan.duration:.1f} s')
-
-    def warn(self, key: str, text: str) -> None:
-        """Log a warning at most once per warn_period for each kind of problem."""
-        now = time.monotonic()
-        if now - self._last_warning.get(key, -math.inf) >= self.settings.warn_period:
-            self._last_warning[key] = now
-            self.get_logger().warning(text)
 
 
 def main(args: list[str] | None = None) -> int:

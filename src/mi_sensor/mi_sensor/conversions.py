@@ -79,6 +79,10 @@ def obstacle_from_msg(msg: ObstacleMsg, where: str = 'obstacle') -> Obstacle:
     for name in points:
         _finite(f'{where}.{name}.x', getattr(msg, name).x)
         _finite(f'{where}.{name}.y', getattr(msg, name).y)
+    if msg.type == ObstacleMsg.CIRCLE:
+        _finite(f'{where}.radius', msg.radius)
+        if not msg.radius > 0.0:
+            raise InvalidObstacleError(f'{where}.radius: must be > 0 m, got {msg.radius}')
     try:
         if msg.type == ObstacleMsg.CIRCLE:
             return Circle(msg.id, *_core_xy(msg.center), msg.radius)
