@@ -68,7 +68,8 @@ class RecordedEvent:
 @dataclass(frozen=True)
 class FlightRecord:
     """The flight topics of a bag: states (steps (N,), times (N,) [s], path (N, 3) NED [m]),
-    plans and events in bag order, tracking error norms (T,) [m] at times (T,) [s], and the
+    plans and events in bag order, tracking error norms (T,) [m] at the distinct times (T,) [s]
+    (one per state answered), and the
     message count of every topic in the bag."""
 
     steps: np.ndarray
@@ -145,7 +146,8 @@ def load_flight(bag: str | os.PathLike) -> FlightRecord:
             tracking.append((_seconds(msg.header.stamp), msg.position_error_norm))
     if not steps:
         raise BagError(f'bag {bag} holds no {STATE_TOPIC} message')
-    track = np.array(tracking, dtype=float).reshape(-1, 2)
+    # one per state: a re-offered state 0 may have been answered more than once
+    track = np.array(sorted(dict(tracking).items()), dtype=float).reshape(-1, 2)
     return FlightRecord(np.array(steps, dtype=np.int64), np.array(times), np.array(path),
                         tuple(plans), tuple(events), track[:, 0], track[:, 1], counts)
 

@@ -1,0 +1,173 @@
+"""`mi run` end to end: four node processes and a recorder fly a short field in lockstep.
+
+The field is seed 3 cut to 300 m (bags/examples/seed3_300m.yaml): the wall at 177 m across the
+first plan needs one maneuver interruption. One run (about 20 s) serves most tests; a second one
+checks that a lockstep run is repeatable to the step, and the in-process harness (FDM in the
+loop, same counting clock) is flown on the same field for the stated tolerance.
+"""
+
+import json
+import os
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+from support.graph import graph_session
+
+from mi_bringup.bag_io import project_typestore, read_info, read_messages
+from mi_bringup.flight_report import load_flight
+from mi_sensor.field import load_field
+
+pytestmark = [pytest.mark.graph, pytest.mark.slow]
+
+FIELD = Path(__file__).resolve().parents[1] / 'bags' / 'examples' / 'seed3_300m.yaml'
+MAX_TIME = 30.0  # [s] sim time; the field is crossed after about 12 s
+EVERY_TOPIC = ('/aircraft/state', '/aircraft/odom', '/clock', '/controls', '/tracking_error',
+               '/lockstep/ack', '/plan', '/plan/path', '/plan/markers', '/interruptions',
+               '/obstacles', '/obstacles/markers', '/fdm/status')
+
+
+def _mi_run(graph, bags: Path, name: str):
+    process = graph.run(graph.mi('run', '--field', str(FIELD), '--bags-dir', str(bags),
+                                 '--max-time', str(MAX_TIME), '--name', name), name, 240)
+    out = process.stdout()
+    match = re.search(r'^mi run: bag: +(\S+)$', out, re.MULTILINE)
+    bag = Path(match.group(1)) if match else None
+    return process, out, bag
+
+
+def _other_processes_in_domain(domain_id: int) -> list[str]:
+    """Processes (other than this one) started with ROS_DOMAIN_ID=domain_id."""
+    found = []
+    marker = f'ROS_DOMAIN_ID={domain_id}'.encode()
+    for pid in filter(str.isdigit, os.listdir('/proc')):
+        if int(pid) == os.getpid():
+            continue
+        try:
+            environ = Path(f'/proc/{pid}/environ').read_bytes().split(b'\0')
+            cmdline = Path(f'/proc/{pid}/cmdline').read_bytes().replace(b'\0', b' ')
+        except OSError:
+            continue
+        if marker in environ:
+            found.append(f'{pid}: {cmdline.decode(errors="replace")}')
+    return found
+
+
+@pytest.fixture(scope='module')
+def flight(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp('run')
+    with graph_session(tmp / 'logs') as graph:
+        process, out, bag = _mi_run(graph, tmp / 'bags', 'first')
+        left = _other_processes_in_domain(graph.domain_id)
+        yield {'graph': graph, 'process': process, 'out': out, 'bag': bag, 'left': left,
+               'tmp': tmp}
+
+
+def test_mi_run_exits_0_and_prints_the_outcome_and_paths(flight):
+    process, out, bag = flight['process'], flight['out'], flight['bag']
+    assert process.returncode == 0, process.describe()
+    assert 'crossed: yes' in out
+    assert re.search(r'interruptions 1;', out), out
+    assert re.search(r'mean tracking error \d+\.\d\d m', out)
+    assert bag is not None and (bag / 'metadata.yaml').is_file()
+    assert bag.parent.parent == flight['tmp'] / 'bags'  # a new directory under --bags-dir
+    png = bag.parent / 'flight.png'
+    assert png.read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
+    assert f'png:     {png}' in out
+    assert (bag.parent / 'summary.md').read_text().startswith('# Flight ')
+
+
+def test_no_process_is_left_after_the_run(flight):
+    assert flight['left'] == []
+
+
+def test_the_bag_holds_every_topic_with_the_expected_counts(flight):
+    bag = flight['bag']
+    counts = {t.name: t.count for t in read_info(bag).topics}
+    assert set(EVERY_TOPIC) <= set(counts), set(EVERY_TOPIC) - set(counts)
+    record = load_flight(bag)
+    # every state the FDM integrated, from step 0, none lost and none twice
+    steps = np.sort(record.steps)
+    assert np.array_equal(steps, np.arange(steps[-1] + 1))
+    assert counts['/aircraft/state'] == steps[-1] + 1 == counts['/aircraft/odom']
+    assert counts['/clock'] >= counts['/aircraft/state']
+    # the controller answered and the sensor and planner acknowledged every state but the last
+    # ones in flight when the FDM was stopped
+    # (a state 0 re-offered before the recorder listened may be answered more than once)
+    states = counts['/aircraft/state']
+    store = project_typestore()
+    answered = {topic: set() for topic in ('/controls', '/lockstep/ack')}
+    for topic, msgtype, _, data in read_messages(bag, answered):
+        msg = store.deserialize_cdr(data, msgtype)
+        answered[topic].add((msg.step, getattr(msg, 'node', '')))
+    assert set(range(states - 2)) <= {k for k, _ in answered['/controls']}
+    for node in ('mi_sensor_node', 'mi_planner'):
+        assert set(range(states - 2)) <= {k for k, n in answered['/lockstep/ack'] if n == node}
+    assert counts['/tracking_error'] == counts['/controls']
+    # every plan the planner published (its log names each) is in the bag, once, in order
+    planner_log = (bag.parent / 'logs' / 'planner.log').read_text()
+    published = [int(n) for n in re.findall(r': plan (\d+) \(', planner_log)]
+    assert [p.plan_id for p in record.plans] == published == list(range(1, len(published) + 1))
+    assert counts['/plan/path'] == counts['/plan/markers'] == counts['/plan'] == len(published)
+    assert [e.success for e in record.events].count(True) == 1
+
+
+def test_the_outcome_matches_the_bag_and_the_true_field(flight):
+    bag = flight['bag']
+    outcome = json.loads((bag.parent / 'summary.json').read_text())['outcome']
+    field = load_field(FIELD)
+    record = load_flight(bag)
+    assert outcome['crossed'] and outcome['collided_with'] == []
+    end = outcome['end_step']
+    path = record.path[np.argsort(record.steps)][:end + 1]
+    # the first state past the goal line ends the flight, and nothing was hit before it
+    assert path[-1, 0] >= field.length > path[-2, 0]
+    assert field.obstacle_set().first_collision(path, 0.0) is None
+    assert outcome['distance'] == pytest.approx(
+        np.linalg.norm(np.diff(path, axis=0), axis=1).sum())
+    # mean tracking error: by hand from the message vectors up to the end
+    store = project_typestore()
+    norms = {}  # per answered state (a re-offered state 0 may be answered twice, alike)
+    for _, msgtype, _, data in read_messages(bag, ['/tracking_error']):
+        msg = store.deserialize_cdr(data, msgtype)
+        t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+        if t <= end / 100.0 + 1e-9:
+            e = msg.position_error
+            norms[t] = np.sqrt(e.x ** 2 + e.y ** 2 + e.z ** 2)
+    assert len(norms) == end + 1
+    assert outcome['mean_tracking_error'] == pytest.approx(np.mean(list(norms.values())),
+                                                           rel=1e-9)
+    assert outcome['mean_tracking_error'] < 2.0  # [m] the controller tracks the plans
+
+
+def test_a_lockstep_run_repeats_to_the_step(flight):
+    graph = flight['graph']
+    process, _, bag = _mi_run(graph, flight['tmp'] / 'bags', 'second')
+    assert process.returncode == 0, process.describe()
+    first = json.loads((flight['bag'].parent / 'summary.json').read_text())['outcome']
+    second = json.loads((bag.parent / 'summary.json').read_text())['outcome']
+    assert second == first
+    a, b = load_flight(flight['bag']), load_flight(bag)
+    assert [p.primitives for p in a.plans] == [p.primitives for p in b.plans]
+    n = first['end_step'] + 1
+    assert np.array_equal(a.path[np.argsort(a.steps)][:n], b.path[np.argsort(b.steps)][:n])
+
+
+def test_the_graph_flies_as_the_in_process_harness_within_tolerance(flight):
+    from mi_fdm.params import DRIFT, params_hash
+    from mi_planner.connections import load_connections
+    from mi_planner.fdm_tracker import counting_clock, fly_fdm
+    from mi_planner.library import load_library
+    from mi_planner.library_commands import DEFAULT_CONNECTIONS, DEFAULT_LIBRARY
+
+    library = load_library(Path(DEFAULT_LIBRARY), fdm_hash=params_hash(DRIFT))
+    connections = load_connections(Path(DEFAULT_CONNECTIONS), library.library_id)
+    harness = fly_fdm(load_field(FIELD), library, connections,
+                      clock=counting_clock(3e-5)).outcome
+    graph = json.loads((flight['bag'].parent / 'summary.json').read_text())['outcome']
+    # Same outcome and interruption count; the paths differ in detail (the harness decides on
+    # its 0.1 s steps from its own sensor, the graph on the FDM's 100 Hz states).
+    assert harness.success == graph['crossed']
+    assert harness.interruptions == graph['interruptions']
+    assert graph['distance'] == pytest.approx(harness.path_length, rel=0.02)
