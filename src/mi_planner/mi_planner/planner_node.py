@@ -116,7 +116,11 @@ class PlannerNode(Node):
         self.event_pub = self.create_publisher(InterruptionEvent, 'interruptions', 10)
         self.ack_pub = (self.create_publisher(LockstepAck, 'lockstep/ack', 10)
                         if s.lockstep_ack else None)
-        self.create_subscription(ObstacleArray, 'obstacles', self.obstacles_callback, latched)
+        # depth 10: a burst of maps from more than one publisher must not push the sensor's
+        # latest out of the queue before it is taken (the publisher side keeps 1 for late joiners)
+        self.create_subscription(ObstacleArray, 'obstacles', self.obstacles_callback,
+                                 QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                                            durability=DurabilityPolicy.TRANSIENT_LOCAL))
         self.create_subscription(AircraftState, 'aircraft/state', self.state_callback,
                                  qos_profile_sensor_data)
         mode = 'with' if replanner_settings.interruption else 'without'
