@@ -40,6 +40,7 @@ LOCKSTEP_ACKS = ('mi_sensor_node', 'mi_planner')
 STATE_SUBSCRIBERS = 5     # sensor, planner, controller, recorder, the run monitor
 QUIET_TIME = 0.5          # [s] wall without messages after the FDM stopped: nothing in flight
 STOP_TIMEOUT = 10.0       # [s] from SIGINT to SIGKILL
+START_TIMEOUT = 60.0      # [s] wall for the nodes to load their libraries and subscribe
 
 
 class RunError(MiError):
@@ -202,6 +203,19 @@ def graph_specs(options: RunOptions, field, bag: Path) -> tuple[list, list]:
     return [s for s in specs if s.name != 'fdm'], fdm
 
 
+def _failure(graph, deadline: float, what: str, logs: Path, executor, *more) -> str | None:
+    """Spin once; a message when a process exited early or the deadline passed."""
+    executor.spin_once(timeout_sec=0.05)
+    for launcher in (graph, *more):
+        early = [e for e in launcher.poll() if e.early]
+        if early:
+            tail = '; '.join(early[0].log_tail[-3:])
+            return f'{early[0].describe()} (log {early[0].log_path}: {tail})'
+    if time.monotonic() > deadline:
+        return f'timed out waiting for {what}; logs in {logs}'
+    return None
+
+
 def fly_graph(options: RunOptions, field, run_dir: Path, wall_timeout: float) -> str:
     """Run the graph until the flight is over; return the monitor's end reason. Every process
     is stopped on return (the FDM first, the rest once nothing is in flight)."""
@@ -222,19 +236,22 @@ def fly_graph(options: RunOptions, field, run_dir: Path, wall_timeout: float) ->
         failure = None
         try:
             graph.start()
-            fdm.start()
+            # The FDM starts once the sensor, planner and controller listen (and this monitor):
+            # they all get the same first state, the controller answers it before the first
+            # plan exists, whichever process started faster.
+            deadline = time.monotonic() + START_TIMEOUT
+            while (monitor.count_subscribers('/aircraft/state') < STATE_SUBSCRIBERS - 1
+                   and not stop.is_set()):
+                failure = _failure(graph, deadline, 'the nodes to subscribe', logs, executor)
+                if failure:
+                    break
+            else:
+                fdm.start()
             deadline = time.monotonic() + wall_timeout
-            while monitor.end is None and not stop.is_set():
-                executor.spin_once(timeout_sec=0.05)
-                early = [e for e in graph.poll() + fdm.poll() if e.early]
-                if early:
-                    tail = '; '.join(early[0].log_tail[-3:])
-                    failure = f'{early[0].describe()} (log {early[0].log_path}: {tail})'
-                    break
-                if time.monotonic() > deadline:
-                    failure = (f'no end of flight after {wall_timeout:g} s wall time (at step '
-                               f'{monitor.last_step}); logs in {logs}')
-                    break
+            while failure is None and monitor.end is None and not stop.is_set():
+                failure = _failure(graph, deadline, f'the end of the flight (at step '
+                                                    f'{monitor.last_step})', logs, executor,
+                                   fdm)
         finally:
             fdm.stop()
             quiet_deadline = time.monotonic() + STOP_TIMEOUT

@@ -3,7 +3,9 @@
 Subscribes `plan` (MotionPlan, latched) and `aircraft/state` (AircraftState); publishes
 `controls` (ControlSurfaces, `step` = the state's step, for lockstep pacing) and `tracking_error`
 (TrackingError) once per state. Plan time is the state stamp minus the plan's stamp. Before the
-first plan it holds level flight at `hold_airspeed` along the first state's heading.
+first plan it holds level flight at `hold_airspeed` along the first state's heading. A plan is
+tracked from the first state stamped after it: the planner makes it from state k while this
+node answers state k, so which one came first must not matter (lockstep runs repeat exactly).
 
 A restarted controller gets the latest plan at once (latched) and resumes tracking it. Bad input
 is dropped and counted on `~/health` (mi_fdm.ros_runtime.InputHealth), by reason: plans that
@@ -51,6 +53,7 @@ class ControllerNode(Node):
         self.plan_stamp_ns = 0
         self.last_state_ns = -1
         self.last_answer = None  # (controls, tracking) of the last state answered
+        self.pending_plan = None  # (plan_id, stamp_ns, reference) until a later state comes
         self.health = InputHealth(self, self.settings.warn_period)
         latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -64,22 +67,22 @@ class ControllerNode(Node):
     def plan_callback(self, msg: MotionPlan) -> None:
         self.health.count_received('plan')
         stamp_ns = nanoseconds(msg.header.stamp)
-        if self.plan_id and stamp_ns < self.plan_stamp_ns:
+        latest_ns = self.pending_plan[1] if self.pending_plan else self.plan_stamp_ns
+        if (self.plan_id or self.pending_plan) and stamp_ns < latest_ns:
             self.health.drop('plan.header.stamp', f'plan {msg.plan_id} stamped {stamp_ns} ns, '
                                                   f'before plan {self.plan_id}')
             return
         try:
-            self.reference = conversions.reference_from_msg(msg)
+            reference = conversions.reference_from_msg(msg)
         except InvalidMessageError as error:
             self.health.drop(f'plan.{error.field}', f'plan {msg.plan_id}: {error}')
             return
         except MiError as error:
             self.health.drop('plan', f'plan {msg.plan_id}: {error}')
             return
-        self.plan_id = msg.plan_id
-        self.plan_stamp_ns = stamp_ns
+        self.pending_plan = (msg.plan_id, stamp_ns, reference)
         self.get_logger().info(f'plan {msg.plan_id}: {len(msg.samples)} samples, '
-                               f'{self.reference.duration:.1f} s')
+                               f'{reference.duration:.1f} s')
 
     def state_callback(self, msg: AircraftState) -> None:
         self.health.count_received('aircraft/state')
@@ -92,6 +95,9 @@ class ControllerNode(Node):
             self.publish_answer(msg.step, stamp_ns, *self.last_answer)  # a re-offered state:
             return                                                      # integrators step once
         self.last_state_ns = stamp_ns
+        if self.pending_plan is not None and self.pending_plan[1] < stamp_ns:
+            self.plan_id, self.plan_stamp_ns, self.reference = self.pending_plan
+            self.pending_plan = None
         try:
             aircraft = conversions.flight_state_from_msg(msg)
             if self.reference is None:
