@@ -25,6 +25,7 @@ import argparse
 import datetime
 import json
 import math
+import tempfile
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -362,7 +363,9 @@ def _replay(args: argparse.Namespace) -> int:
         raise RunError(f'{summary} not found: replay-planner takes the bag of a `mi run` '
                        f'directory (its planner parameters are in summary.json)')
     parameters = json.loads(summary.read_text())['run']['planner_parameters']
-    report = replay_planner(bag, parameters, log_dir=bag.parent / 'replay-logs')
+    log_dir = Path(tempfile.mkdtemp(prefix='mi-replay-'))
+    print(f'mi replay-planner: planner log in {log_dir}', flush=True)
+    report = replay_planner(bag, parameters, log_dir)
     for line in report.lines():
         print(f'mi replay-planner: {line}', flush=True)
     return 0 if report.identical else 1
