@@ -4,15 +4,25 @@ Each test flies field seed 3 (tests/test_graph_flight.py) in lockstep with a sho
 timeout (50 ms), so that while a node is dead and restarting the FDM steps on without it.
 """
 
+import copy
 import time
 
 import numpy as np
 import pytest
-from support.flight import FourNodeFlight
+from support.flight import FUZZ_FRAME, LATCHED, NODE_NAMES, FourNodeFlight
 
-from mi_fdm.conversions import nanoseconds
+from mi_fdm.conversions import CONTROL_FIELDS, STATE_FIELDS, nanoseconds
 from mi_fdm.frames import enu_to_ned
-from mi_interfaces.msg import FdmStatus
+from mi_interfaces.msg import (
+    AircraftState,
+    ControlSurfaces,
+    FdmStatus,
+    LockstepAck,
+    MotionPlan,
+    ObstacleArray,
+)
+from mi_interfaces.msg import Obstacle as ObstacleMsg
+from mi_planner.planner_node import MAX_OBSTACLES
 from mi_sensor.conversions import obstacles_from_msg
 from mi_sensor.field import field_from_seed
 from mi_sensor.geometry import ObstacleSet
@@ -20,6 +30,7 @@ from mi_sensor.geometry import ObstacleSet
 pytestmark = [pytest.mark.graph, pytest.mark.slow]
 
 FIELD_SEED = 3
+FUZZ_MESSAGES = 2500
 
 
 def _ned(points) -> np.ndarray:
@@ -109,3 +120,146 @@ def test_controller_kill_flies_the_failsafe_and_recovers(graph):
     # the last command answered a state 0.5 s (command_timeout) before the hold began
     assert 300 <= hold_step - 51 <= flight.step()
     _finish(flight, graph)
+
+
+class Fuzzer:
+    """Seeded malformed messages on every topic the nodes subscribe to (never a valid one)."""
+
+    def __init__(self, graph, flight: FourNodeFlight, seed: int) -> None:
+        node = graph.node
+        self.flight = flight
+        self.rng = np.random.default_rng(seed)
+        self.pubs = {
+            'controls': node.create_publisher(ControlSurfaces, '/controls', 10),
+            'lockstep/ack': node.create_publisher(LockstepAck, '/lockstep/ack', 10),
+            'aircraft/state': node.create_publisher(AircraftState, '/aircraft/state', 10),
+            'obstacles': node.create_publisher(ObstacleArray, '/obstacles', LATCHED),
+            'plan': node.create_publisher(MotionPlan, '/plan', LATCHED),
+        }
+        self.sent = dict.fromkeys(self.pubs, 0)
+        # plans and 10 002-obstacle maps are costly to check: they come less often
+        self.kinds = [self.nan_controls, self.stale_controls, self.foreign_ack, self.future_ack,
+                      self.nan_state, self.old_state] * 4 + [self.bad_map] * 3 + [self.bad_plan]
+        self.oversized = ObstacleArray(revision=10**6, obstacles=[
+            ObstacleMsg(id=900 + i, type=ObstacleMsg.CIRCLE, radius=10.0)
+            for i in range(MAX_OBSTACLES + 2)])
+        self.plans: list[MotionPlan] = []
+
+    def total(self) -> int:
+        return sum(self.sent.values())
+
+    def publish(self) -> None:
+        topic, msg = self.kinds[self.rng.integers(len(self.kinds))]()
+        self.pubs[topic].publish(msg)
+        self.sent[topic] += 1
+
+    def _bad(self) -> float:
+        return float(self.rng.choice([np.nan, np.inf, -np.inf]))
+
+    def nan_controls(self):
+        msg = ControlSurfaces(step=max(self.flight.step(), 0), throttle=0.5)
+        setattr(msg, str(self.rng.choice(CONTROL_FIELDS)), self._bad())
+        return 'controls', msg
+
+    def stale_controls(self):  # finite, but answering a state long gone
+        return 'controls', ControlSurfaces(step=max(self.flight.step() - 50, 0), elevator=0.4,
+                                           throttle=1.0)
+
+    def foreign_ack(self):
+        return 'lockstep/ack', LockstepAck(node='mi_intruder', step=max(self.flight.step(), 0))
+
+    def future_ack(self):
+        return 'lockstep/ack', LockstepAck(node=str(self.rng.choice(['mi_planner',
+                                                                     'mi_sensor_node'])),
+                                           step=self.flight.step() + 1000)
+
+    def _state(self) -> AircraftState:
+        msg = copy.deepcopy(self.flight.flown()[-1])
+        msg.child_frame_id = FUZZ_FRAME
+        return msg
+
+    def nan_state(self):
+        msg = self._state()
+        name = str(self.rng.choice(STATE_FIELDS))
+        parent, _, leaf = name.rpartition('.')
+        setattr(getattr(msg, parent) if parent else msg, leaf, self._bad())
+        return 'aircraft/state', msg
+
+    def old_state(self):  # finite, stamped 2 s back: it must not move anybody
+        msg = self._state()
+        msg.header.stamp.sec = max(msg.header.stamp.sec - 2, 0)
+        msg.position.y -= 200.0
+        return 'aircraft/state', msg
+
+    def bad_map(self):
+        obstacles = [ObstacleMsg(id=900 + i, type=ObstacleMsg.CIRCLE, radius=10.0)
+                     for i in range(3)]
+        obstacles[0].center.y = 400.0  # would block the goal line if accepted
+        spoil = self.rng.integers(5)
+        if spoil == 0:
+            obstacles[0].radius = -float(self.rng.uniform(1, 50))
+        elif spoil == 1:
+            obstacles[0].center.x = self._bad()
+        elif spoil == 2:
+            obstacles[1].type = 7
+        elif spoil == 3:
+            obstacles[2].id = obstacles[0].id
+        else:
+            return 'obstacles', self.oversized
+        return 'obstacles', ObstacleArray(revision=10**6, obstacles=obstacles)
+
+    def bad_plan(self):
+        if not self.plans:  # from a replan stamped after 1 s (the planner's, not our own)
+            real = [m for m, _ in self.flight.plans if 1 <= m.header.stamp.sec < 3600]
+            if not real:
+                return self.bad_map()
+            self.plans = [self._spoiled(real[-1], spoil) for spoil in range(5)]
+        return 'plan', self.plans[self.rng.integers(len(self.plans))]
+
+    def _spoiled(self, plan: MotionPlan, spoil: int) -> MotionPlan:
+        plan = copy.deepcopy(plan)
+        if spoil == 0:
+            plan.header.stamp.sec = 0  # an old plan, stamped before the current one
+        elif spoil == 1:
+            plan.samples[len(plan.samples) // 2].segment = len(plan.segments)
+        elif spoil == 2:
+            plan.samples[1].sample = plan.segments[plan.samples[1].segment].last_sample + 7
+        elif spoil == 3:
+            plan.samples[-1].roll = self._bad()
+        else:
+            plan.samples = plan.samples[:1]
+        if spoil:
+            plan.header.stamp.sec += 3600  # newest of all: only the content may refuse it
+        return plan
+
+
+def test_thousands_of_malformed_messages_do_not_stop_the_flight(graph):
+    flight = FourNodeFlight(graph, field_seed=FIELD_SEED)
+    fuzzer = Fuzzer(graph, flight, seed=8)
+    flight.start()
+    graph.spin_until(lambda: flight.step() >= 100 and flight.plans, 60, 'the first plan')
+    field = field_from_seed(FIELD_SEED)
+
+    def fuzzing() -> bool:
+        if fuzzer.total() < FUZZ_MESSAGES:
+            fuzzer.publish()
+        return flight.crossed(field.length) or flight.fdm_stopped()
+
+    graph.spin_until(fuzzing, 240, 'the goal line under fuzzing')
+    assert fuzzer.total() >= 2000, fuzzer.sent
+    _finish(flight, graph)
+    graph.spin_for(1.5)  # one more ~/health period
+    dropped = {name: flight.health(name).get('dropped', {}) for name in NODE_NAMES}
+    assert {'controls.step', 'lockstep/ack.node', 'lockstep/ack.step'} <= set(dropped['fdm'])
+    assert any(k.startswith('controls.') and k != 'controls.step' for k in dropped['fdm'])
+    for name in ('sensor', 'planner', 'controller'):
+        assert 'aircraft/state.header.stamp' in dropped[name], dropped[name]
+        assert any(k.startswith('aircraft/state.') and k != 'aircraft/state.header.stamp'
+                   for k in dropped[name]), dropped[name]
+        assert sum(n for k, n in dropped[name].items() if k.startswith('aircraft/state')) <= \
+            fuzzer.sent['aircraft/state']
+    assert {'obstacles.obstacles', 'obstacles.obstacles.radius', 'obstacles.obstacles.center.x',
+            'obstacles.obstacles.type', 'obstacles.obstacles.id'} <= set(dropped['planner'])
+    assert {'plan.header.stamp', 'plan.samples.segment', 'plan.samples.sample',
+            'plan.samples.roll', 'plan.samples'} <= set(dropped['controller'])
+    print('fuzz messages sent:', fuzzer.sent, 'dropped:', dropped)
