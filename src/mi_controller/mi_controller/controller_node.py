@@ -55,7 +55,9 @@ class ControllerNode(Node):
         self.last_answer = None  # (controls, tracking) of the last state answered
         self.pending_plan = None  # (plan_id, stamp_ns, reference) until a later state comes
         self.health = InputHealth(self, self.settings.warn_period)
-        latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+        # transient local: a (re)started controller gets the latest plan; depth 10: a burst of
+        # plans from several publishers cannot push the latest good one out before it is taken
+        latched = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self.controls_pub = self.create_publisher(ControlSurfaces, 'controls', 10)
         self.tracking_pub = self.create_publisher(TrackingError, 'tracking_error', 10)
