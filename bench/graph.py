@@ -1,0 +1,148 @@
+"""Four-node graph speed: real-time factor in lockstep, state-to-command latency in real time.
+
+Lockstep: FDM, sensor, planner and controller as four processes (`mi run`'s parameters: acks
+from sensor and planner, the planner on its counting clock) fly field seed 3 for --sim-seconds;
+the real-time factor is sim time over wall time between the 1st and the last simulated second
+(start-up excluded). Where each step's wall time goes is measured at this process's subscriber
+(rmw receive times): state k -> the controller's command, the sensor's and the planner's acks of
+k, and the last answer -> state k+1 (the FDM's turnaround: its step plus the DDS hops).
+
+Real time: the FDM steps on its 100 Hz wall timer; the latency is the receive time of the
+controller's command for state k minus the receive time of state k, both here (the controller's
+work plus one DDS hop), over --realtime-seconds.
+
+    .venv/bin/python bench/graph.py [--sim-seconds 20] [--realtime-seconds 10]
+
+Targets (issue 7): lockstep >= 5x real time; latency p99 <= 5 ms.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'tests'))
+
+from support.graph import graph_session  # noqa: E402
+
+from mi_bringup.run_commands import RATE_HZ, RunOptions, graph_specs  # noqa: E402
+from mi_sensor.field import field_from_seed  # noqa: E402
+
+RTF_TARGET = 5.0
+P99_TARGET = 5.0  # [ms]
+SEED = 3
+
+
+def _specs(options: RunOptions, subscribers: int) -> tuple[list, list]:
+    """The run's node processes without the recorder; the FDM waits for `subscribers`."""
+    field = field_from_seed(SEED)
+    others, fdm = graph_specs(options, field, Path('/nonexistent'))
+    others = [s for s in others if s.name != 'recorder']
+    argv = tuple(a.replace('wait_for_subscribers:=5', f'wait_for_subscribers:={subscribers}')
+                 for a in fdm[0].argv)
+    return others, [type(fdm[0])(fdm[0].name, argv)]
+
+
+def _by_step(received, node: str | None = None) -> dict[int, int]:
+    """step -> first receive time [ns] (of `node`'s acks when given)."""
+    out: dict[int, int] = {}
+    for msg, ns in received:
+        if node is None or msg.node == node:
+            out.setdefault(int(msg.step), ns)
+    return out
+
+
+def lockstep(sim_seconds: float, log_dir: Path) -> None:
+    from mi_interfaces.msg import AircraftState, ControlSurfaces, LockstepAck
+
+    options = RunOptions(field_seed=SEED, max_time=sim_seconds)
+    others, fdm = _specs(options, subscribers=4)  # sensor, planner, controller, this process
+    with graph_session(log_dir / 'lockstep') as graph:
+        states = graph.collect('/aircraft/state', AircraftState)
+        controls = graph.collect('/controls', ControlSurfaces)
+        acks = graph.collect('/lockstep/ack', LockstepAck)
+        for spec in others:
+            graph.start(spec.argv, spec.name)
+        graph.wait_for_subscribers('/aircraft/state', 4, timeout=60)
+        graph.start(fdm[0].argv, 'fdm')
+        last = options.max_steps
+        graph.spin_until(lambda: bool(states) and states[-1][0].step >= last,
+                         30 + 20 * sim_seconds, f'step {last}')
+        graph.spin_for(0.3)
+    state_at = _by_step(states)
+    first = round(RATE_HZ)  # from the 1st simulated second on
+    wall = (state_at[last] - state_at[first]) * 1e-9
+    rtf = (last - first) / RATE_HZ / wall
+    print(f'lockstep: {last - first} steps ({(last - first) / RATE_HZ:.1f} s sim) in '
+          f'{wall:.2f} s wall: real-time factor {rtf:.2f}x (target >= {RTF_TARGET:g}x: '
+          f'{"met" if rtf >= RTF_TARGET else "NOT met"}); {1e3 / (rtf * RATE_HZ):.2f} ms/step')
+    answers = {'controller command': _by_step(controls),
+               'sensor ack': _by_step(acks, 'mi_sensor_node'),
+               'planner ack': _by_step(acks, 'mi_planner')}
+    steps = [k for k in range(first, last) if all(k in a for a in answers.values())
+             and k + 1 in state_at]
+    print(f'  per step, from state k received here (median / p99 / mean over {len(steps)} '
+          'steps):')
+    latest = np.zeros(len(steps))
+    for name, at in answers.items():
+        delay = np.array([(at[k] - state_at[k]) * 1e-6 for k in steps])
+        latest = np.maximum(latest, delay)
+        print(f'    {name:<20} {np.median(delay):6.2f} / {np.percentile(delay, 99):6.2f} / '
+              f'{delay.mean():6.2f} ms')
+    turnaround = np.array([(state_at[k + 1] - state_at[k]) * 1e-6 for k in steps]) - latest
+    print(f'    {"last answer":<20} {np.median(latest):6.2f} / {np.percentile(latest, 99):6.2f}'
+          f' / {latest.mean():6.2f} ms')
+    print(f'    {"-> state k+1 (FDM)":<20} {np.median(turnaround):6.2f} / '
+          f'{np.percentile(turnaround, 99):6.2f} / {turnaround.mean():6.2f} ms')
+    decisions = [i for i, k in enumerate(steps) if k % round(RATE_HZ * 0.1) == 0]
+    planner = np.array([(answers['planner ack'][steps[i]] - state_at[steps[i]]) * 1e-6
+                        for i in decisions])
+    print(f'    planner on its decision steps (every 0.1 s): median {np.median(planner):.2f} ms,'
+          f' mean {planner.mean():.2f} ms')
+
+
+def realtime(seconds: float, log_dir: Path) -> None:
+    from mi_interfaces.msg import AircraftState, ControlSurfaces
+
+    options = RunOptions(field_seed=SEED, pacing='realtime', max_time=seconds + 5.0)
+    others, fdm = _specs(options, subscribers=0)
+    with graph_session(log_dir / 'realtime') as graph:
+        states = graph.collect('/aircraft/state', AircraftState)
+        controls = graph.collect('/controls', ControlSurfaces)
+        for spec in others:
+            graph.start(spec.argv, spec.name)
+        graph.wait_for_subscribers('/aircraft/state', 4, timeout=60)
+        graph.start(fdm[0].argv, 'fdm')
+        graph.wait_for_match(states)
+        graph.spin_until(lambda: bool(controls), 30, 'the first command')
+        states.clear()
+        controls.clear()
+        graph.spin_for(seconds)
+    state_at, command_at = _by_step(states), _by_step(controls)
+    latency = np.array([(command_at[k] - state_at[k]) * 1e-6 for k in state_at
+                        if k in command_at])
+    p99 = np.percentile(latency, 99)
+    print(f'realtime: {len(latency)} states answered of {len(state_at)}; state -> command '
+          f'latency median {np.median(latency):.2f} ms, p99 {p99:.2f} ms, max '
+          f'{latency.max():.2f} ms (target p99 <= {P99_TARGET:g} ms: '
+          f'{"met" if p99 <= P99_TARGET else "NOT met"})')
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument('--sim-seconds', type=float, default=20.0)
+    parser.add_argument('--realtime-seconds', type=float, default=10.0)
+    args = parser.parse_args()
+    log_dir = Path(tempfile.mkdtemp(prefix='mi-bench-graph-'))
+    print(f'logs in {log_dir}')
+    lockstep(args.sim_seconds, log_dir)
+    realtime(args.realtime_seconds, log_dir)
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
