@@ -151,6 +151,8 @@ def test_plan_reaching_the_goal_is_flown_until_the_fdm_crosses(library, connecti
                clock=counting_clock(TICK))
     assert bare.reason == 'plan ran out' and bare.plans[-1].reaches_goal
     assert 749.0 < bare.path[-1, 0] < 750.0
+    # one Reference per plan flown, not one per step
+    assert tracker.references_built == len(bare.plans) > 1
     flight = fly_fdm(field, library, connections, settings, clock=counting_clock(TICK))
     assert flight.outcome.success and flight.outcome.reason == 'goal'
     assert flight.outcome.path[-1, 0] >= 750.0
