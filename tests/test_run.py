@@ -105,6 +105,17 @@ def test_the_bag_holds_every_topic_with_the_expected_counts(flight):
     for node in ('mi_sensor_node', 'mi_planner'):
         assert set(range(states - 2)) <= {k for k, n in answered['/lockstep/ack'] if n == node}
     assert counts['/tracking_error'] == counts['/controls']
+    # sim time everywhere: state k is stamped k x 10 ms, the nodes' stamps follow /clock
+    np.testing.assert_allclose(record.times[np.argsort(record.steps)], steps * 0.01, atol=1e-9)
+    sim_end = steps[-1] * 0.01 + 1e-9
+    assert all(0.0 <= p.time <= sim_end for p in record.plans)
+    assert all(0.0 <= e.time <= sim_end for e in record.events)
+    for topic in ('/obstacles', '/obstacles/markers', '/plan/path', '/clock'):
+        for _, msgtype, _, data in read_messages(bag, [topic]):
+            msg = store.deserialize_cdr(data, msgtype)
+            stamp = msg.clock if topic == '/clock' else (
+                msg.markers[0].header.stamp if topic.endswith('markers') else msg.header.stamp)
+            assert stamp.sec + stamp.nanosec * 1e-9 <= sim_end, topic
     # every plan the planner published (its log names each) is in the bag, once, in order
     planner_log = (bag.parent / 'logs' / 'planner.log').read_text()
     published = [int(n) for n in re.findall(r': plan (\d+) \(', planner_log)]
