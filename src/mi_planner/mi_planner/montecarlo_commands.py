@@ -151,11 +151,14 @@ def _run(args: argparse.Namespace) -> int:
     signal.signal(signal.SIGTERM, _interrupted)  # `kill` saves the checkpoint like Ctrl-C
     start = time.perf_counter()
     try:
-        with tqdm(total=settings.decisions, initial=done.decisions, unit='dec',
-                  smoothing=0.05, desc='Monte Carlo', dynamic_ncols=True) as bar, \
-                dask_client(args.workers, args.scheduler) as client:
-            tally = run_montecarlo(client, files, settings, args.seed, checkpoint,
-                                   progress=lambda chunk: bar.update(chunk.decisions))
+        if done.complete:  # all chunks are in the checkpoint: no cluster needed
+            tally = done
+        else:
+            with tqdm(total=settings.decisions, initial=done.decisions, unit='dec',
+                      smoothing=0.05, desc='Monte Carlo', dynamic_ncols=True) as bar, \
+                    dask_client(args.workers, args.scheduler) as client:
+                tally = run_montecarlo(client, files, settings, args.seed, checkpoint,
+                                       progress=lambda chunk: bar.update(chunk.decisions))
     except KeyboardInterrupt:
         print(f'interrupted: progress is in {checkpoint}; run the same command to resume',
               file=sys.stderr)
