@@ -313,6 +313,7 @@ def plot_flight(path: Path, field, record, outcome, title: str) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
+    from mi_bringup.bag_io import BagError
     from mi_bringup.flight_report import assess, describe, load_flight, write_summary
 
     options = RunOptions(field_seed=args.field_seed, field_file=args.field,
@@ -331,7 +332,11 @@ def _run(args: argparse.Namespace) -> int:
         _say(f'failed: {error}')
         return 1
     wall = time.monotonic() - started
-    record = load_flight(run_dir / 'bag')
+    try:
+        record = load_flight(run_dir / 'bag')
+    except BagError as error:
+        _say(f'{end} before the flight started: {error}; logs in {run_dir / "logs"}')
+        return 1
     outcome = assess(record, field, options.max_time)
     run = dict(options.describe(), name=run_dir.name, wall_time=round(wall, 2),
                monitor_end=end, bag_counts=record.counts,
