@@ -89,7 +89,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                     'bag recorder on every topic; fly until the goal line, a collision with the '
                     'field, the ground or --max-time; print the outcome and write a PNG and a '
                     'summary beside the bag. Exit status 0 when the flight was flown to its end '
-                    '(crossed or not), 1 when a node failed, 2 on a usage error.')
+                    '(crossed or not), 130 when Ctrl-C cut it (the report covers what was '
+                    'flown), 1 when a node failed, 2 on a usage error.')
     where = run.add_mutually_exclusive_group()
     where.add_argument('--field-seed', type=int, default=DEFAULT_SEED, metavar='N',
                        help=f'generated field of seed N (default {DEFAULT_SEED})')
@@ -356,7 +357,7 @@ def _run(args: argparse.Namespace) -> int:
     _say(f'bag:     {run_dir / "bag"}')
     _say(f'png:     {run_dir / "flight.png"}')
     _say(f'summary: {run_dir / "summary.md"} ({run_dir / "summary.json"})')
-    return 0
+    return 130 if end == 'interrupted' else 0
 
 
 def _replay(args: argparse.Namespace) -> int:
