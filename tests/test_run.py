@@ -3,12 +3,14 @@
 The field is seed 3 cut to 300 m (bags/examples/seed3_300m.yaml): the wall at 177 m across the
 first plan needs one maneuver interruption. One run (about 20 s) serves most tests; a second one
 checks that a lockstep run is repeatable to the step, and the in-process harness (FDM in the
-loop, same counting clock) is flown on the same field for the stated tolerance.
+loop, same counting clock) is flown on the same field for the stated tolerance. A third run is
+cut by Ctrl-C: status 130, a report of what was flown, no process left.
 """
 
 import json
 import os
 import re
+import signal
 from pathlib import Path
 
 import numpy as np
@@ -182,3 +184,20 @@ def test_the_graph_flies_as_the_in_process_harness_within_tolerance(flight):
     assert harness.success == graph['crossed']
     assert harness.interruptions == graph['interruptions']
     assert graph['distance'] == pytest.approx(harness.path_length, rel=0.02)
+
+
+def test_ctrl_c_stops_every_process_and_reports_what_was_flown(tmp_path):
+    from mi_interfaces.msg import AircraftState
+
+    with graph_session(tmp_path / 'logs') as graph:
+        states = graph.collect('/aircraft/state', AircraftState)
+        process = graph.start(graph.mi('run', '--field', str(FIELD), '--bags-dir',
+                                       str(tmp_path / 'bags'), '--max-time', str(MAX_TIME)),
+                              'mi-run')
+        graph.spin_until(lambda: len(states) >= 200, 120, '200 states')
+        process.send_signal(signal.SIGINT)
+        assert process.wait(60) == 130, process.describe()
+        out = process.stdout()
+        assert 'crossed: no' in out and 'did not cross (stopped)' in out
+        assert re.search(r'^mi run: png: +\S+flight\.png$', out, re.MULTILINE)
+        assert _other_processes_in_domain(graph.domain_id) == []
