@@ -107,7 +107,7 @@ def test_controller_kill_flies_the_failsafe_and_recovers(graph):
         graph.spin_until(lambda: any('safe_trim' in m.message for m, _ in flight.statuses), 60,
                          'the failsafe safe trim')
 
-    flight.restart('controller', safe_trim_reached)
+    controller = flight.restart('controller', safe_trim_reached)
     graph.spin_until(lambda: any('commands resumed' in m.message for m, _ in flight.statuses),
                      60, 'commands resumed')
     events = [(m.status, m.message.split(':')[0], m.step) for m, _ in flight.statuses
@@ -118,7 +118,9 @@ def test_controller_kill_flies_the_failsafe_and_recovers(graph):
     assert back == FdmStatus.RUNNING and back_step > trim_step
     assert trim_step - hold_step == 100  # failsafe_hold 1 s at 100 Hz
     # the last command answered a state 0.5 s (command_timeout) before the hold began
-    assert 300 <= hold_step - 51 <= flight.step()
+    assert 299 <= hold_step - 51 <= flight.step()  # killed after state 300 was seen
+    # the restarted controller got the latched plan as a late joiner
+    assert any(']: plan ' in line for line in controller.stderr().splitlines())
     _finish(flight, graph)
 
 
