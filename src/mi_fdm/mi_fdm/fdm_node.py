@@ -15,8 +15,9 @@ command is accepted again, then RUNNING.
 
 Bad input is dropped and counted on `~/health` (mi_fdm.ros_runtime.InputHealth): non-finite
 controls (`controls.<field>`), realtime commands stamped before the last accepted one
-(`controls.header.stamp`), lockstep commands answering another step (`controls.step`), acks of
-nodes not awaited (`lockstep/ack.node`) or of steps not published yet (`lockstep/ack.step`).
+(`controls.header.stamp`), lockstep commands answering another step (`controls.step`: counted
+without a warning, late answers after a timeout are normal), acks of nodes not awaited
+(`lockstep/ack.node`) or of steps not published yet (`lockstep/ack.step`).
 """
 
 import math
@@ -165,8 +166,9 @@ class FdmNode(Node):
             self.warn('clamped', f'command out of range, clamped: {command.tolist()}')
         if self.settings.pacing == 'lockstep':
             if msg.step != self.sim.step_index:
+                # normal after a lockstep timeout or a re-offered state 0: counted, not warned
                 self.health.drop('controls.step', f'answers step {msg.step}, the state is '
-                                                  f'step {self.sim.step_index}')
+                                                  f'step {self.sim.step_index}', warn=False)
                 return
             self.accept(clamped)
             self.commanded_step = msg.step

@@ -97,10 +97,12 @@ class InputHealth:
         node.create_timer(HEALTH_PERIOD, self.publish,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
 
-    def drop(self, reason: str, detail: str) -> None:
-        """Count one dropped message under `reason` and warn (rate-limited) with `detail`."""
+    def drop(self, reason: str, detail: str, warn: bool = True) -> None:
+        """Count one dropped message under `reason` and warn (rate-limited) with `detail`;
+        warn=False for drops that are part of normal operation (counted only)."""
         count = self.dropped[reason] = self.dropped.get(reason, 0) + 1
-        self.warn(reason, f'dropped {reason} ({count} so far): {detail}')
+        if warn:
+            self.warn(reason, f'dropped {reason} ({count} so far): {detail}')
 
     def warn(self, key: str, text: str) -> bool:
         """Log a warning at most once per warn_period for each key; True if it was logged."""
