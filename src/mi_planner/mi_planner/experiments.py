@@ -306,11 +306,6 @@ def fly_reference(plan: Plan, library: Library,
                            position_error=tracker.position_error, failure=tracker.failure)
 
 
-def junction_time(plan: Plan, index: int) -> float:
-    """Plan time [s] at which segment `index` starts."""
-    return plan.segments[index].start_time
-
-
 def window_error(flight: ReferenceFlight, start: float, end: float) -> tuple[float, float]:
     """Mean and max position error [m] of the flight for times in [start, end] [s]."""
     mask = (flight.time >= start - 1e-9) & (flight.time <= end + 1e-9)
