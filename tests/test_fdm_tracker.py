@@ -16,11 +16,10 @@ from mi_planner.fdm_tracker import (
     FAILURE_PREFIX,
     FINISH_TIME,
     FdmTracker,
-    counting_clock,
     fly_fdm,
     trim_start_state,
 )
-from mi_planner.harness import HarnessSettings, fly, straight_level_trim
+from mi_planner.harness import CountingClock, HarnessSettings, fly, straight_level_trim
 from mi_planner.interruption import DecisionKind, ReplannerSettings
 from mi_planner.library import load_library
 from mi_planner.library_commands import DEFAULT_CONNECTIONS, DEFAULT_LIBRARY
@@ -65,7 +64,7 @@ def test_start_state_is_the_cruise_trim_at_the_field_start(library):
 
 def test_open_field_flown_on_the_fdm_tracks_the_plan(library):
     flight = fly_fdm(open_field(), library, None, ReplannerSettings(interruption=False),
-                     clock=counting_clock(TICK))
+                     clock=CountingClock(TICK))
     outcome = flight.outcome
     assert outcome.success and outcome.reason == 'goal' and flight.failure is None
     # 100 Hz records, one per FDM step, up to the harness's last step
@@ -83,7 +82,7 @@ def test_open_field_flown_on_the_fdm_tracks_the_plan(library):
 def test_interruption_flown_on_the_fdm_stays_within_the_bumper(library, connections):
     settings = ReplannerSettings()
     flight = fly_fdm(wall_field(), library, connections, settings,
-                     clock=counting_clock(TICK))
+                     clock=CountingClock(TICK))
     outcome = flight.outcome
     assert outcome.success
     assert outcome.interruptions >= 1
@@ -93,7 +92,7 @@ def test_interruption_flown_on_the_fdm_stays_within_the_bumper(library, connecti
     # the FDM's own 100 Hz path never touches the true obstacles
     assert wall_field().obstacle_set().first_collision(flight.path) is None
     # the kinematic loop takes the same first decision on this field
-    kinematic = fly(wall_field(), library, connections, settings, clock=counting_clock(TICK))
+    kinematic = fly(wall_field(), library, connections, settings, clock=CountingClock(TICK))
     first = next(d for d in kinematic.decisions if d.kind is DecisionKind.INTERRUPTED)
     fdm_first = next(d for d in outcome.decisions if d.kind is DecisionKind.INTERRUPTED)
     assert (fdm_first.from_maneuver, fdm_first.to_maneuver) == (first.from_maneuver,
@@ -102,8 +101,8 @@ def test_interruption_flown_on_the_fdm_stays_within_the_bumper(library, connecti
 
 def test_fdm_flight_is_deterministic_for_a_seed(library, connections):
     field = field_from_seed(4)
-    a = fly_fdm(field, library, connections, clock=counting_clock(TICK))
-    b = fly_fdm(field, library, connections, clock=counting_clock(TICK))
+    a = fly_fdm(field, library, connections, clock=CountingClock(TICK))
+    b = fly_fdm(field, library, connections, clock=CountingClock(TICK))
     np.testing.assert_array_equal(a.path, b.path)
     np.testing.assert_array_equal(a.position_error, b.position_error)
     assert [(d.kind, d.time, d.to_maneuver) for d in a.outcome.decisions] == \
@@ -116,7 +115,7 @@ def test_ground_contact_is_a_failed_outcome(library):
     params = dataclasses.replace(DRIFT, ground_altitude=50.5)
     flight = fly_fdm(open_field(), library, None, ReplannerSettings(interruption=False),
                      harness=HarnessSettings(max_time=5.0), params=params,
-                     clock=counting_clock(TICK))
+                     clock=CountingClock(TICK))
     outcome = flight.outcome
     assert not outcome.success
     assert outcome.reason.startswith(f'{FAILURE_PREFIX}: ground contact')
@@ -132,7 +131,7 @@ def test_tracker_keeps_the_last_pose_after_a_failure(library):
     params = dataclasses.replace(DRIFT, ground_altitude=50.5)
     tracker = FdmTracker(state, controls, params=params)
     plan = fly(open_field(), library, None, ReplannerSettings(interruption=False),
-               harness=HarnessSettings(max_time=0.2), clock=counting_clock(TICK)).plans[0]
+               harness=HarnessSettings(max_time=0.2), clock=CountingClock(TICK)).plans[0]
     reference = sample_plan(plan, library)
     first = tracker.step(reference, 0.0, 0.1)
     second = tracker.step(reference, 0.1, 0.1)
@@ -148,12 +147,12 @@ def test_plan_reaching_the_goal_is_flown_until_the_fdm_crosses(library, connecti
     settings = REPORTED_REPLANNER
     tracker = FdmTracker.at_field_start(field, library)
     bare = fly(field, library, connections, settings, tracker=tracker,
-               clock=counting_clock(TICK))
+               clock=CountingClock(TICK))
     assert bare.reason == 'plan ran out' and bare.plans[-1].reaches_goal
     assert 749.0 < bare.path[-1, 0] < 750.0
     # one Reference per plan flown, not one per step
     assert tracker.references_built == len(bare.plans) > 1
-    flight = fly_fdm(field, library, connections, settings, clock=counting_clock(TICK))
+    flight = fly_fdm(field, library, connections, settings, clock=CountingClock(TICK))
     assert flight.outcome.success and flight.outcome.reason == 'goal'
     assert flight.outcome.path[-1, 0] >= 750.0
     assert flight.outcome.flight_time - bare.flight_time <= FINISH_TIME

@@ -9,11 +9,10 @@ from support.synthetic_library import brute_force_connections, synthetic_library
 
 from mi_bringup.cli import main as mi
 from mi_planner.connections import load_connections, save_connections
-from mi_planner.harness import fly
+from mi_planner.harness import CountingClock, fly
 from mi_planner.interruption import DecisionKind
 from mi_planner.library import save_library
 from mi_planner.montecarlo import (
-    CountingClock,
     LibraryFiles,
     MonteCarloError,
     MonteCarloSettings,

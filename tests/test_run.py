@@ -170,14 +170,15 @@ def test_a_lockstep_run_repeats_to_the_step(flight):
 def test_the_graph_flies_as_the_in_process_harness_within_tolerance(flight):
     from mi_fdm.params import DRIFT, params_hash
     from mi_planner.connections import load_connections
-    from mi_planner.fdm_tracker import counting_clock, fly_fdm
+    from mi_planner.fdm_tracker import fly_fdm
+    from mi_planner.harness import CountingClock
     from mi_planner.library import load_library
     from mi_planner.library_commands import DEFAULT_CONNECTIONS, DEFAULT_LIBRARY
 
     library = load_library(Path(DEFAULT_LIBRARY), fdm_hash=params_hash(DRIFT))
     connections = load_connections(Path(DEFAULT_CONNECTIONS), library.library_id)
     harness = fly_fdm(load_field(FIELD), library, connections,
-                      clock=counting_clock(3e-5)).outcome
+                      clock=CountingClock(3e-5)).outcome
     graph = json.loads((flight['bag'].parent / 'summary.json').read_text())['outcome']
     # Same outcome and interruption count; the paths differ in detail (the harness decides on
     # its 0.1 s steps from its own sensor, the graph on the FDM's 100 Hz states).

@@ -4,7 +4,7 @@ Sec. IV.D (`run_field`, `summarize`): random paper-like fields (mi_sensor.field,
 circles, 4 walls; 100 m sensor) flown by the Drift FDM under the primitive tracker, with and
 without maneuver interruption; per flight the success, the distance reached along the field, and
 the mean distance between the FDM and the plan (`FdmTracker`). The planners' wall-time budgets
-run on a counting clock (`counting_clock(CLOCK_TICK)`), so a field's result depends on its seed
+run on a counting clock (`CountingClock(CLOCK_TICK)`), so a field's result depends on its seed
 only, never on the machine's load or the number of worker processes.
 
 Sec. IV.E (`fighter_connection`, `fighter_plan`, `fly_reference`): maneuver interruption between
@@ -35,11 +35,10 @@ from mi_planner.errors import PlanningError
 from mi_planner.fdm_tracker import (
     FdmFlight,
     FdmTracker,
-    counting_clock,
     fly_fdm,
     trim_start_state,
 )
-from mi_planner.harness import HarnessSettings, fly
+from mi_planner.harness import CountingClock, HarnessSettings, fly
 from mi_planner.hybrid_astar import SearchSettings
 from mi_planner.interruption import DecisionKind, ReplannerSettings
 from mi_planner.library import KIND_FIGHTER, Library, rotate_z
@@ -117,7 +116,7 @@ def run_field(seed: int, interruption: bool, library: Library,
     replanner = dataclasses.replace(settings.replanner, interruption=interruption)
     field = field_from_seed(seed)
     connections = connections if interruption else None
-    clock = counting_clock(settings.clock_tick)
+    clock = CountingClock(settings.clock_tick)
     if settings.fdm:
         flight = fly_fdm(field, library, connections, replanner, settings.search,
                          harness=settings.harness, controller=settings.controller, clock=clock)

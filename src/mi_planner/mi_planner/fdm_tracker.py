@@ -248,17 +248,3 @@ def _cut_at_failure(outcome: Outcome, tracker: FdmTracker, dt: float) -> Outcome
         mean_position_error=tracker.mean_position_error,
         planning_times=np.array([d.planning_time for d in decisions if d.searches]),
         path=path, plans=plans, decisions=decisions)
-
-
-def counting_clock(tick: float) -> Callable[[], float]:
-    """A deterministic clock for the planners' wall-time budgets: each call advances `tick` [s].
-
-    With it a flight depends only on its inputs, not on the machine's load."""
-    calls = 0
-
-    def clock() -> float:
-        nonlocal calls
-        calls += 1
-        return calls * tick
-
-    return clock

@@ -40,6 +40,22 @@ from mi_sensor.field import Field
 from mi_sensor.sensor import RangeSensor, SensorSettings
 
 
+class CountingClock:
+    """A deterministic clock: each call returns `tick` [s] more than the previous one (from 0).
+
+    Replaces `time.perf_counter` in the planner so its wall-time budgets become call-count
+    budgets: the search calls it about twice per expansion.
+    """
+
+    def __init__(self, tick: float) -> None:
+        self.tick = tick
+        self.calls = 0
+
+    def __call__(self) -> float:
+        self.calls += 1
+        return self.calls * self.tick
+
+
 @dataclass(frozen=True)
 class AircraftPose:
     """World position (3,) NED [m] and heading [rad, clockwise from north]."""

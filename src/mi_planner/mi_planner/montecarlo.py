@@ -41,7 +41,7 @@ import numpy as np
 
 from mi_planner.connections import ConnectionLibrary, load_connections
 from mi_planner.errors import LibraryError, PlanningError
-from mi_planner.harness import HarnessSettings, Outcome, fly
+from mi_planner.harness import CountingClock, HarnessSettings, Outcome, fly
 from mi_planner.hybrid_astar import HybridAStar, SearchSettings
 from mi_planner.interruption import Decision, DecisionKind, ReplannerSettings
 from mi_planner.library import Library, load_library
@@ -54,22 +54,6 @@ TALLY_VERSION = 2
 
 class MonteCarloError(PlanningError):
     """A Monte Carlo run, checkpoint, tally or pruning request is inconsistent."""
-
-
-class CountingClock:
-    """A deterministic clock: each call returns `tick` [s] more than the previous one (from 0).
-
-    Replaces `time.perf_counter` in the planner so its wall-time budgets become call-count
-    budgets: the search calls it about twice per expansion.
-    """
-
-    def __init__(self, tick: float) -> None:
-        self.tick = tick
-        self.calls = 0
-
-    def __call__(self) -> float:
-        self.calls += 1
-        return self.calls * self.tick
 
 
 @dataclass(frozen=True)

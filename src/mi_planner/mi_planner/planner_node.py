@@ -46,7 +46,7 @@ from mi_interfaces.msg import (
 from mi_planner import conversions
 from mi_planner.connections import load_connections
 from mi_planner.errors import PlanningError
-from mi_planner.fdm_tracker import counting_clock
+from mi_planner.harness import CountingClock
 from mi_planner.interruption import Corridor, DecisionKind, Replanner, ReplannerSettings
 from mi_planner.library import load_library
 from mi_planner.library_commands import DEFAULT_CONNECTIONS, DEFAULT_LIBRARY
@@ -95,7 +95,7 @@ class PlannerNode(Node):
         self.start_trim = names[s.start_trim]
         corridor = Corridor(goal_x=s.field_length, x_min=0.0, y_min=-s.field_width / 2,
                             y_max=s.field_width / 2)
-        clock = counting_clock(s.clock_tick) if s.clock_tick > 0 else time.perf_counter
+        clock = CountingClock(s.clock_tick) if s.clock_tick > 0 else time.perf_counter
         self.replanner = Replanner(library, connections, corridor, replanner_settings,
                                    clock=clock)
         self.library = library
