@@ -255,3 +255,25 @@ def test_short_horizon_is_extended(library, connections, planner):
     assert decision.kind is DecisionKind.REPLANNED_FROM_TRIM and 'horizon' in decision.reason
     assert r.trajectory.position[-1, 0] >= 22.0 + 250.0  # x now + horizon
     assert r.step(1.1, ObstacleSet(), revision=0).kind is DecisionKind.KEPT
+
+
+def test_a_maneuver_cut_short_by_a_switch_is_not_replanned_from_its_end_trim(library, planner):
+    # the same situation as above, but the maneuver segment is the prefix of an interrupted
+    # maneuver (it ends at sample 60, not in the end trim): re-planning "from its end" would
+    # start the search in a trim the aircraft is not in, so the step must keep the plan
+    plan, m, _ = sidestep_scenario(library)
+    prefix = maneuver_segment(library, m.id, 0, 60, 0.0, START, 0.0)
+    rest = trim_segment(library, STRAIGHT, prefix.end_time, 20.0,
+                        sample_plan(Plan((prefix,), 0.0, library.library_id,
+                                         library.sample_period, False), library).position[-1],
+                        float(m.heading[60]))
+    cut_plan = Plan((prefix, rest), 0.0, library.library_id, library.sample_period, False, 1)
+    trajectory = sample_plan(cut_plan, library)
+    after = trajectory.position[80]  # on the straight after the switch
+    known = ObstacleSet([Circle(4, after[0], after[1], 15.0)])
+    ma = replanner(library, None, planner, interruption=False)
+    ma.set_plan(cut_plan)
+    decision = ma.step(1.0, known, revision=1)
+    assert decision.kind is DecisionKind.FAILED
+    assert 'ends at a switch' in decision.reason
+    assert ma.plan is cut_plan

@@ -17,7 +17,9 @@ Algorithm 1) and decides, in this order:
    maneuver only the smallest t_ab enters the queue.
 4. Otherwise, if cut and in a maneuver (interruption off, within t_h, or no connection worked):
    the Maneuver Automaton's only option, re-planning from the end of the current maneuver, if
-   the rest of it is clear -> REPLANNED_FROM_TRIM; else the plan is kept -> FAILED. With
+   the rest of it is clear and it ends in its end trim (a maneuver cut short by an earlier
+   interruption ends at the switch instead) -> REPLANNED_FROM_TRIM; else the plan is kept ->
+   FAILED. With
    interruption off this is the baseline Maneuver Automaton.
 5. Not cut, but the plan ends less than `replan_distance` ahead of the aircraft (in x) short of
    the goal: extend it by re-planning from the current trim, or from the end of the current
@@ -332,6 +334,13 @@ class Replanner:
             return self._fail(base, t0, revision,
                               f'{why}: the rest of maneuver {segment.name} collides and no '
                               f'connection gave a plan', tried, segment, sample)
+        if last < self.library.maneuvers[segment.primitive_id].samples - 1:
+            # The segment is the prefix of an interrupted maneuver: it ends at a switch, not in
+            # its end trim, so there is no trim to re-plan from until the next segment.
+            return self._fail(base, t0, revision,
+                              f'{why}: maneuver {segment.name} ends at a switch (sample {last}), '
+                              'not in a trim; no re-plan before the next maneuver', tried,
+                              segment, sample)
         prefix = maneuver_segment(self.library, segment.primitive_id, sample, last, 0.0,
                                   segment.origin, segment.heading)
         end, end_heading = segment_end_pose(prefix, self.library)
