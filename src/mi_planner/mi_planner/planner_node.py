@@ -7,7 +7,9 @@ reliable + transient local), `plan/path` (nav_msgs/Path) and `plan/markers`; and
 `interruptions` (InterruptionEvent) whenever connections were tried. The first plan starts from
 the first state received: in the start trim when that state is step 0 (a fresh flight), else
 (a planner restarted mid-flight) in the library trim nearest to the aircraft's current airspeed,
-flight-path angle and turn rate (mi_planner.recovery), at the current pose.
+flight-path angle and turn rate (mi_planner.recovery), at the current pose, once the latched
+obstacle map has arrived (at most MAP_WAIT sim seconds after the first state; without a map by
+then it plans on what it has, and replans when the map comes).
 
 Obstacle maps are merged by obstacle id: obstacles stay known once received, so a restarted
 sensor (which starts over from an empty map) takes nothing away; a map of a restarted planner
@@ -55,6 +57,7 @@ from mi_sensor.conversions import obstacles_from_msg
 from mi_sensor.geometry import Obstacle, ObstacleSet
 
 MAX_OBSTACLES = 10_000  # an obstacle map with more is refused as malformed
+MAP_WAIT = 0.5  # [s] sim a planner started mid-flight waits for the latched map before planning
 
 
 @dataclass(frozen=True)
@@ -100,6 +103,8 @@ class PlannerNode(Node):
                                    clock=clock)
         self.library = library
         self.known: dict[int, Obstacle] = {}
+        self.map_received = False
+        self.first_state_time: float | None = None
         self.obstacles = ObstacleSet()
         self.revision = 0              # counts the changes of the merged map
         self.last_state_ns = -1
@@ -142,6 +147,7 @@ class PlannerNode(Node):
             field = re.sub(r'\[\d+\]', '', str(error).split(':', 1)[0])
             self.health.drop(f'obstacles.{field}', str(error))
             return
+        self.map_received = True
         changed = [o for o in obstacles if self.known.get(o.id) != o]
         if changed:
             self.known.update((o.id, o) for o in changed)
@@ -167,6 +173,11 @@ class PlannerNode(Node):
         if now < self.next_step_time:
             return True
         self.next_step_time = now + self.settings.step_period
+        if self.first_state_time is None:
+            self.first_state_time = now
+        if (self.replanner.plan is None and msg.step > 0 and not self.map_received
+                and now - self.first_state_time < MAP_WAIT):
+            return True  # started mid-flight: the latched map is on its way
         if self.replanner.plan is None:
             position = enu_to_ned(np.array([msg.position.x, msg.position.y, msg.position.z]))
             decision = self.replanner.start(now, self.first_trim(msg), position, msg.heading,
