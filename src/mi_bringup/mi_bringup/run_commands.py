@@ -274,23 +274,14 @@ def plot_flight(path: Path, field, record, outcome, title: str) -> None:
 
     matplotlib.use('Agg')
     from matplotlib import pyplot as plt
-    from matplotlib.patches import Circle as CirclePatch
 
     from mi_fdm.fileio import atomic_write
-    from mi_sensor.geometry import Circle
+    from mi_sensor.plotting import draw_field
 
     figure, axes = plt.subplots(figsize=(6, 2 + 8 * field.length / 750.0))
     x_min, y_min, x_max, y_max = field.corridor
-    axes.plot([y_min, y_max, y_max, y_min, y_min], [x_min, x_min, x_max, x_max, x_min],
-              color='0.5', lw=0.8, label='corridor')
+    draw_field(axes, field)
     axes.plot([y_min, y_max], [x_max, x_max], color='tab:green', lw=2, label='goal line')
-    for obstacle in field.obstacles:
-        if isinstance(obstacle, Circle):
-            axes.add_patch(CirclePatch((obstacle.cy, obstacle.cx), obstacle.radius,
-                                       color='tab:red', alpha=0.5))
-        else:
-            axes.plot([obstacle.y0, obstacle.y1], [obstacle.x0, obstacle.x1], color='tab:red',
-                      lw=2.5)
     for k, plan in enumerate(record.plans):
         if plan.time <= outcome.end_time + 1e-9:
             axes.plot(plan.path[:, 1], plan.path[:, 0], color='tab:orange', lw=0.8, alpha=0.6,

@@ -67,26 +67,17 @@ def _plot(field, outcome, interruption: bool, out: Path, overwrite: bool, librar
 
     matplotlib.use('Agg')
     from matplotlib import pyplot as plt
-    from matplotlib.patches import Circle as CirclePatch
 
     from mi_fdm.fileio import atomic_write
     from mi_planner.harness import reference_pose
     from mi_planner.interruption import DecisionKind
     from mi_planner.plan import sample_plan
-    from mi_sensor.geometry import Circle
+    from mi_sensor.plotting import draw_field
 
     # east to the right, north up, as a map
     figure, axes = plt.subplots(figsize=(6, 9))
     x_min, y_min, x_max, y_max = field.corridor
-    axes.plot([y_min, y_max, y_max, y_min, y_min], [x_min, x_min, x_max, x_max, x_min],
-              color='tab:blue', lw=0.8, label='corridor')
-    for obstacle in field.obstacles:
-        if isinstance(obstacle, Circle):
-            axes.add_patch(CirclePatch((obstacle.cy, obstacle.cx), obstacle.radius,
-                                       color='tab:red', alpha=0.5))
-        else:
-            axes.plot([obstacle.y0, obstacle.y1], [obstacle.x0, obstacle.x1], color='tab:red',
-                      lw=2.5)
+    draw_field(axes, field, corridor_color='tab:blue')
     for k, plan in enumerate(outcome.plans):
         p = sample_plan(plan, library).position
         axes.plot(p[:, 1], p[:, 0], color='tab:orange', lw=0.8, alpha=0.5,

@@ -263,20 +263,11 @@ def _metres(value: float) -> str:
 
 
 def _draw_field(axes, field) -> None:
-    from matplotlib.patches import Circle as CirclePatch
 
-    from mi_sensor.geometry import Circle
+    from mi_sensor.plotting import draw_field
 
     x_min, y_min, x_max, y_max = field.corridor
-    axes.plot([y_min, y_max, y_max, y_min, y_min], [x_min, x_min, x_max, x_max, x_min],
-              color='0.5', lw=0.8)
-    for obstacle in field.obstacles:
-        if isinstance(obstacle, Circle):
-            axes.add_patch(CirclePatch((obstacle.cy, obstacle.cx), obstacle.radius,
-                                       color='0.35', alpha=0.6))
-        else:
-            axes.plot([obstacle.y0, obstacle.y1], [obstacle.x0, obstacle.x1], color='0.2',
-                      lw=2.5)
+    draw_field(axes, field, color='0.3', alpha=0.6, label=False)
     axes.set_aspect('equal')
     axes.set_xlim(y_min - 30, y_max + 30)
     axes.set_ylim(x_min - 30, x_max + 30)

@@ -65,26 +65,18 @@ def _show(args: argparse.Namespace) -> int:
 
     matplotlib.use('Agg')
     from matplotlib import pyplot as plt
-    from matplotlib.patches import Circle as CirclePatch
-    from matplotlib.patches import Rectangle
 
     from mi_fdm.fileio import atomic_write
     from mi_sensor.geometry import Circle
+    from mi_sensor.plotting import draw_field
 
     field = load_field(args.file) if args.file is not None else field_from_seed(args.seed)
     # Drawn with east to the right and north up, as a map.
     figure, axes = plt.subplots(figsize=(5, 8))
     x_min, y_min, x_max, y_max = field.corridor
-    axes.add_patch(Rectangle((y_min, x_min), y_max - y_min, x_max - x_min, fill=False,
-                             edgecolor='tab:blue', label='corridor'))
+    draw_field(axes, field, alpha=0.6, corridor_color='tab:blue')
     axes.plot([y_min, y_max], [x_max, x_max], color='tab:green', lw=2, label='goal line')
     for obstacle in field.obstacles:
-        if isinstance(obstacle, Circle):
-            axes.add_patch(CirclePatch((obstacle.cy, obstacle.cx), obstacle.radius,
-                                       color='tab:red', alpha=0.6))
-        else:
-            axes.plot([obstacle.y0, obstacle.y1], [obstacle.x0, obstacle.x1],
-                      color='tab:red', lw=2.5)
         label_x, label_y = ((obstacle.cx, obstacle.cy) if isinstance(obstacle, Circle) else
                             ((obstacle.x0 + obstacle.x1) / 2, (obstacle.y0 + obstacle.y1) / 2))
         axes.annotate(str(obstacle.id), (label_y, label_x), ha='center', va='center')
