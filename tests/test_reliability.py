@@ -119,8 +119,10 @@ def test_controller_kill_flies_the_failsafe_and_recovers(graph):
     assert trim_step - hold_step == 100  # failsafe_hold 1 s at 100 Hz
     # the last command answered a state 0.5 s (command_timeout) before the hold began
     assert 299 <= hold_step - 51 <= flight.step()  # killed after state 300 was seen
-    # the restarted controller got the latched plan as a late joiner
-    assert any(']: plan ' in line for line in controller.stderr().splitlines())
+    # the restarted controller gets the latched plan as a late joiner (its log line may land a
+    # little after its first answers, which fly the level hold until the plan is in)
+    graph.spin_until(lambda: any(']: plan ' in line for line in controller.stderr().splitlines()),
+                     15, 'the restarted controller to log the latched plan')
     _finish(flight, graph)
 
 
