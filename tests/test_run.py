@@ -117,7 +117,10 @@ def test_the_bag_holds_every_topic_with_the_expected_counts(flight):
             msg = store.deserialize_cdr(data, msgtype)
             stamp = msg.clock if topic == '/clock' else (
                 msg.markers[0].header.stamp if topic.endswith('markers') else msg.header.stamp)
-            assert stamp.sec + stamp.nanosec * 1e-9 <= sim_end, topic
+            # /clock announces step k+1 just before state k+1 is published: when the run stops
+            # between the two, the bag's last /clock is one step past its last state
+            end = sim_end + 0.01 if topic == '/clock' else sim_end
+            assert stamp.sec + stamp.nanosec * 1e-9 <= end, topic
     # every plan the planner published (its log names each) is in the bag, once, in order
     planner_log = (bag.parent / 'logs' / 'planner.log').read_text()
     published = [int(n) for n in re.findall(r': plan (\d+) \(', planner_log)]
