@@ -4,22 +4,11 @@ import itertools
 
 import numpy as np
 import pytest
-from support.synthetic_library import brute_force_connections, synthetic_library
 
 from mi_planner.harness import AircraftPose, HarnessSettings, fly, reference_pose
 from mi_planner.interruption import DecisionKind, ReplannerSettings
 from mi_sensor.field import Field, field_from_seed
 from mi_sensor.geometry import Circle, Segment
-
-
-@pytest.fixture(scope='module')
-def library():
-    return synthetic_library()
-
-
-@pytest.fixture(scope='module')
-def connections(library):
-    return brute_force_connections(library)
 
 
 def fake_clock():

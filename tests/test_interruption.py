@@ -4,7 +4,7 @@ import itertools
 
 import numpy as np
 import pytest
-from support.synthetic_library import STRAIGHT, brute_force_connections, synthetic_library
+from support.synthetic_library import STRAIGHT
 
 from mi_planner.errors import PlanningError
 from mi_planner.harness import reference_pose
@@ -24,16 +24,6 @@ from mi_sensor.geometry import Circle, ObstacleSet
 CORRIDOR = Corridor(goal_x=750.0, x_min=0.0, y_min=-200.0, y_max=200.0)
 START = np.array([0.0, 0.0, -50.0])
 DT = 0.1
-
-
-@pytest.fixture(scope='module')
-def library():
-    return synthetic_library()
-
-
-@pytest.fixture(scope='module')
-def connections(library):
-    return brute_force_connections(library)
 
 
 @pytest.fixture(scope='module')

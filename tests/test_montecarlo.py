@@ -5,7 +5,7 @@ import csv
 import numpy as np
 import pytest
 from distributed import Client, LocalCluster
-from support.synthetic_library import brute_force_connections, synthetic_library
+from support.synthetic_library import synthetic_library
 
 from mi_bringup.cli import main as mi
 from mi_planner.connections import load_connections, save_connections
@@ -31,16 +31,6 @@ from mi_sensor.field import field_from_seed
 
 SETTINGS = MonteCarloSettings(decisions=36, chunk_decisions=12)
 SEED = 5
-
-
-@pytest.fixture(scope='module')
-def library():
-    return synthetic_library()
-
-
-@pytest.fixture(scope='module')
-def connections(library):
-    return brute_force_connections(library)
 
 
 @pytest.fixture(scope='module')
