@@ -24,7 +24,7 @@ from mi_interfaces.msg import (
 from mi_interfaces.msg import Obstacle as ObstacleMsg
 from mi_planner.planner_node import MAX_OBSTACLES
 from mi_sensor.conversions import obstacles_from_msg
-from mi_sensor.field import field_from_seed
+from mi_sensor.field import FieldSettings, field_from_seed
 from mi_sensor.geometry import ObstacleSet
 
 pytestmark = [pytest.mark.graph, pytest.mark.slow]
@@ -37,9 +37,9 @@ def _ned(points) -> np.ndarray:
     return enu_to_ned(np.array([[p.x, p.y, p.z] for p in points]))
 
 
-def _finish(flight: FourNodeFlight, graph) -> None:
+def _finish(flight: FourNodeFlight, graph, field_settings: FieldSettings | None = None) -> None:
     """Fly on to the goal line; the flown path never touched a true obstacle."""
-    field = field_from_seed(FIELD_SEED)
+    field = field_from_seed(FIELD_SEED, field_settings or FieldSettings())
     graph.spin_until(lambda: flight.crossed(field.length) or flight.fdm_stopped(), 240,
                      'the goal line')
     assert flight.crossed(field.length)
@@ -99,7 +99,12 @@ def test_sensor_and_planner_restarts_keep_the_flight_going(graph):
 
 
 def test_controller_kill_flies_the_failsafe_and_recovers(graph):
-    flight = FourNodeFlight(graph, field_seed=FIELD_SEED)
+    # The restart's timing decides how far the failsafe carries the aircraft off the plan, so the
+    # rest of the flight is not reproducible; a sparser field (2 columns, 1 wall) keeps the
+    # goal-line-without-collision check about the recovery, not about the planner's dead ends.
+    sparse = FieldSettings(circle_count=2, segment_count=1)
+    flight = FourNodeFlight(graph, field_seed=FIELD_SEED, sensor_params={
+        'circle_count': sparse.circle_count, 'segment_count': sparse.segment_count})
     flight.start()
     flight.spin_until_step(300)
 
@@ -123,7 +128,7 @@ def test_controller_kill_flies_the_failsafe_and_recovers(graph):
     # little after its first answers, which fly the level hold until the plan is in)
     graph.spin_until(lambda: any(']: plan ' in line for line in controller.stderr().splitlines()),
                      15, 'the restarted controller to log the latched plan')
-    _finish(flight, graph)
+    _finish(flight, graph, sparse)
 
 
 class Fuzzer:

@@ -86,10 +86,12 @@ def test_bad_yaml_values_name_the_field(values, message):
 def test_list_and_echo_the_live_fdm_and_sensor(graph, tmp_path):
     graph.start(graph.mi('launch', '--nodes', 'fdm,sensor', '--log-dir', str(tmp_path / 'run')),
                 'launcher')
-    graph.wait_for_publishers('/aircraft/state')
-    graph.wait_for_publishers('/obstacles')
+    for topic in ('/aircraft/state', '/aircraft/odom', '/clock', '/fdm/status', '/obstacles'):
+        graph.wait_for_publishers(topic)
+    graph.wait_for_subscribers('/controls')
 
-    listing = graph.run(graph.mi('topic', 'list', '-t', '--spin-time', '3'), 'list')
+    # a fresh participant discovers the graph in pieces; 5 s covers a loaded 2-core machine
+    listing = graph.run(graph.mi('topic', 'list', '-t', '--spin-time', '5'), 'list')
     assert listing.returncode == 0
     lines = listing.stdout().splitlines()
     for expected in ('/aircraft/state [mi_interfaces/msg/AircraftState]',
