@@ -28,6 +28,7 @@ Failures are typed: StartInCollisionError, NoPathError, SearchTimeoutError (time
 budget, or the cancel callable). The clock comes in as an argument.
 """
 
+import functools
 import heapq
 import math
 import time
@@ -84,7 +85,8 @@ class Workspace:
     """What the search must avoid: known obstacles + bumper [m], corridor and altitude band.
 
     y_min, y_max, x_min: corridor in the world NED frame [m] (no x_max: the goal line lies on
-    it); z_min, z_max: NED z band [m] (z = -altitude).
+    it); z_min, z_max: NED z band [m] (z = -altitude). A workspace is a snapshot: the obstacles
+    are packed for the kernels once (`packed`), so they must not change while it is in use.
     """
 
     obstacles: ObstacleSet
@@ -94,6 +96,11 @@ class Workspace:
     x_min: float
     z_min: float
     z_max: float
+
+    @functools.cached_property
+    def packed(self) -> PackedObstacles:
+        """The obstacles as the collision kernels' arrays, built on first use."""
+        return PackedObstacles(self.obstacles)
 
 
 @dataclass(frozen=True)
@@ -151,9 +158,10 @@ class EdgeSet:
     reach: float
 
 
-def _edge_set(edges: list[tuple[int, int, int, int, float, np.ndarray, np.ndarray, int]]
-              ) -> EdgeSet:
-    """Pack (kind, primitive, first, last, duration, positions (n, 3), end (4,), end_trim)."""
+def _edge_set(edges: list[tuple[int, int, int, int, float, np.ndarray, np.ndarray, int]],
+              reach: float | None = None) -> EdgeSet:
+    """Pack (kind, primitive, first, last, duration, positions (n, 3), end (4,), end_trim);
+    reach [m] is computed from the samples unless given."""
     samples = [np.asarray(e[5], float) for e in edges]
     sample_edge = [np.full(len(p), e) for e, p in enumerate(samples)]
     column = list(zip(*edges, strict=True))
@@ -163,7 +171,7 @@ def _edge_set(edges: list[tuple[int, int, int, int, float, np.ndarray, np.ndarra
         last=np.array(column[3]), duration=np.array(column[4], float),
         end=np.array(column[6], float).reshape(-1, 4), end_trim=np.array(column[7]),
         samples=stacked, sample_edge=np.concatenate(sample_edge),
-        reach=float(np.hypot(stacked[:, 0], stacked[:, 1]).max()))
+        reach=float(np.hypot(stacked[:, 0], stacked[:, 1]).max()) if reach is None else reach)
 
 
 class PrimitiveTable:
@@ -176,6 +184,10 @@ class PrimitiveTable:
         dt = library.sample_period
         speeds = []
         self.edges: list[EdgeSet] = []
+        # per maneuver: end pose (4,) and, per sample k, the reach of samples k.. onward
+        self._maneuver_end = [np.r_[m.position[-1], m.heading[-1]] for m in library.maneuvers]
+        self._rest_reach = [np.maximum.accumulate(
+            np.hypot(m.position[::-1, 0], m.position[::-1, 1]))[::-1] for m in library.maneuvers]
         for trim in library.trims:
             edges = []
             for coast in coast_times:
@@ -185,7 +197,7 @@ class PrimitiveTable:
                               np.r_[position[-1], heading[-1]], trim.id))
             for m in library.maneuvers_from(trim.id):
                 edges.append((MANEUVER, m.id, 0, m.samples - 1, m.duration, m.position,
-                              np.r_[m.position[-1], m.heading[-1]], m.end_trim))
+                              self._maneuver_end[m.id], m.end_trim))
             self.edges.append(_edge_set(edges))
             speeds.append(math.hypot(*trim.velocity[:2]))
         for m in library.maneuvers:
@@ -199,7 +211,8 @@ class PrimitiveTable:
         m = self.library.maneuvers[maneuver]
         return _edge_set([(MANEUVER, m.id, sample, m.samples - 1,
                            float(m.time[-1] - m.time[sample]), m.position[sample:],
-                           np.r_[m.position[-1], m.heading[-1]], m.end_trim)])
+                           self._maneuver_end[maneuver], m.end_trim)],
+                         float(self._rest_reach[maneuver][sample]))
 
 
 def _wrap(angle):
@@ -255,7 +268,7 @@ class HybridAStar:
         st = self.settings
         t0 = clock()
         deadline = t0 + st.time_budget
-        obstacles = PackedObstacles(workspace.obstacles)
+        obstacles = workspace.packed
         centre = 0.5 * (workspace.y_min + workspace.y_max)
         half_width = max(0.5 * (workspace.y_max - workspace.y_min), 1e-9)
         h_scale = st.heuristic_weight / self.table.v_max

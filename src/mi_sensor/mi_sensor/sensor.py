@@ -78,6 +78,12 @@ class RangeSensor:
         self._known = ObstacleSet()
         self._wall_seen: dict[int, tuple[float, float]] = {}
         self._revision = 0
+        # Clearance is 1-Lipschitz in the position: obstacles out of range at `_anchor` stay out
+        # until the aircraft has moved `_slack` [m] from it, so until then only `_near` (the
+        # ids within range at the anchor, in column order) need looking at.
+        self._anchor: np.ndarray | None = None
+        self._slack = 0.0
+        self._near: list[int] = []
 
     @property
     def known(self) -> ObstacleSet:
@@ -102,9 +108,11 @@ class RangeSensor:
         news = False
         if not len(self._truth):
             return news
-        clearance = self._truth.clearance(p[:2])[0]
-        for obstacle_id in self._truth.ids[clearance <= self.settings.sensing_range]:
-            obstacle = self._truth.get(int(obstacle_id))
+        if self._anchor is None or math.hypot(x - self._anchor[0],
+                                              y - self._anchor[1]) >= self._slack:
+            self._look_around(p[:2])
+        for obstacle_id in self._near:
+            obstacle = self._truth.get(obstacle_id)
             if isinstance(obstacle, Circle):
                 if obstacle.id not in self._known:
                     self._known.add(obstacle)
@@ -114,6 +122,17 @@ class RangeSensor:
         if news:
             self._revision += 1
         return news
+
+    def _look_around(self, point: np.ndarray) -> None:
+        """Re-anchor at point (2,) [m]: which obstacles are within range, how far to the next."""
+        clearance = self._truth.clearance(point)[0]
+        within = clearance <= self.settings.sensing_range
+        self._near = [int(i) for i in self._truth.ids[within]]
+        far = clearance[~within]
+        # less 1 um: the clearances' own rounding must not let an obstacle slip in unseen
+        self._slack = (float(far.min()) - self.settings.sensing_range - 1e-6 if far.size
+                       else math.inf)
+        self._anchor = point.copy()
 
     def _see_wall(self, wall: Segment, x: float, y: float) -> bool:
         interval = visible_interval(wall, x, y, self.settings.sensing_range)
