@@ -236,4 +236,6 @@ def test_experiment_writes_pass_rates(files, scheduler, tmp_path):
                               PlannerSettings())
         assert int(f['passed']) == outcome.success
     assert (out / 'pass_rate.png').stat().st_size > 10_000
-    assert 'Target: MC-pruned library' in (out / 'summary.md').read_text()
+    assert (out / 'montecarlo_flight.png').stat().st_size > 10_000  # Fig. 6, left
+    summary = (out / 'summary.md').read_text()
+    assert 'Target: MC-pruned library' in summary and 'montecarlo_flight.png' in summary

@@ -296,7 +296,7 @@ def _plot_field(path: Path, seed: int, with_mi, without, library) -> None:
                       label='plans (Hybrid A*)' if k == 0 else None)
         axes.plot(flight.path[:, 1], flight.path[:, 0], color='tab:blue', lw=1.5,
                   label='FDM')
-        points = switch_points(flight, library)
+        points = switch_points(flight.outcome, library)
         if len(points):
             axes.plot(points[:, 1], points[:, 0], 's', mfc='none', mec='tab:red', ms=10,
                       label='interruption')

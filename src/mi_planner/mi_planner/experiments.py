@@ -38,7 +38,7 @@ from mi_planner.fdm_tracker import (
     fly_fdm,
     trim_start_state,
 )
-from mi_planner.harness import CountingClock, HarnessSettings, fly
+from mi_planner.harness import CountingClock, HarnessSettings, Outcome, fly
 from mi_planner.hybrid_astar import SearchSettings
 from mi_planner.interruption import DecisionKind, ReplannerSettings
 from mi_planner.library import KIND_FIGHTER, Library, rotate_z
@@ -170,10 +170,10 @@ def summarize(results: list[FieldResult], interruption: bool) -> Summary:
         fdm_failures=sum(r.fdm_failure for r in mine))
 
 
-def switch_points(flight, library: Library) -> np.ndarray:
-    """World positions (k, 3) NED [m] of the flight's interruptions (the switch samples)."""
+def switch_points(outcome: Outcome, library: Library) -> np.ndarray:
+    """World positions (k, 3) NED [m] of a flight's interruptions (the switch samples)."""
     points = []
-    for d in flight.outcome.decisions:
+    for d in outcome.decisions:
         if d.kind is DecisionKind.INTERRUPTED:
             trajectory = sample_plan(d.plan, library)
             k = trajectory.index_at(d.switch_time - d.plan.start_time)

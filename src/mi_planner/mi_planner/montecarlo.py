@@ -39,13 +39,13 @@ from pathlib import Path
 
 import numpy as np
 
+from mi_fdm.npz_format import read_npz, write_npz
 from mi_planner.connections import ConnectionLibrary, load_connections
 from mi_planner.errors import LibraryError, PlanningError
 from mi_planner.harness import CountingClock, HarnessSettings, Outcome, fly
 from mi_planner.hybrid_astar import HybridAStar, SearchSettings
 from mi_planner.interruption import Decision, DecisionKind, ReplannerSettings
 from mi_planner.library import Library, load_library
-from mi_planner.npz_format import read_npz, write_npz
 from mi_sensor.field import Field, FieldSettings, generate_field
 
 TALLY_FORMAT = 'mi-montecarlo-tally'
@@ -226,7 +226,8 @@ def save_tally(path: Path, tally: Tally, overwrite: bool = True) -> None:
 
 def load_tally(path: Path) -> Tally:
     """Read a tally or checkpoint written by `save_tally`; raises LibraryError if unreadable."""
-    data, meta = read_npz(path, TALLY_FORMAT, TALLY_VERSION, 'Monte Carlo tally')
+    data, meta = read_npz(path, TALLY_FORMAT, TALLY_VERSION, 'Monte Carlo tally',
+                           LibraryError)
     try:
         if meta['counters_columns'] != list(_COUNTERS):
             raise ValueError(f'counter columns {meta["counters_columns"]}')
@@ -295,6 +296,20 @@ def run_chunk(library: Library, connections: ConnectionLibrary, settings: MonteC
                       interrupted=kinds[DecisionKind.INTERRUPTED],
                       from_trim=kinds[DecisionKind.REPLANNED_FROM_TRIM],
                       failed=kinds[DecisionKind.FAILED], flights=flights, crossed=crossed)
+
+
+def example_flight(library: Library, connections: ConnectionLibrary, seed: int,
+                   field_settings: FieldSettings, planner: PlannerSettings,
+                   max_flights: int = 50) -> tuple[Field, Outcome]:
+    """The first flight of chunk 0 of a run from `seed` that interrupted a maneuver (the picture
+    of paper Fig. 6, left); the last one tried if none of `max_flights` did."""
+    rng = chunk_rng(seed, 0)
+    for _ in range(max_flights):
+        field_ = generate_field(rng, field_settings)
+        outcome = fly_counted(field_, library, connections, planner)
+        if outcome.interruptions:
+            break
+    return field_, outcome
 
 
 @functools.lru_cache(maxsize=2)

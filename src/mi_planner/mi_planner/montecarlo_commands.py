@@ -233,7 +233,8 @@ def _experiment(args: argparse.Namespace) -> int:
         fields=args.fields, first_seed=args.first_seed, sizes=args.sizes,
         fraction_min=args.fraction_min, fraction_max=args.fraction_max,
         random_seed=args.random_seed)
-    names = ('pass_rates.csv', 'flights.csv', 'pass_rate.png', 'summary.md')
+    names = ('pass_rates.csv', 'flights.csv', 'pass_rate.png', 'montecarlo_flight.png',
+             'summary.md')
     for name in names:
         if (args.out_dir / name).exists() and not args.overwrite:
             raise FileExistsRefusedError(f'{args.out_dir / name} exists; pass --overwrite')
@@ -293,6 +294,7 @@ def _write_results(args, settings, tally, rows, results, elapsed, workers) -> No
                        f'{r.reason},{r.distance:.1f},{r.interruptions}\n')
     atomic_write(out / 'flights.csv', lambda f: f.write(text.getvalue().encode()), True)
     _plot(rows, out / 'pass_rate.png', tally, settings)
+    _plot_example_flight(out / 'montecarlo_flight.png', tally, settings, args)
     atomic_write(out / 'summary.md',
                  lambda f: f.write(_summary(rows, settings, tally, elapsed, workers).encode()),
                  True)
@@ -333,6 +335,61 @@ def _plot(rows: list[dict], path: Path, tally, settings) -> None:
     axes.legend(fontsize='small', loc='lower right')
     figure.tight_layout()
     atomic_write(path, lambda f: figure.savefig(f, format='png', dpi=110), True)
+    plt.close(figure)
+
+
+def _plot_example_flight(path: Path, tally, settings, args: argparse.Namespace) -> None:
+    """Fig. 6, left: one Monte Carlo flight, its re-planning decisions and sensing horizons."""
+    import matplotlib
+
+    matplotlib.use('Agg')
+    from matplotlib import pyplot as plt
+    from matplotlib.patches import Circle as CirclePatch
+
+    from mi_planner.experiments import switch_points
+    from mi_planner.interruption import DecisionKind
+    from mi_planner.montecarlo import example_flight, is_replanning_decision, worker_libraries
+    from mi_planner.plan import sample_plan
+    from mi_sensor.field import FieldSettings
+    from mi_sensor.plotting import draw_field
+    from mi_sensor.sensor import SensorSettings
+
+    library, connections = worker_libraries(_files(args))
+    field, outcome = example_flight(library, connections, tally.seed,
+                                    FieldSettings(**tally.settings['field']), settings.planner)
+    figure, axes = plt.subplots(figsize=(6, 8))
+    draw_field(axes, field)
+    for k, plan in enumerate(outcome.plans):
+        p = sample_plan(plan, library).position
+        axes.plot(p[:, 1], p[:, 0], color='tab:orange', lw=0.8, alpha=0.6,
+                  label='plans (Hybrid A*)' if k == 0 else None)
+    axes.plot(outcome.path[:, 1], outcome.path[:, 0], color='tab:blue', lw=1.5,
+              label='flown (perfect tracking)')
+    sensing = SensorSettings().sensing_range
+    dt = settings.planner.harness.dt
+    forced = [d for d in outcome.decisions[1:] if is_replanning_decision(d)]
+    for k, decision in enumerate(forced):
+        x, y = outcome.path[min(round(decision.time / dt), len(outcome.path) - 1), :2]
+        axes.add_patch(CirclePatch((y, x), sensing, fill=False, ls='--', lw=0.6,
+                                   color='tab:green' if decision.kind is
+                                   DecisionKind.INTERRUPTED else '0.6',
+                                   label=f'{sensing:g} m horizon at a re-planning decision'
+                                   if k == 0 else None))
+    points = switch_points(outcome, library)
+    if len(points):
+        axes.plot(points[:, 1], points[:, 0], 's', mfc='none', mec='tab:red', ms=9,
+                  label='maneuver interrupted')
+    _, y_min, _, y_max = field.corridor
+    axes.set_aspect('equal')
+    axes.set_xlim(y_min - 30, y_max + 30)
+    axes.set_xlabel('east y [m]')
+    axes.set_ylabel('north x [m]')
+    axes.set_title(f'A Monte Carlo flight (seed {tally.seed}, chunk 0): {len(forced)} '
+                   f're-planning decisions, {outcome.interruptions} interrupted',
+                   fontsize='small')
+    axes.legend(loc='lower right', fontsize='x-small')
+    figure.tight_layout()
+    atomic_write(path, lambda f: figure.savefig(f, format='png', dpi=100), True)
     plt.close(figure)
 
 
@@ -396,5 +453,9 @@ def _summary(rows, settings, tally, elapsed, workers) -> str:
     for size in sorted(mc):
         lines.append(f'| {mc[size]["percent"]:.3f} | {size} | {100 * mc[size]["pass_rate"]:.0f} '
                      f'| {100 * rnd[size]["pass_rate"]:.0f} |')
-    lines += ['', '![pass rate](pass_rate.png)', '']
+    lines += ['', '![pass rate](pass_rate.png)', '',
+              'Fig. 6, left: a Monte Carlo flight (the first of the tally\'s chunk 0 that '
+              'interrupted a maneuver): obstacles enter the 100 m horizon and force the '
+              're-planning decisions the tally counts.', '',
+              '![a Monte Carlo flight](montecarlo_flight.png)', '']
     return '\n'.join(lines)
