@@ -276,27 +276,14 @@ def plot_flight(path: Path, field, record, outcome, title: str) -> None:
     from matplotlib import pyplot as plt
 
     from mi_fdm.fileio import atomic_write
-    from mi_sensor.plotting import draw_field
+    from mi_sensor.plotting import draw_flight
 
     figure, axes = plt.subplots(figsize=(6, 2 + 8 * field.length / 750.0))
-    x_min, y_min, x_max, y_max = field.corridor
-    draw_field(axes, field)
+    plans = [plan.path for plan in record.plans if plan.time <= outcome.end_time + 1e-9]
+    draw_flight(axes, field, plans, record.path[record.steps <= outcome.end_step],
+                outcome.interruption_points)
+    _, y_min, x_max, y_max = field.corridor
     axes.plot([y_min, y_max], [x_max, x_max], color='tab:green', lw=2, label='goal line')
-    for k, plan in enumerate(record.plans):
-        if plan.time <= outcome.end_time + 1e-9:
-            axes.plot(plan.path[:, 1], plan.path[:, 0], color='tab:orange', lw=0.8, alpha=0.6,
-                      label='plans' if k == 0 else None)
-    flown = record.path[record.steps <= outcome.end_step]
-    axes.plot(flown[:, 1], flown[:, 0], color='tab:blue', lw=1.6, label='flown')
-    points = outcome.interruption_points
-    if len(points):
-        axes.plot(points[:, 1], points[:, 0], 's', mfc='none', mec='tab:purple', ms=10,
-                  label='interruption')
-    axes.set_xlabel('east y [m]')
-    axes.set_ylabel('north x [m]')
-    axes.set_aspect('equal')
-    axes.set_xlim(y_min - 50, y_max + 50)
-    axes.set_ylim(x_min - 50, x_max + 50)
     axes.set_title(title, fontsize='small')
     axes.legend(loc='lower right', fontsize='small')
     figure.tight_layout()

@@ -69,31 +69,12 @@ def _plot(field, outcome, interruption: bool, out: Path, overwrite: bool, librar
     from matplotlib import pyplot as plt
 
     from mi_fdm.fileio import atomic_write
-    from mi_planner.harness import reference_pose
-    from mi_planner.interruption import DecisionKind
-    from mi_planner.plan import sample_plan
-    from mi_sensor.plotting import draw_field
+    from mi_planner.experiments import plan_paths, switch_points
+    from mi_sensor.plotting import draw_flight
 
-    # east to the right, north up, as a map
     figure, axes = plt.subplots(figsize=(6, 9))
-    x_min, y_min, x_max, y_max = field.corridor
-    draw_field(axes, field, corridor_color='tab:blue')
-    for k, plan in enumerate(outcome.plans):
-        p = sample_plan(plan, library).position
-        axes.plot(p[:, 1], p[:, 0], color='tab:orange', lw=0.8, alpha=0.5,
-                  label='plans' if k == 0 else None)
-    axes.plot(outcome.path[:, 1], outcome.path[:, 0], color='k', lw=1.5, label='flown')
-    switches = [d for d in outcome.decisions if d.kind is DecisionKind.INTERRUPTED]
-    for k, d in enumerate(switches):
-        at = reference_pose(sample_plan(d.plan, library),
-                            d.switch_time - d.plan.start_time).position
-        axes.plot(at[1], at[0], 's', mfc='none', mec='tab:purple', ms=10,
-                  label='interruption' if k == 0 else None)
-    axes.set_xlabel('east y [m]')
-    axes.set_ylabel('north x [m]')
-    axes.set_aspect('equal')
-    axes.set_xlim(y_min - 50, y_max + 50)
-    axes.set_ylim(x_min - 50, x_max + 50)
+    draw_flight(axes, field, plan_paths(outcome, library), outcome.path,
+                switch_points(outcome, library))
     name = f'seed {field.seed}' if field.seed is not None else 'field'
     axes.set_title(f'{name}, interruption {"on" if interruption else "off"}: '
                    f'{"crossed" if outcome.success else outcome.reason} at '

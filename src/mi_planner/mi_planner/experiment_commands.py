@@ -262,18 +262,6 @@ def _metres(value: float) -> str:
     return 'none failed' if math.isnan(value) else f'{value:.0f} m'
 
 
-def _draw_field(axes, field) -> None:
-
-    from mi_sensor.plotting import draw_field
-
-    x_min, y_min, x_max, y_max = field.corridor
-    draw_field(axes, field, color='0.3', alpha=0.6, label=False)
-    axes.set_aspect('equal')
-    axes.set_xlim(y_min - 30, y_max + 30)
-    axes.set_ylim(x_min - 30, x_max + 30)
-    axes.set_xlabel('east y [m]')
-
-
 def _plot_field(path: Path, seed: int, with_mi, without, library) -> None:
     import matplotlib
 
@@ -281,31 +269,22 @@ def _plot_field(path: Path, seed: int, with_mi, without, library) -> None:
     from matplotlib import pyplot as plt
 
     from mi_fdm.fileio import atomic_write
-    from mi_planner.experiments import switch_points
-    from mi_planner.plan import sample_plan
+    from mi_planner.experiments import plan_paths, switch_points
     from mi_sensor.field import field_from_seed
+    from mi_sensor.plotting import draw_flight
 
     field = field_from_seed(seed)
     figure, panels = plt.subplots(1, 2, figsize=(10, 8), sharey=True)
     for axes, flight, label in ((panels[0], with_mi, 'with interruption'),
                                 (panels[1], without, 'without interruption')):
-        _draw_field(axes, field)
-        for k, plan in enumerate(flight.outcome.plans):
-            p = sample_plan(plan, library).position
-            axes.plot(p[:, 1], p[:, 0], color='tab:orange', lw=1.0, alpha=0.7,
-                      label='plans (Hybrid A*)' if k == 0 else None)
-        axes.plot(flight.path[:, 1], flight.path[:, 0], color='tab:blue', lw=1.5,
-                  label='FDM')
-        points = switch_points(flight.outcome, library)
-        if len(points):
-            axes.plot(points[:, 1], points[:, 0], 's', mfc='none', mec='tab:red', ms=10,
-                      label='interruption')
+        draw_flight(axes, field, plan_paths(flight.outcome, library), flight.path,
+                    switch_points(flight.outcome, library), flown_label='FDM', margin=30.0)
         o = flight.outcome
         axes.set_title(f'{label}: {"crossed" if o.success else o.reason} at '
                        f'{o.distance:.0f} m\nmean FDM-plan error '
                        f'{flight.mean_position_error:.2f} m', fontsize='small')
         axes.legend(loc='lower right', fontsize='small')
-    panels[0].set_ylabel('north x [m]')
+    panels[1].set_ylabel('')
     figure.suptitle(f'field seed {seed}')
     figure.tight_layout()
     atomic_write(path, lambda stream: figure.savefig(stream, format='png', dpi=90),

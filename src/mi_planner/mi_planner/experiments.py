@@ -170,6 +170,11 @@ def summarize(results: list[FieldResult], interruption: bool) -> Summary:
         fdm_failures=sum(r.fdm_failure for r in mine))
 
 
+def plan_paths(outcome: Outcome, library: Library) -> list[np.ndarray]:
+    """World positions (N, 3) NED [m] of every plan the flight had in force, in order."""
+    return [sample_plan(plan, library).position for plan in outcome.plans]
+
+
 def switch_points(outcome: Outcome, library: Library) -> np.ndarray:
     """World positions (k, 3) NED [m] of a flight's interruptions (the switch samples)."""
     points = []

@@ -346,25 +346,20 @@ def _plot_example_flight(path: Path, tally, settings, args: argparse.Namespace) 
     from matplotlib import pyplot as plt
     from matplotlib.patches import Circle as CirclePatch
 
-    from mi_planner.experiments import switch_points
+    from mi_planner.experiments import plan_paths, switch_points
     from mi_planner.interruption import DecisionKind
     from mi_planner.montecarlo import example_flight, is_replanning_decision, worker_libraries
-    from mi_planner.plan import sample_plan
     from mi_sensor.field import FieldSettings
-    from mi_sensor.plotting import draw_field
+    from mi_sensor.plotting import draw_flight
     from mi_sensor.sensor import SensorSettings
 
     library, connections = worker_libraries(_files(args))
     field, outcome = example_flight(library, connections, tally.seed,
                                     FieldSettings(**tally.settings['field']), settings.planner)
     figure, axes = plt.subplots(figsize=(6, 8))
-    draw_field(axes, field)
-    for k, plan in enumerate(outcome.plans):
-        p = sample_plan(plan, library).position
-        axes.plot(p[:, 1], p[:, 0], color='tab:orange', lw=0.8, alpha=0.6,
-                  label='plans (Hybrid A*)' if k == 0 else None)
-    axes.plot(outcome.path[:, 1], outcome.path[:, 0], color='tab:blue', lw=1.5,
-              label='flown (perfect tracking)')
+    draw_flight(axes, field, plan_paths(outcome, library), outcome.path,
+                switch_points(outcome, library), flown_label='flown (perfect tracking)',
+                margin=30.0)
     sensing = SensorSettings().sensing_range
     dt = settings.planner.harness.dt
     forced = [d for d in outcome.decisions[1:] if is_replanning_decision(d)]
@@ -375,15 +370,6 @@ def _plot_example_flight(path: Path, tally, settings, args: argparse.Namespace) 
                                    DecisionKind.INTERRUPTED else '0.6',
                                    label=f'{sensing:g} m horizon at a re-planning decision'
                                    if k == 0 else None))
-    points = switch_points(outcome, library)
-    if len(points):
-        axes.plot(points[:, 1], points[:, 0], 's', mfc='none', mec='tab:red', ms=9,
-                  label='maneuver interrupted')
-    _, y_min, _, y_max = field.corridor
-    axes.set_aspect('equal')
-    axes.set_xlim(y_min - 30, y_max + 30)
-    axes.set_xlabel('east y [m]')
-    axes.set_ylabel('north x [m]')
     axes.set_title(f'A Monte Carlo flight (seed {tally.seed}, chunk 0): {len(forced)} '
                    f're-planning decisions, {outcome.interruptions} interrupted',
                    fontsize='small')
