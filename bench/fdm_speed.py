@@ -2,7 +2,9 @@
 
 Run: .venv/bin/python bench/fdm_speed.py [--seconds S]
 Targets (issue 3 point 8): in-process >= 500x real time at 100 Hz and at least JSBSim's steps/s;
-the FDM node + controller node lockstep loop over DDS >= 5x real time.
+the FDM node + controller node lockstep loop over DDS >= 5x real time. Also the cost of the FDM
+node's checkpoints (`checkpoint`, every state): in-process per write, and the lockstep loop with
+them on beside the same loop without.
 Each measurement excludes a warm-up (numba compilation or JSBSim initialisation, plus a few
 simulated seconds) and then times a wall-clock window of about --seconds.
 """
@@ -35,6 +37,37 @@ def simulator_step(seconds: float) -> float:
             sim.step(command)
         steps += chunk
     return steps / (time.perf_counter() - start)
+
+
+def checkpointed_step(seconds: float) -> tuple[float, float]:
+    """Steps/s of Simulator.step() plus a checkpoint written after every step as the FDM node
+    writes it (mi_fdm.checkpoint, atomic, no fsync); and the checkpoint write alone [s]."""
+    import tempfile
+    from pathlib import Path
+
+    from mi_fdm.checkpoint import FdmCheckpoint, save_checkpoint
+
+    t = trim(22.0)
+    sim = Simulator(dt=DT)
+    sim.reset(t.state, t.controls)
+    command = t.controls.copy()
+    identity = {'fdm_hash': 'x' * 64, 'rate_hz': RATE, 'initial_airspeed': 22.0}
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / 'fdm.checkpoint'
+        steps, writing = 0, 0.0
+        start = time.perf_counter()
+        while time.perf_counter() - start < seconds:
+            sim.step(command)
+            steps += 1
+            before = time.perf_counter()
+            save_checkpoint(path, FdmCheckpoint(
+                identity=identity, step=sim.step_index, state=sim.state, controls=sim.controls,
+                clamped_count=sim.clamped_count, command=command, any_command=True,
+                last_command_step=sim.step_index - 1, last_command_ns=-1,
+                commanded_step=sim.step_index - 1, phase='commanded'),
+                overwrite=True, fsync=False)
+            writing += time.perf_counter() - before
+        return steps / (time.perf_counter() - start), writing / steps
 
 
 def batch(seconds: float) -> float:
@@ -77,12 +110,13 @@ def jsbsim_c172x(seconds: float) -> float:
     return steps / (time.perf_counter() - start)
 
 
-def dds_lockstep(steps: int) -> float:
+def dds_lockstep(steps: int, checkpoint: bool = False) -> float:
     """Steps/s of the FDM node and the controller node in lockstep over DDS (two processes).
 
     The FDM integrates step k+1 only once the controller's command for state k has arrived;
     the bench listens to the state stream (best effort, keep last 1) in a third process and
-    times the steps after the first 200 (start-up and discovery excluded).
+    times the steps after the first 200 (start-up and discovery excluded). `checkpoint`: the FDM
+    writes a checkpoint of every state (a temporary file).
     """
     import os
     import tempfile
@@ -94,20 +128,22 @@ def dds_lockstep(steps: int) -> float:
     from mi_interfaces.msg import AircraftState
 
     os.environ['ROS_DOMAIN_ID'] = str(100 + os.getpid() % 100)  # private to this run
-    launch = GraphLaunch(nodes=('fdm', 'controller'),
-                         overrides=('fdm.pacing=lockstep', f'fdm.max_steps={steps}'))
     seen: list[tuple[int, float]] = []
-    with tempfile.TemporaryDirectory() as logs, Launcher(graph_processes(launch), logs):
-        rclpy.init()
-        node = rclpy.create_node('fdm_speed_bench')
-        node.create_subscription(AircraftState, 'aircraft/state',
-                                 lambda m: seen.append((m.step, time.perf_counter())),
-                                 qos_profile_sensor_data)
-        deadline = time.monotonic() + 120 + steps / 100
-        while (not seen or seen[-1][0] < steps) and time.monotonic() < deadline:
-            rclpy.spin_once(node, timeout_sec=0.1)
-        node.destroy_node()
-        rclpy.shutdown()
+    with tempfile.TemporaryDirectory() as logs:
+        overrides = ('fdm.pacing=lockstep', f'fdm.max_steps={steps}') + (
+            (f'fdm.checkpoint={logs}/fdm.checkpoint',) if checkpoint else ())
+        launch = GraphLaunch(nodes=('fdm', 'controller'), overrides=overrides)
+        with Launcher(graph_processes(launch), logs):
+            rclpy.init()
+            node = rclpy.create_node('fdm_speed_bench')
+            node.create_subscription(AircraftState, 'aircraft/state',
+                                     lambda m: seen.append((m.step, time.perf_counter())),
+                                     qos_profile_sensor_data)
+            deadline = time.monotonic() + 120 + steps / 100
+            while (not seen or seen[-1][0] < steps) and time.monotonic() < deadline:
+                rclpy.spin_once(node, timeout_sec=0.1)
+            node.destroy_node()
+            rclpy.shutdown()
     first = next((s, t) for s, t in seen if s >= 200)
     last = seen[-1]
     if last[0] < steps:
@@ -131,9 +167,17 @@ def main() -> None:
     print(f'{"case":40} {"steps/s":>12} {"x real time":>12} {"/ JSBSim":>9}')
     for name, rate in results.items():
         print(f'{name:40} {rate:12,.0f} {rate / RATE:12,.0f} {rate / reference:9.2f}')
+    checkpointed, write = checkpointed_step(args.seconds)
+    print(f'{"Simulator.step() + checkpoint every step":40} {checkpointed:12,.0f} '
+          f'{checkpointed / RATE:12,.0f} {checkpointed / reference:9.2f}')
     loop = dds_lockstep(args.lockstep_steps)
     print(f'{"FDM node + controller node, DDS lockstep":40} {loop:12,.0f} {loop / RATE:12,.1f} '
           f'{loop / reference:9.2f}')
+    loop_checkpointed = dds_lockstep(args.lockstep_steps, checkpoint=True)
+    print(f'{"  the same, checkpoint every state":40} {loop_checkpointed:12,.0f} '
+          f'{loop_checkpointed / RATE:12,.1f} {loop_checkpointed / reference:9.2f}')
+    print(f'checkpoint write (atomic, no fsync): {write * 1e6:.0f} us; lockstep loop with '
+          f'checkpoints at {loop_checkpointed / loop:.0%} of the loop without')
     step = results['mi_fdm Simulator.step() from Python']
     print(f'targets: in-process >= 500x real time: {"met" if step / RATE >= 500 else "NOT met"}; '
           f'>= JSBSim: {"met" if step >= reference else "NOT met"}; two-node lockstep >= 5x '

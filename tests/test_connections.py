@@ -11,6 +11,7 @@ from hypothesis import strategies as st
 from support.connections_fixtures import make_library, make_trims, stand_in_settle
 
 from mi_bringup import cli
+from mi_fdm.npz_format import write_npz
 from mi_planner.connection_search import (
     brute_force_pairs,
     connection_counts,
@@ -37,7 +38,6 @@ from mi_planner.library import (
     rotate_z,
     save_library,
 )
-from mi_planner.npz_format import write_npz
 from mi_planner.weights import measure_weights
 
 WEIGHTS = measure_weights(stand_in_settle, source='stand-in', criterion='test stand-in')

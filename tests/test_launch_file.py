@@ -16,6 +16,8 @@ import yaml
 from mi_bringup.graph_nodes import GRAPH_NODES, PARAMS_FILE, default_params_file, graph_node
 from mi_bringup.launcher import node_parameters
 from mi_fdm.fdm_node import FdmNodeSettings
+from mi_fdm.fileio import package_path
+from mi_planner.library_commands import DEFAULT_LIBRARY
 from mi_sensor.field import FieldSettings
 from mi_sensor.sensor import SensorSettings
 
@@ -81,8 +83,12 @@ def test_graph_yaml_holds_the_settings_defaults():
     for settings in (SensorSettings(), FieldSettings()):
         for name, value in _defaults(settings).items():
             assert sensor[name] == value and type(sensor[name]) is type(value), name
+    # the controller checks plans against the library the planner flies (the committed one)
     for key in ('planner', 'controller'):
-        assert _yaml_section(key) == {'use_sim_time': True}
+        section = _yaml_section(key)
+        assert section.pop('use_sim_time') is True
+        assert section == {'library_file': 'package://mi_planner/data/library.npz'}, key
+    assert package_path(section['library_file']) == DEFAULT_LIBRARY
 
 
 def _declared_parameters(graph, node_name: str) -> dict:

@@ -20,6 +20,7 @@ from mi_interfaces.msg import (
     LockstepAck,
     MotionPlan,
     ObstacleArray,
+    PrimitiveSegment,
 )
 from mi_interfaces.msg import Obstacle as ObstacleMsg
 from mi_planner.planner_node import MAX_OBSTACLES
@@ -131,6 +132,46 @@ def test_controller_kill_flies_the_failsafe_and_recovers(graph):
     _finish(flight, graph, sparse)
 
 
+def test_fdm_kill_resumes_the_flight_from_its_checkpoint(graph, tmp_path):
+    # The same command line for the first start and the restart: resume a checkpoint if any.
+    checkpoint = tmp_path / 'fdm.checkpoint'
+    flight = FourNodeFlight(graph, field_seed=FIELD_SEED,
+                            fdm_params={'checkpoint': str(checkpoint), 'resume': 'true'})
+    flight.start()
+    flight.spin_until_step(600)
+    before = []
+
+    def drained() -> None:  # what reached us from the killed FDM
+        graph.spin_for(0.5)
+        before.extend(flight.flown())
+
+    fdm = flight.restart('fdm', drained)
+    seen = {m.step: m for m in before}
+    last = max(seen)
+    graph.spin_until(lambda: flight.step() > last + 200, 60, 'the resumed flight')
+    assert any('resumed from checkpoint' in line for line in fdm.stderr().splitlines())
+    after = flight.flown()[len(before):]
+    first = after[0]
+    # The checkpoint is written before its state goes out: the flight goes on from the last
+    # state anyone saw (or the one after it, if the kill fell between the two)...
+    assert last <= first.step <= last + 2, (last, first.step)
+    assert nanoseconds(first.header.stamp) == first.step * 10_000_000
+    gap = np.linalg.norm(_ned([first.position])[0] - _ned([seen[last].position])[0])
+    assert gap <= 0.5 * (first.step - last) + 1e-9  # 22 m/s: 0.22 m per step
+    # ...bit for bit: a state published again after the restart is the one sent before
+    for m in after:
+        if m.step in seen:
+            assert (m.position, m.velocity, m.orientation) == \
+                (seen[m.step].position, seen[m.step].velocity, seen[m.step].orientation)
+    steps = sorted({m.step for m in after})
+    assert steps == list(range(first.step, steps[-1] + 1))  # numbering goes on, no gaps
+    print(f'FDM killed after state {last}, resumed at {first.step}, position gap {gap:.3f} m')
+    _finish(flight, graph)
+    # nobody saw time go back
+    for name in ('sensor', 'planner', 'controller'):
+        assert 'aircraft/state.header.stamp' not in flight.health(name).get('dropped', {})
+
+
 class Fuzzer:
     """Seeded malformed messages on every topic the nodes subscribe to (never a valid one)."""
 
@@ -222,7 +263,7 @@ class Fuzzer:
             real = [m for m, _ in self.flight.plans if 1 <= m.header.stamp.sec < 3600]
             if not real:
                 return self.bad_map()
-            self.plans = [self._spoiled(real[-1], spoil) for spoil in range(5)]
+            self.plans = [self._spoiled(real[-1], spoil) for spoil in range(8)]
         return 'plan', self.plans[self.rng.integers(len(self.plans))]
 
     def _spoiled(self, plan: MotionPlan, spoil: int) -> MotionPlan:
@@ -235,8 +276,18 @@ class Fuzzer:
             plan.samples[1].sample = plan.segments[plan.samples[1].segment].last_sample + 7
         elif spoil == 3:
             plan.samples[-1].roll = self._bad()
-        else:
+        elif spoil == 4:
             plan.samples = plan.samples[:1]
+        elif spoil == 5:  # self-consistent, but of another library
+            plan.library_id = 'f' * 16
+        elif spoil == 6:  # a primitive the library has not
+            plan.segments[-1].primitive_id = 60_000
+        else:  # samples past the end of the library's maneuver (the plan's own check passes)
+            segment = next((s for s in plan.segments if s.kind != PrimitiveSegment.TRIM), None)
+            if segment is None:  # (a plan of trims only: refused for another reason)
+                plan.library_id = 'f' * 16
+            else:
+                segment.last_sample = 100_000
         if spoil:
             plan.header.stamp.sec += 3600  # newest of all: only the content may refuse it
         return plan
@@ -270,5 +321,6 @@ def test_thousands_of_malformed_messages_do_not_stop_the_flight(graph):
     assert {'obstacles.obstacles', 'obstacles.obstacles.radius', 'obstacles.obstacles.center.x',
             'obstacles.obstacles.type', 'obstacles.obstacles.id'} <= set(dropped['planner'])
     assert {'plan.header.stamp', 'plan.samples.segment', 'plan.samples.sample',
-            'plan.samples.roll', 'plan.samples'} <= set(dropped['controller'])
+            'plan.samples.roll', 'plan.samples', 'plan.library_id', 'plan.segments.primitive_id',
+            'plan.segments.last_sample'} <= set(dropped['controller'])
     print('fuzz messages sent:', fuzzer.sent, 'dropped:', dropped)

@@ -35,6 +35,7 @@ NODE_NAMES = {'fdm': 'mi_fdm', 'sensor': 'mi_sensor_node', 'planner': 'mi_planne
               'controller': 'mi_controller'}
 MODULES = {'fdm': 'mi_fdm.fdm_node', 'sensor': 'mi_sensor.sensor_node',
            'planner': 'mi_planner.planner_node', 'controller': 'mi_controller.controller_node'}
+PLANNER_LIBRARY = 'package://mi_planner/data/library.npz'  # the planner's default library
 FUZZ_FRAME = 'fuzz'  # child_frame_id of states a test injects, so its own collection skips them
 
 
@@ -56,6 +57,7 @@ class FourNodeFlight:
     max_steps: int = 6000
     altitude: float = 50.0
     lockstep_timeout: float = 0.05
+    fdm_params: dict = field(default_factory=dict)
     sensor_params: dict = field(default_factory=dict)
     planner_params: dict = field(default_factory=dict)
     wait_for_subscribers: int = 4   # sensor, planner, controller and this test (+ a recorder)
@@ -94,11 +96,11 @@ class FourNodeFlight:
             'fdm': {'pacing': 'lockstep', 'initial_altitude': self.altitude,
                     'max_steps': self.max_steps, 'lockstep_timeout': self.lockstep_timeout,
                     'lockstep_acks': '[mi_sensor_node,mi_planner]',
-                    'wait_for_subscribers': self.wait_for_subscribers},
+                    'wait_for_subscribers': self.wait_for_subscribers, **self.fdm_params},
             'sensor': {'field_seed': self.field_seed, 'lockstep_ack': 'true',
                        **self.sensor_params},
             'planner': {'lockstep_ack': 'true', **self.planner_params},
-            'controller': {},
+            'controller': {'library_file': PLANNER_LIBRARY},  # as graph.yaml wires it
         }[name]
         args = [a for key, value in params.items() for a in ('-p', f'{key}:={value}')]
         return self.graph.module(MODULES[name], *(['--ros-args', *args] if args else []))

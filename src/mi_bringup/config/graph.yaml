@@ -32,6 +32,9 @@ mi_fdm:
     flightgear_rate_hz: 30.0      # [Hz] of simulation time, packets sent to FlightGear
     command_timeout: 0.5          # [s] sim without a command before the failsafe (README)
     failsafe_hold: 1.0            # [s] sim the failsafe holds the last command, then safe trim
+    checkpoint: ''                # checkpoint file of the flight ('' = none; README "Reliability")
+    checkpoint_period: 1          # [steps] between checkpoints (1 = every state)
+    resume: false                 # continue the flight of an existing checkpoint
 
 mi_sensor_node:
   ros__parameters:
@@ -57,11 +60,14 @@ mi_sensor_node:
     start_clearance: 100.0        # [m] least distance from the start to any obstacle
     max_draws: 1000               # draws per obstacle before giving up
 
-# Placeholders: the planner's and controller's own parameters join here with their nodes.
+# The planner's and controller's other parameters join here with their nodes. The controller
+# refuses plans of another primitive library than its library_file: keep the two the same.
 mi_planner:
   ros__parameters:
     use_sim_time: true
+    library_file: package://mi_planner/data/library.npz  # a path, or a file of a package
 
 mi_controller:
   ros__parameters:
     use_sim_time: true
+    library_file: package://mi_planner/data/library.npz  # plans must be of it ('' = any)

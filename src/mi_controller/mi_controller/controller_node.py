@@ -7,14 +7,18 @@ first plan it holds level flight at `hold_airspeed` along the first state's head
 tracked from the first state stamped after it: the planner makes it from state k while this
 node answers state k, so which one came first must not matter (lockstep runs repeat exactly).
 
-A restarted controller gets the latest plan at once (latched) and resumes tracking it. Bad input
-is dropped and counted on `~/health` (mi_fdm.ros_runtime.InputHealth), by reason: plans that
-fail mi_controller.conversions.check_plan_msg (`plan.<field>`) or are stamped before the current
-plan (`plan.header.stamp`); states with a non-finite field (`aircraft/state.<field>`) or a
-stamp before the last state answered (`aircraft/state.header.stamp`). A dropped state is not
-answered (in lockstep the FDM steps on after its timeout). A state re-offered with the last
-answered stamp (the lockstep FDM re-offers state 0 until everyone listens) gets the same answer
-again, without stepping the tracker's integrators: the flight does not depend on how often.
+A restarted controller gets the latest plan at once (latched) and resumes tracking it. With
+`library_file` set (graph.yaml: the planner's library), plans are also checked against that
+primitive library's catalogue (mi_controller.catalogue). Bad input is dropped and counted on
+`~/health` (mi_fdm.ros_runtime.InputHealth), by reason: plans that fail
+mi_controller.conversions.check_plan_msg or check_plan_library (`plan.<field>`, e.g.
+`plan.library_id`, `plan.segments.primitive_id`) or are stamped before the current plan
+(`plan.header.stamp`), while the last good plan is flown on; states with a non-finite field
+(`aircraft/state.<field>`) or a stamp before the last state answered
+(`aircraft/state.header.stamp`). A dropped state is not answered (in lockstep the FDM steps on
+after its timeout). A state re-offered with the last answered stamp (the lockstep FDM re-offers
+its first state, 0 or a resumed one, until everyone listens) gets the same answer again, without
+stepping the tracker's integrators: the flight does not depend on how often.
 """
 
 import sys
@@ -24,10 +28,12 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from mi_controller import conversions
+from mi_controller.catalogue import read_catalogue
 from mi_controller.controller import DEFAULT_SETTINGS, PrimitiveTracker
 from mi_controller.scenarios import level_hold_reference
 from mi_fdm.conversions import check_state_msg, controls_msg, nanoseconds
 from mi_fdm.errors import InvalidMessageError, MiError
+from mi_fdm.fileio import package_path
 from mi_fdm.ros_runtime import InputHealth, run_node, settings_from_parameters
 from mi_interfaces.msg import AircraftState, ControlSurfaces, MotionPlan, TrackingError
 
@@ -39,6 +45,8 @@ class ControllerNodeSettings:
     hold_airspeed: float = 22.0  # [m/s] level flight flown until the first plan
     frame_id: str = 'map'
     warn_period: float = 2.0     # [s] wall, minimum spacing of repeated warnings
+    library_file: str = ''       # primitive library plans must be of ('' = not checked);
+                                 # a path or package://<package>/<file>
 
 
 class ControllerNode(Node):
@@ -54,6 +62,8 @@ class ControllerNode(Node):
         self.last_state_ns = -1
         self.last_answer = None  # (controls, tracking) of the last state answered
         self.pending_plan = None  # (plan_id, stamp_ns, reference) until a later state comes
+        self.catalogue = (read_catalogue(package_path(self.settings.library_file))
+                          if self.settings.library_file else None)
         self.health = InputHealth(self, self.settings.warn_period)
         # transient local: a (re)started controller gets the latest plan; depth 10: a burst of
         # plans from several publishers cannot push the latest good one out before it is taken
@@ -65,6 +75,9 @@ class ControllerNode(Node):
         self.create_subscription(AircraftState, 'aircraft/state', self.state_callback, 10)
         self.get_logger().info('tracking plans; holding level flight at '
                                f'{self.settings.hold_airspeed:g} m/s until the first one')
+        if self.catalogue is not None:
+            self.get_logger().info(f'plans must be of primitive library '
+                                   f'{self.catalogue.library_id} ({self.settings.library_file})')
 
     def plan_callback(self, msg: MotionPlan) -> None:
         self.health.count_received('plan')
@@ -75,6 +88,8 @@ class ControllerNode(Node):
                                                   f'before plan {self.plan_id}')
             return
         try:
+            if self.catalogue is not None:
+                conversions.check_plan_library(msg, self.catalogue)
             reference = conversions.reference_from_msg(msg)
         except InvalidMessageError as error:
             self.health.drop(f'plan.{error.field}', f'plan {msg.plan_id}: {error}')

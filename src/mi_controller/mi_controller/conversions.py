@@ -8,12 +8,13 @@ NED/FRD meaning the core uses. ControlSurfaces and time stamps come from mi_fdm.
 import numpy as np
 from geometry_msgs.msg import Vector3
 
+from mi_controller.catalogue import KIND_FIGHTER, PrimitiveCatalogue
 from mi_controller.controller import FlightState, TrackingError
 from mi_controller.reference import Reference
 from mi_fdm.conversions import first_nonfinite, time_msg
 from mi_fdm.errors import InvalidMessageError
 from mi_fdm.frames import enu_to_ned, ned_to_enu
-from mi_interfaces.msg import AircraftState, MotionPlan
+from mi_interfaces.msg import AircraftState, MotionPlan, PrimitiveSegment
 from mi_interfaces.msg import TrackingError as TrackingErrorMsg
 
 MAX_PLAN_SAMPLES = 200_000  # 2000 s of reference at the library's 10 ms: larger is refused
@@ -30,8 +31,8 @@ def check_plan_msg(msg: MotionPlan) -> None:
 
     Checks sizes (2..MAX_PLAN_SAMPLES samples, 1..MAX_PLAN_SEGMENTS segments), finiteness,
     strictly increasing sample times, and that every sample names an existing segment and a
-    library sample within that segment's [first_sample, last_sample]. (The controller holds no
-    library, so primitive ids are the planner's to check.)
+    library sample within that segment's [first_sample, last_sample]. Whether the primitives and
+    samples exist in the library is check_plan_library's.
     """
     n, m = len(msg.samples), len(msg.segments)
     if not 2 <= n <= MAX_PLAN_SAMPLES:
@@ -69,6 +70,49 @@ def check_plan_msg(msg: MotionPlan) -> None:
     if bad.size:
         raise InvalidMessageError('samples.time', f'samples[{bad[0] + 1}].time does not '
                                                   'increase')
+
+
+def check_plan_library(msg: MotionPlan, catalogue: PrimitiveCatalogue) -> None:
+    """Raise InvalidMessageError naming the field when a MotionPlan is of another library or
+    names a primitive or samples its library does not have.
+
+    Checks the plan's `library_id`, then every segment: kind TRIM, MANEUVER or FIGHTER; a trim
+    id below the trim count, starting and ending in itself (a trim is held as long as the plan
+    says, so any sample count); a maneuver id of the library, of the segment's kind, with
+    last_sample inside the maneuver and its start and end trims. The samples' indices inside
+    the segments are check_plan_msg's.
+    """
+    if msg.library_id != catalogue.library_id:
+        raise InvalidMessageError('library_id', f'plan of library {msg.library_id!r}, expected '
+                                                f'{catalogue.library_id!r}')
+    for i, s in enumerate(msg.segments):
+        if s.kind == PrimitiveSegment.TRIM:
+            if s.primitive_id >= catalogue.trim_count:
+                raise InvalidMessageError('segments.primitive_id', f'segments[{i}] names trim '
+                                          f'{s.primitive_id} of {catalogue.trim_count}')
+            trims = (s.primitive_id, s.primitive_id)
+        elif s.kind in (PrimitiveSegment.MANEUVER, PrimitiveSegment.FIGHTER):
+            n = len(catalogue.maneuver_kinds)
+            if s.primitive_id >= n:
+                raise InvalidMessageError('segments.primitive_id', f'segments[{i}] names '
+                                          f'maneuver {s.primitive_id} of {n}')
+            fighter = catalogue.maneuver_kinds[s.primitive_id] == KIND_FIGHTER
+            if fighter != (s.kind == PrimitiveSegment.FIGHTER):
+                raise InvalidMessageError('segments.kind', f'segments[{i}]: maneuver '
+                                          f'{s.primitive_id} is of kind '
+                                          f'{catalogue.maneuver_kinds[s.primitive_id]}')
+            samples = catalogue.maneuver_samples[s.primitive_id]
+            if s.last_sample >= samples:
+                raise InvalidMessageError('segments.last_sample', f'segments[{i}] flies to '
+                                          f'sample {s.last_sample} of maneuver '
+                                          f'{s.primitive_id}, which has {samples}')
+            trims = catalogue.maneuver_trims[s.primitive_id]
+        else:
+            raise InvalidMessageError('segments.kind', f'segments[{i}] has kind {s.kind}')
+        if (s.start_trim, s.end_trim) != trims:
+            raise InvalidMessageError('segments.start_trim', f'segments[{i}] runs from trim '
+                                      f'{s.start_trim} to {s.end_trim}, the library\'s '
+                                      f'primitive from {trims[0]} to {trims[1]}')
 
 
 def reference_from_msg(msg: MotionPlan) -> Reference:

@@ -17,6 +17,10 @@ class InvalidMessageError(MiError):
         self.field = field
 
 
+class FileFormatError(MiError):
+    """A data file is missing, truncated, corrupt, or of another format or format version."""
+
+
 class FdmError(MiError):
     """Base of the flight model's errors (mi_fdm)."""
 

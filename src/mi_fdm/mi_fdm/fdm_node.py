@@ -18,12 +18,24 @@ controls (`controls.<field>`), realtime commands stamped before the last accepte
 (`controls.header.stamp`), lockstep commands answering another step (`controls.step`: counted
 without a warning, late answers after a timeout are normal), acks of nodes not awaited
 (`lockstep/ack.node`) or of steps not published yet (`lockstep/ack.step`).
+
+Checkpoint and resume (mi_fdm.checkpoint): with `checkpoint` set to a file, every
+`checkpoint_period`-th state is written to it (atomically, before it is published; a new flight
+refuses an existing file). Started with `resume` true and that file present, the node continues
+its flight instead of starting one: same step numbering, sim time and /clock, the simulator
+bit for bit, the last command and the failsafe state as they were; the first state it publishes
+is the checkpointed one, re-offered (lockstep) until `wait_for_subscribers` listen. The other
+nodes take a state with the stamp they last saw as a repeat (the controller answers it again,
+the sensor and planner acknowledge it); states stamped before it are dropped (README
+"Reliability"). A checkpoint of other FDM parameters or flight settings (IDENTITY_FIELDS),
+truncated or corrupt, stops the start with one line of error.
 """
 
 import math
 import sys
 import time
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 from nav_msgs.msg import Odometry
@@ -32,10 +44,12 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 
 from mi_fdm import conversions
-from mi_fdm.errors import FdmError, GroundContactError, InvalidCommandError
+from mi_fdm.checkpoint import COUNTERS, FdmCheckpoint, load_checkpoint, save_checkpoint
+from mi_fdm.errors import FdmError, GroundContactError, InvalidCommandError, MiError
 from mi_fdm.failsafe import FailsafePhase, FailsafeSettings, failsafe_phase, safe_trim_controls
 from mi_fdm.flightgear import FlightGearError, FlightGearSender, FlightGearSettings
 from mi_fdm.frames import euler_to_quat
+from mi_fdm.params import DRIFT, DriftParams, params_hash
 from mi_fdm.ros_runtime import InputHealth, run_node, settings_from_parameters
 from mi_fdm.simulator import Simulator
 from mi_fdm.trim import trim
@@ -69,6 +83,14 @@ class FdmNodeSettings:
     flightgear_rate_hz: float = 30.0     # [Hz] of simulation time
     command_timeout: float = 0.5         # [s] sim without a command before the failsafe
     failsafe_hold: float = 1.0           # [s] sim the failsafe holds the last command
+    checkpoint: str = ''                 # checkpoint file of the flight ('' = none)
+    checkpoint_period: int = 1           # [steps] between checkpoints (1 = every state)
+    resume: bool = False                 # continue the flight of an existing `checkpoint`
+
+
+# The settings a resumed flight must share with its checkpoint (they shape the motion).
+IDENTITY_FIELDS = ('rate_hz', 'initial_airspeed', 'initial_altitude', 'initial_north',
+                   'initial_east', 'initial_heading', 'command_timeout', 'failsafe_hold')
 
 
 def validate(settings: FdmNodeSettings) -> None:
@@ -81,6 +103,15 @@ def validate(settings: FdmNodeSettings) -> None:
         raise FdmError(f'lockstep_timeout must be positive, got {settings.lockstep_timeout}')
     if settings.max_steps < 0:
         raise FdmError(f'max_steps must be >= 0, got {settings.max_steps}')
+    if settings.checkpoint_period < 1:
+        raise FdmError(f'checkpoint_period must be >= 1, got {settings.checkpoint_period}')
+
+
+def flight_identity(settings: FdmNodeSettings, params: DriftParams = DRIFT) -> dict:
+    """What a checkpoint of the flight must match to be resumed: the Drift parameter hash and
+    the settings of IDENTITY_FIELDS."""
+    return {'fdm_hash': params_hash(params),
+            **{name: getattr(settings, name) for name in IDENTITY_FIELDS}}
 
 
 class FdmNode(Node):
@@ -115,7 +146,11 @@ class FdmNode(Node):
         self.commanded_step = -1     # lockstep: step the latest accepted command answers
         self.acks: dict[int, set[str]] = {}  # lockstep: step -> nodes that answered it
         self.last_publish_wall = time.monotonic()
-        self.offered_to_all = False  # lockstep: state 0 was published with every subscriber in
+        self.offered_to_all = False  # lockstep: the first state was published with every
+        self.first_step = 0          # subscriber in; first_step: 0, or the resumed step
+        self.checkpoint_path = Path(s.checkpoint) if s.checkpoint else None
+        self.identity = flight_identity(s, self.sim.params)
+        resumed = self.resume_or_start()
         self.health = InputHealth(self, s.warn_period)
 
         self.state_pub = self.create_publisher(AircraftState, 'aircraft/state', 10)
@@ -139,10 +174,66 @@ class FdmNode(Node):
         else:
             self.timer = self.create_timer(s.lockstep_timeout / 4, self.lockstep_watchdog_callback)
         self.publish_state()
-        self.publish_status(FdmStatus.RUNNING, 'running')
+        if resumed:
+            text = (f'resumed from checkpoint {self.checkpoint_path} at step '
+                    f'{self.sim.step_index} (t = {self.sim.time:.2f} s)')
+            self.publish_status(self.status, text)
+            self.get_logger().info(text)
+        else:
+            self.publish_status(FdmStatus.RUNNING, 'running')
         self.get_logger().info(
             f'Drift FDM at {s.rate_hz:g} Hz, pacing {s.pacing}, level trim '
             f'{s.initial_airspeed:g} m/s at {s.initial_altitude:g} m')
+
+    # --- checkpoints ---
+
+    def resume_or_start(self) -> bool:
+        """Continue the flight of the checkpoint when asked to (True), else start a new one and
+        write its first checkpoint; raises FdmError (one line) for a checkpoint it must not use
+        or overwrite."""
+        path = self.checkpoint_path
+        if path is None:
+            return False
+        if path.exists() and not self.settings.resume:
+            raise FdmError(f'checkpoint {path} exists: set resume:=true to continue its flight, '
+                           'or remove it (or name another file) for a new one')
+        if not path.exists():
+            if self.settings.resume:
+                self.get_logger().info(f'no checkpoint {path} yet: starting a new flight')
+            try:
+                self.write_checkpoint(overwrite=False)
+            except OSError as error:
+                raise FdmError(f'checkpoint {path} cannot be written: {error}') from None
+            return False
+        c = load_checkpoint(path, self.identity)
+        self.sim.restore(c.state, c.controls, c.step, c.clamped_count)
+        self.command = c.command.copy()
+        self.any_command = c.any_command
+        self.last_command_step = c.last_command_step
+        self.last_command_ns = c.last_command_ns
+        self.commanded_step = c.commanded_step
+        self.phase = FailsafePhase(c.phase)
+        self.status = (FdmStatus.RUNNING if self.phase is FailsafePhase.COMMANDED
+                       else FdmStatus.FAILSAFE)
+        for name, count in c.counters.items():
+            setattr(self, name, count)
+        self.first_step = c.step
+        return True
+
+    def checkpoint(self) -> FdmCheckpoint:
+        """The node as it is about to publish the current state."""
+        return FdmCheckpoint(
+            identity=self.identity, step=self.sim.step_index, state=self.sim.state,
+            controls=self.sim.controls, clamped_count=self.sim.clamped_count,
+            command=self.command, any_command=self.any_command,
+            last_command_step=self.last_command_step, last_command_ns=self.last_command_ns,
+            commanded_step=self.commanded_step, phase=self.phase.value,
+            counters={name: getattr(self, name) for name in COUNTERS})
+
+    def write_checkpoint(self, overwrite: bool = True) -> None:
+        # no fsync: a checkpoint per step must cost little; a killed process loses nothing
+        save_checkpoint(self.checkpoint_path, self.checkpoint(), overwrite=overwrite,
+                        fsync=False)
 
     # --- callbacks ---
 
@@ -208,7 +299,7 @@ class FdmNode(Node):
     def advance_when_answered(self) -> None:
         """Lockstep: integrate once the command and every awaited ack of this step are in."""
         k = self.sim.step_index
-        if k == 0 and not self.offered_to_all:
+        if k == self.first_step and not self.offered_to_all:
             return
         if self.commanded_step == k and set(self.settings.lockstep_acks) <= self.acks.get(k,
                                                                                         set()):
@@ -225,7 +316,7 @@ class FdmNode(Node):
         if waited < self.settings.lockstep_timeout:
             return
         if not self.any_command or not self.offered_to_all:
-            self.publish_state()  # nobody is answering yet: re-offer state 0
+            self.publish_state()  # nobody is answering yet: re-offer the first state
             return
         self.lockstep_timeouts += 1
         k = self.sim.step_index
@@ -274,6 +365,12 @@ class FdmNode(Node):
         except FdmError as error:
             self.stop(FdmStatus.DIVERGED, str(error))
             return
+        if self.checkpoint_path is not None and \
+                self.sim.step_index % self.settings.checkpoint_period == 0:
+            try:
+                self.write_checkpoint()
+            except (OSError, MiError) as error:
+                self.warn('checkpoint', f'checkpoint not written: {error}')
         self.publish_state()
         if self.settings.max_steps and self.sim.step_index >= self.settings.max_steps:
             self.stop(FdmStatus.RUNNING, f'reached max_steps {self.settings.max_steps}')
@@ -304,7 +401,7 @@ class FdmNode(Node):
             except FlightGearError as error:
                 self.warn('flightgear', str(error))
         self.last_publish_wall = time.monotonic()
-        if self.sim.step_index == 0:
+        if self.sim.step_index == self.first_step:
             self.offered_to_all = self.subscribers_ready()
 
     def publish_status(self, status: int, message: str) -> None:

@@ -1,5 +1,7 @@
-"""Atomic file writes shared by every package (libraries, connections, fields, checkpoints)."""
+"""File helpers shared by every package: atomic writes (libraries, connections, fields,
+checkpoints) and `package://` file names in parameters."""
 
+import importlib.util
 import os
 import tempfile
 from collections.abc import Callable
@@ -13,10 +15,13 @@ class FileExistsRefusedError(MiError):
     """The target file exists and overwriting was not asked for."""
 
 
-def atomic_write(path: Path, write: Callable[[BinaryIO], None], overwrite: bool = False) -> None:
+def atomic_write(path: Path, write: Callable[[BinaryIO], None], overwrite: bool = False,
+                 fsync: bool = True) -> None:
     """Write a file through `write(binary_file)` into a temporary file, then rename it into place.
 
     Refuses an existing `path` unless `overwrite`; a crash never leaves a half-written file.
+    fsync=False skips flushing to the disk before the rename (a few ms): still whole after a
+    crash of the writing process, but an OS crash or power loss may lose the new contents.
     """
     path = Path(path)
     if path.exists() and not overwrite:
@@ -30,8 +35,26 @@ def atomic_write(path: Path, write: Callable[[BinaryIO], None], overwrite: bool 
         with os.fdopen(fd, 'wb') as f:
             write(f)
             f.flush()
-            os.fsync(f.fileno())
+            if fsync:
+                os.fsync(f.fileno())
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
+
+
+PACKAGE_SCHEME = 'package://'
+
+
+def package_path(name: str) -> Path:
+    """The file a parameter names: a path as given, or `package://<package>/<file>` for a file
+    inside the installed Python package <package> (found without importing it; the form of ROS
+    resource URLs), e.g. package://mi_planner/data/library.npz. Raises MiError for an unknown
+    package."""
+    if not name.startswith(PACKAGE_SCHEME):
+        return Path(name)
+    package, _, rest = name[len(PACKAGE_SCHEME):].partition('/')
+    spec = importlib.util.find_spec(package) if package.isidentifier() else None
+    if spec is None or not spec.submodule_search_locations:
+        raise MiError(f'{name}: no installed Python package {package!r}')
+    return Path(next(iter(spec.submodule_search_locations))) / rest

@@ -174,6 +174,22 @@ class Simulator:
         self._step_index = 0
         self._clamped_count = 0
 
+    def restore(self, state: np.ndarray, controls: np.ndarray, step_index: int,
+                clamped_count: int = 0) -> None:
+        """Continue a run from a checkpoint (mi_fdm.checkpoint): the exact 13-state and actual
+        controls (4,) at step `step_index`; unlike `reset`, nothing is renormalised, so the run
+        goes on bit for bit as it would have without the interruption."""
+        x = np.array(state, dtype=np.float64).reshape(13)
+        c = np.array(controls, dtype=np.float64).reshape(4)
+        if not (np.all(np.isfinite(x)) and np.all(np.isfinite(c))):
+            raise InvalidCommandError('restored state or controls not finite')
+        if step_index < 0:
+            raise ValueError(f'step_index must be >= 0, got {step_index}')
+        self._x[:] = x
+        self._c[:] = c
+        self._step_index = int(step_index)
+        self._clamped_count = int(clamped_count)
+
     def step(self, command: np.ndarray) -> None:
         """Advance one dt under command (4,); raises InvalidCommand/Diverged/GroundContactError."""
         cmd = command if isinstance(command, np.ndarray) and command.dtype == np.float64 \

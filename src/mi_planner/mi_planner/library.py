@@ -12,22 +12,18 @@ other array; maneuver samples are concatenated with an offsets array. Loading ch
 """
 
 import functools
-import hashlib
-import json
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
+# The file's identity (format, kinds, content id) is shared with the controller, which reads
+# the table of contents of this file (mi_controller.catalogue); the planner takes it from here.
+from mi_controller.catalogue import KIND_FIGHTER, KIND_MANEUVER, KINDS, library_id_of  # noqa: F401
+from mi_controller.catalogue import LIBRARY_FORMAT as FORMAT_NAME
+from mi_controller.catalogue import LIBRARY_FORMAT_VERSION as FORMAT_VERSION
+from mi_fdm.npz_format import digest, read_npz, write_npz
 from mi_planner.errors import LibraryError
-from mi_planner.npz_format import digest, read_npz, write_npz
-
-FORMAT_NAME = 'mi-primitive-library'
-FORMAT_VERSION = 1
-
-KIND_MANEUVER = 'maneuver'
-KIND_FIGHTER = 'fighter'
-KINDS = (KIND_MANEUVER, KIND_FIGHTER)
 
 STATE_NAMES = ('alpha', 'beta', 'phi', 'theta', 'psi', 'u', 'p', 'q', 'r')
 PSI = STATE_NAMES.index('psi')
@@ -150,8 +146,7 @@ class Library:
     def library_id(self) -> str:
         """Content hash of the library (first 16 hex digits of a SHA-256), computed once."""
         arrays, _ = _to_arrays(self)
-        digests = {name: digest(array) for name, array in arrays.items()}
-        return hashlib.sha256(json.dumps(digests, sort_keys=True).encode()).hexdigest()[:16]
+        return library_id_of({name: digest(array) for name, array in arrays.items()})
 
 
 def _to_arrays(lib: Library) -> tuple[dict[str, np.ndarray], dict]:
@@ -204,7 +199,8 @@ def load_library(path: Path, fdm_hash: str | None = None) -> Library:
     Raises LibraryError naming the problem: missing, not a library, truncated or corrupt, other
     format version, other FDM parameters.
     """
-    data, meta = read_npz(path, FORMAT_NAME, FORMAT_VERSION, 'primitive library')
+    data, meta = read_npz(path, FORMAT_NAME, FORMAT_VERSION, 'primitive library',
+                          LibraryError)
     if fdm_hash is not None and meta.get('fdm_hash') != fdm_hash:
         raise LibraryError(f'{path}: built for other FDM parameters (hash {meta.get("fdm_hash")},'
                            f' current {fdm_hash}): rebuild the library')

@@ -35,6 +35,7 @@ from visualization_msgs.msg import MarkerArray
 
 from mi_fdm.conversions import check_state_msg
 from mi_fdm.errors import InvalidMessageError, MiError
+from mi_fdm.fileio import package_path
 from mi_fdm.frames import enu_to_ned
 from mi_fdm.params import DRIFT, params_hash
 from mi_fdm.ros_runtime import InputHealth, run_node, settings_from_parameters
@@ -64,7 +65,7 @@ MAP_WAIT = 0.5  # [s] sim a planner started mid-flight waits for the latched map
 class PlannerNodeSettings:
     """ROS parameters of the node itself (Algorithm 1's are those of ReplannerSettings)."""
 
-    library_file: str = ''        # primitive library; '' = the committed default
+    library_file: str = ''        # primitive library (a path or package://...); '' = committed
     connections_file: str = ''    # connection library; '' = the full one `make setup` builds
     start_trim: str = 'level_v22'  # trim of the first plan
     field_length: float = 750.0   # [m] goal line at x north = field_length
@@ -85,8 +86,8 @@ class PlannerNode(Node):
         self.settings = settings_from_parameters(self, PlannerNodeSettings())
         replanner_settings = settings_from_parameters(self, ReplannerSettings())
         s = self.settings
-        library = load_library(FilePath(s.library_file or DEFAULT_LIBRARY),
-                               fdm_hash=params_hash(DRIFT))
+        library = load_library(package_path(s.library_file) if s.library_file
+                               else DEFAULT_LIBRARY, fdm_hash=params_hash(DRIFT))
         connections = None
         if replanner_settings.interruption:
             connections = load_connections(FilePath(s.connections_file or DEFAULT_CONNECTIONS),
