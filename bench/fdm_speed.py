@@ -4,7 +4,7 @@ Run: .venv/bin/python bench/fdm_speed.py [--seconds S]
 Targets (issue 3 point 8): in-process >= 500x real time at 100 Hz and at least JSBSim's steps/s;
 the FDM node + controller node lockstep loop over DDS >= 5x real time. Also the cost of the FDM
 node's checkpoints (`checkpoint`, every state): in-process per write, and the lockstep loop with
-them on beside the same loop without.
+them on beside the same loop without (two runs of each, in turn).
 Each measurement excludes a warm-up (numba compilation or JSBSim initialisation, plus a few
 simulated seconds) and then times a wall-clock window of about --seconds.
 """
@@ -41,7 +41,7 @@ def simulator_step(seconds: float) -> float:
 
 def checkpointed_step(seconds: float) -> tuple[float, float]:
     """Steps/s of Simulator.step() plus a checkpoint written after every step as the FDM node
-    writes it (mi_fdm.checkpoint, atomic, no fsync); and the checkpoint write alone [s]."""
+    writes it (mi_fdm.checkpoint.save_checkpoint); and the checkpoint write alone [s]."""
     import tempfile
     from pathlib import Path
 
@@ -64,8 +64,7 @@ def checkpointed_step(seconds: float) -> tuple[float, float]:
                 identity=identity, step=sim.step_index, state=sim.state, controls=sim.controls,
                 clamped_count=sim.clamped_count, command=command, any_command=True,
                 last_command_step=sim.step_index - 1, last_command_ns=-1,
-                commanded_step=sim.step_index - 1, phase='commanded'),
-                overwrite=True, fsync=False)
+                commanded_step=sim.step_index - 1, phase='commanded'), overwrite=True)
             writing += time.perf_counter() - before
         return steps / (time.perf_counter() - start), writing / steps
 
@@ -170,14 +169,18 @@ def main() -> None:
     checkpointed, write = checkpointed_step(args.seconds)
     print(f'{"Simulator.step() + checkpoint every step":40} {checkpointed:12,.0f} '
           f'{checkpointed / RATE:12,.0f} {checkpointed / reference:9.2f}')
-    loop = dds_lockstep(args.lockstep_steps)
+    # with and without checkpoints in turn, twice: on a loaded machine one pair is mostly noise
+    pairs = [(dds_lockstep(args.lockstep_steps), dds_lockstep(args.lockstep_steps, True))
+             for _ in range(2)]
+    loop = sum(a for a, _ in pairs) / len(pairs)
+    loop_checkpointed = sum(b for _, b in pairs) / len(pairs)
     print(f'{"FDM node + controller node, DDS lockstep":40} {loop:12,.0f} {loop / RATE:12,.1f} '
           f'{loop / reference:9.2f}')
-    loop_checkpointed = dds_lockstep(args.lockstep_steps, checkpoint=True)
     print(f'{"  the same, checkpoint every state":40} {loop_checkpointed:12,.0f} '
           f'{loop_checkpointed / RATE:12,.1f} {loop_checkpointed / reference:9.2f}')
-    print(f'checkpoint write (atomic, no fsync): {write * 1e6:.0f} us; lockstep loop with '
-          f'checkpoints at {loop_checkpointed / loop:.0%} of the loop without')
+    print(f'checkpoint write: {write * 1e6:.0f} us; lockstep loop with checkpoints at '
+          f'{loop_checkpointed / loop:.0%} of the loop without (pairs: '
+          + ', '.join(f'{a:.0f}/{b:.0f}' for a, b in pairs) + ' steps/s)')
     step = results['mi_fdm Simulator.step() from Python']
     print(f'targets: in-process >= 500x real time: {"met" if step / RATE >= 500 else "NOT met"}; '
           f'>= JSBSim: {"met" if step >= reference else "NOT met"}; two-node lockstep >= 5x '

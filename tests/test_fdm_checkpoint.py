@@ -8,7 +8,14 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from mi_fdm.checkpoint import CheckpointError, FdmCheckpoint, load_checkpoint, save_checkpoint
+from mi_fdm.checkpoint import (
+    CheckpointError,
+    FdmCheckpoint,
+    checkpoint_text,
+    load_checkpoint,
+    pending_path,
+    save_checkpoint,
+)
 from mi_fdm.fileio import FileExistsRefusedError
 from mi_fdm.params import DRIFT, params_hash
 from mi_fdm.simulator import Simulator
@@ -131,3 +138,21 @@ def test_a_checkpoint_of_another_flight_is_refused(good):
         load_checkpoint(good, {**IDENTITY, 'rate_hz': 50.0})
     with pytest.raises(CheckpointError, match='no such FDM checkpoint'):
         load_checkpoint(good.with_name('missing'), IDENTITY)
+
+
+def test_a_crash_in_the_middle_of_a_write_leaves_a_whole_checkpoint(good):
+    checkpoint = load_checkpoint(good, IDENTITY)
+    pending = pending_path(good)
+    newer = replace(checkpoint, step=9, last_command_step=8)
+    # killed while writing the new contents: the old checkpoint is read
+    pending.write_text(checkpoint_text(newer)[:40])
+    assert load_checkpoint(good, IDENTITY).step == checkpoint.step
+    # killed between removing the old one and moving the new one in: the new one is read
+    pending.write_text(checkpoint_text(newer))
+    good.unlink()
+    assert load_checkpoint(good, IDENTITY).step == 9
+    with pytest.raises(FileExistsRefusedError):  # a new flight does not take it over either
+        save_checkpoint(good, checkpoint)
+    # the next write finishes the move before it writes: a whole checkpoint all along
+    save_checkpoint(good, replace(checkpoint, step=10, last_command_step=9), overwrite=True)
+    assert load_checkpoint(good, IDENTITY).step == 10 and not pending.exists()

@@ -20,13 +20,13 @@ without a warning, late answers after a timeout are normal), acks of nodes not a
 (`lockstep/ack.node`) or of steps not published yet (`lockstep/ack.step`).
 
 Checkpoint and resume (mi_fdm.checkpoint): with `checkpoint` set to a file, every
-`checkpoint_period`-th state is written to it (atomically, before it is published; a new flight
-refuses an existing file). Started with `resume` true and that file present, the node continues
-its flight instead of starting one: same step numbering, sim time and /clock, the simulator
-bit for bit, the last command and the failsafe state as they were; the first state it publishes
-is the checkpointed one, re-offered (lockstep) until `wait_for_subscribers` listen. The other
-nodes take a state with the stamp they last saw as a repeat (the controller answers it again,
-the sensor and planner acknowledge it); states stamped before it are dropped (README
+`checkpoint_period`-th state is written to it before it is published (a crash leaves a whole
+one; a new flight refuses an existing file). Started with `resume` true and that file present,
+the node continues its flight instead of starting one: same step numbering, sim time and /clock,
+the simulator bit for bit, the last command and the failsafe state as they were; the first state
+it publishes is the checkpointed one, re-offered (lockstep) until `wait_for_subscribers` listen.
+The other nodes take a state with the stamp they last saw as a repeat (the controller answers it
+again, the sensor and planner acknowledge it); states stamped before it are dropped (README
 "Reliability"). A checkpoint of other FDM parameters or flight settings (IDENTITY_FIELDS),
 truncated or corrupt, stops the start with one line of error.
 """
@@ -44,7 +44,13 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 
 from mi_fdm import conversions
-from mi_fdm.checkpoint import COUNTERS, FdmCheckpoint, load_checkpoint, save_checkpoint
+from mi_fdm.checkpoint import (
+    COUNTERS,
+    FdmCheckpoint,
+    load_checkpoint,
+    pending_path,
+    save_checkpoint,
+)
 from mi_fdm.errors import FdmError, GroundContactError, InvalidCommandError, MiError
 from mi_fdm.failsafe import FailsafePhase, FailsafeSettings, failsafe_phase, safe_trim_controls
 from mi_fdm.flightgear import FlightGearError, FlightGearSender, FlightGearSettings
@@ -179,6 +185,8 @@ class FdmNode(Node):
                     f'{self.sim.step_index} (t = {self.sim.time:.2f} s)')
             self.publish_status(self.status, text)
             self.get_logger().info(text)
+            if s.max_steps and self.sim.step_index >= s.max_steps:
+                self.stop(FdmStatus.RUNNING, f'reached max_steps {s.max_steps}')
         else:
             self.publish_status(FdmStatus.RUNNING, 'running')
         self.get_logger().info(
@@ -194,10 +202,11 @@ class FdmNode(Node):
         path = self.checkpoint_path
         if path is None:
             return False
-        if path.exists() and not self.settings.resume:
+        exists = path.exists() or pending_path(path).exists()
+        if exists and not self.settings.resume:
             raise FdmError(f'checkpoint {path} exists: set resume:=true to continue its flight, '
                            'or remove it (or name another file) for a new one')
-        if not path.exists():
+        if not exists:
             if self.settings.resume:
                 self.get_logger().info(f'no checkpoint {path} yet: starting a new flight')
             try:
@@ -231,9 +240,7 @@ class FdmNode(Node):
             counters={name: getattr(self, name) for name in COUNTERS})
 
     def write_checkpoint(self, overwrite: bool = True) -> None:
-        # no fsync: a checkpoint per step must cost little; a killed process loses nothing
-        save_checkpoint(self.checkpoint_path, self.checkpoint(), overwrite=overwrite,
-                        fsync=False)
+        save_checkpoint(self.checkpoint_path, self.checkpoint(), overwrite=overwrite)
 
     # --- callbacks ---
 

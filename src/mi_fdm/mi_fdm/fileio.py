@@ -1,5 +1,5 @@
 """File helpers shared by every package: atomic writes (libraries, connections, fields,
-checkpoints) and `package://` file names in parameters."""
+Monte Carlo checkpoints) and `package://` file names in parameters."""
 
 import importlib.util
 import os
@@ -15,13 +15,10 @@ class FileExistsRefusedError(MiError):
     """The target file exists and overwriting was not asked for."""
 
 
-def atomic_write(path: Path, write: Callable[[BinaryIO], None], overwrite: bool = False,
-                 fsync: bool = True) -> None:
+def atomic_write(path: Path, write: Callable[[BinaryIO], None], overwrite: bool = False) -> None:
     """Write a file through `write(binary_file)` into a temporary file, then rename it into place.
 
     Refuses an existing `path` unless `overwrite`; a crash never leaves a half-written file.
-    fsync=False skips flushing to the disk before the rename (a few ms): still whole after a
-    crash of the writing process, but an OS crash or power loss may lose the new contents.
     """
     path = Path(path)
     if path.exists() and not overwrite:
@@ -35,8 +32,7 @@ def atomic_write(path: Path, write: Callable[[BinaryIO], None], overwrite: bool 
         with os.fdopen(fd, 'wb') as f:
             write(f)
             f.flush()
-            if fsync:
-                os.fsync(f.fileno())
+            os.fsync(f.fileno())
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
