@@ -32,6 +32,17 @@ pytestmark = [pytest.mark.graph, pytest.mark.slow]
 
 FIELD_SEED = 3
 FUZZ_MESSAGES = 2500
+# A sensor, planner or controller restart lands at a step that depends on the machine's load,
+# and with it how far the aircraft drifts off the plan, so the rest of such a flight is not
+# reproducible; on a sparser field of the same seed (2 columns, 1 wall) the goal line without a
+# collision tests the recovery, not the planner's dead ends. (An FDM resume is bit for bit.)
+RESTART_FIELD = FieldSettings(circle_count=2, segment_count=1)
+
+
+def _restart_flight(graph) -> FourNodeFlight:
+    return FourNodeFlight(graph, field_seed=FIELD_SEED, sensor_params={
+        'circle_count': RESTART_FIELD.circle_count,
+        'segment_count': RESTART_FIELD.segment_count})
 
 
 def _ned(points) -> np.ndarray:
@@ -60,7 +71,7 @@ def _known(flight: FourNodeFlight) -> ObstacleSet:
 
 
 def test_sensor_and_planner_restarts_keep_the_flight_going(graph):
-    flight = FourNodeFlight(graph, field_seed=FIELD_SEED)
+    flight = _restart_flight(graph)
     flight.start()
     graph.spin_until(lambda: flight.step() >= 300 and any(m.obstacles for m, _ in flight.maps),
                      60, 'a map with obstacles')
@@ -96,16 +107,11 @@ def test_sensor_and_planner_restarts_keep_the_flight_going(graph):
     assert np.linalg.norm(start - _ned([state.position])[0]) < 1.0
     for obstacles in (known_before, _known(flight)):
         assert obstacles.first_collision(_ned([s.position for s in plan.samples]), 0.0) is None
-    _finish(flight, graph)
+    _finish(flight, graph, RESTART_FIELD)
 
 
 def test_controller_kill_flies_the_failsafe_and_recovers(graph):
-    # The restart's timing decides how far the failsafe carries the aircraft off the plan, so the
-    # rest of the flight is not reproducible; a sparser field (2 columns, 1 wall) keeps the
-    # goal-line-without-collision check about the recovery, not about the planner's dead ends.
-    sparse = FieldSettings(circle_count=2, segment_count=1)
-    flight = FourNodeFlight(graph, field_seed=FIELD_SEED, sensor_params={
-        'circle_count': sparse.circle_count, 'segment_count': sparse.segment_count})
+    flight = _restart_flight(graph)
     flight.start()
     flight.spin_until_step(300)
 
@@ -129,7 +135,7 @@ def test_controller_kill_flies_the_failsafe_and_recovers(graph):
     # little after its first answers, which fly the level hold until the plan is in)
     graph.spin_until(lambda: any(']: plan ' in line for line in controller.stderr().splitlines()),
                      15, 'the restarted controller to log the latched plan')
-    _finish(flight, graph, sparse)
+    _finish(flight, graph, RESTART_FIELD)
 
 
 def test_fdm_kill_resumes_the_flight_from_its_checkpoint(graph, tmp_path):
