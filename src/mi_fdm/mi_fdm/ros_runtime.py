@@ -37,6 +37,7 @@ SettingsT = TypeVar('SettingsT')
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
 HEALTH_PERIOD = 1.0  # [s] wall, between two ~/health messages
+SPIN_PERIOD = 0.1    # [s] wall, longest wait of one spin_once (the signal handlers run between)
 
 
 @contextmanager
@@ -125,6 +126,31 @@ class InputHealth:
             'published': self.published, 'received': self.received}, sort_keys=True)))
 
 
+def spin(node: Node) -> None:
+    """Run the node's callbacks until the default context shuts down.
+
+    With rclpy's EventsExecutor where it exists (rclpy.experimental, Kilted on): one
+    C++ event queue instead of the Python wait-set executor, which rebuilds a wait set and
+    several Python objects on every wake-up: in the lockstep graph it takes a third or more
+    off each node's CPU per step (README "Development", bench/graph.py). Elsewhere (Jazzy)
+    rclpy.spin. The events executor's
+    own spin() busy-waits without running a callback (rclpy 9.1.2), so it spins in
+    spin_once calls instead.
+    """
+    try:
+        from rclpy.experimental import EventsExecutor
+    except ImportError:
+        rclpy.spin(node)
+        return
+    executor = EventsExecutor(context=node.context)
+    executor.add_node(node)
+    try:
+        while node.context.ok():
+            executor.spin_once(timeout_sec=SPIN_PERIOD)
+    finally:
+        executor.shutdown()
+
+
 def run_node(make_node: Callable[[], Node], args: Sequence[str] | None = None) -> int:
     """main() of a node: init, build the node, spin until Ctrl-C/SIGTERM, shut down quietly.
 
@@ -140,7 +166,7 @@ def run_node(make_node: Callable[[], Node], args: Sequence[str] | None = None) -
         rclpy.try_shutdown()
         return 1
     try:
-        rclpy.spin(node)
+        spin(node)
     except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
         pass
     except Exception:
