@@ -8,7 +8,7 @@ import math
 
 import numpy as np
 from builtin_interfaces.msg import Time
-from geometry_msgs.msg import Point, Quaternion, Vector3
+from geometry_msgs.msg import Point, Vector3
 from nav_msgs.msg import Odometry
 from rosgraph_msgs.msg import Clock
 
@@ -63,16 +63,8 @@ def clock_msg(nanoseconds_: int) -> Clock:
     return Clock(clock=time_msg(nanoseconds_))
 
 
-def _point(v: np.ndarray) -> Point:
-    return Point(x=float(v[0]), y=float(v[1]), z=float(v[2]))
-
-
-def _vector(v: np.ndarray) -> Vector3:
-    return Vector3(x=float(v[0]), y=float(v[1]), z=float(v[2]))
-
-
-def _quaternion(q: np.ndarray) -> Quaternion:
-    return Quaternion(w=float(q[0]), x=float(q[1]), y=float(q[2]), z=float(q[3]))
+def _set_xyz(target: Point | Vector3, v: np.ndarray) -> None:
+    target.x, target.y, target.z = float(v[0]), float(v[1]), float(v[2])
 
 
 def controls_msg(controls: np.ndarray, step: int, stamp_ns: int) -> ControlSurfaces:
@@ -94,29 +86,45 @@ def controls_from_msg(msg: ControlSurfaces) -> np.ndarray:
 
 
 def aircraft_state_msg(state: np.ndarray, observation: Observation, controls: np.ndarray,
-                       step: int, stamp_ns: int, frame_id: str,
-                       child_frame_id: str) -> AircraftState:
-    """AircraftState of a 13-state [pn pe pd u v w e0 e1 e2 e3 p q r] and its observation."""
+                       step: int, stamp_ns: int, frame_id: str, child_frame_id: str,
+                       out: AircraftState | None = None) -> AircraftState:
+    """AircraftState of a 13-state [pn pe pd u v w e0 e1 e2 e3 p q r] and its observation.
+
+    With `out`, that message is filled in place and returned: a publisher that reuses one
+    message per step skips building its ~13 nested messages (a publish copies the message).
+    """
     o = observation
-    msg = AircraftState(
-        child_frame_id=child_frame_id, step=int(step),
-        position=_point(frames.ned_to_enu(state[0:3])),
-        velocity=_vector(frames.ned_to_enu(o.velocity_ned)),
-        orientation=_quaternion(frames.quat_ned_frd_to_enu_flu(state[6:10])),
-        angular_velocity=_vector(frames.frd_to_flu(state[10:13])),
-        roll=o.phi, pitch=o.theta, heading=o.psi, roll_rate=o.p, pitch_rate=o.q, yaw_rate=o.r,
-        alpha=o.alpha, beta=o.beta, airspeed=o.airspeed, u=o.u,
-        surfaces=controls_msg(controls, step, stamp_ns))
+    msg = AircraftState() if out is None else out
     msg.header.stamp = time_msg(stamp_ns)
     msg.header.frame_id = frame_id
+    msg.child_frame_id = child_frame_id
+    msg.step = int(step)
+    _set_xyz(msg.position, frames.ned_to_enu(state[0:3]))
+    _set_xyz(msg.velocity, frames.ned_to_enu(o.velocity_ned))
+    q = frames.quat_ned_frd_to_enu_flu(state[6:10])
+    msg.orientation.w, msg.orientation.x, msg.orientation.y, msg.orientation.z = (
+        float(q[0]), float(q[1]), float(q[2]), float(q[3]))
+    _set_xyz(msg.angular_velocity, frames.frd_to_flu(state[10:13]))
+    msg.roll, msg.pitch, msg.heading = o.phi, o.theta, o.psi
+    msg.roll_rate, msg.pitch_rate, msg.yaw_rate = o.p, o.q, o.r
+    msg.alpha, msg.beta, msg.airspeed, msg.u = o.alpha, o.beta, o.airspeed, o.u
+    surfaces = msg.surfaces
+    surfaces.header.stamp = msg.header.stamp
+    surfaces.step = msg.step
+    surfaces.elevator, surfaces.aileron, surfaces.rudder, surfaces.throttle = (
+        float(controls[0]), float(controls[1]), float(controls[2]), float(controls[3]))
     return msg
 
 
-def odometry_msg(state_msg: AircraftState, body_velocity_frd: np.ndarray) -> Odometry:
-    """nav_msgs/Odometry (REP-105: pose in header.frame_id, twist in child_frame_id)."""
-    odom = Odometry(header=state_msg.header, child_frame_id=state_msg.child_frame_id)
+def odometry_msg(state_msg: AircraftState, body_velocity_frd: np.ndarray,
+                 out: Odometry | None = None) -> Odometry:
+    """nav_msgs/Odometry (REP-105: pose in header.frame_id, twist in child_frame_id); `out`
+    as for aircraft_state_msg."""
+    odom = Odometry() if out is None else out
+    odom.header = state_msg.header
+    odom.child_frame_id = state_msg.child_frame_id
     odom.pose.pose.position = state_msg.position
     odom.pose.pose.orientation = state_msg.orientation
-    odom.twist.twist.linear = _vector(frames.frd_to_flu(body_velocity_frd))
+    _set_xyz(odom.twist.twist.linear, frames.frd_to_flu(body_velocity_frd))
     odom.twist.twist.angular = state_msg.angular_velocity
     return odom
