@@ -7,6 +7,11 @@ the real-time factor is sim time over wall time between the 1st and the last sim
 (rmw receive times): state k -> the controller's command, the sensor's and the planner's acks of
 k, and the last answer -> state k+1 (the FDM's turnaround: its step plus the DDS hops).
 
+This process subscribes raw (CDR bytes, no Python messages) and reads only the header stamp (state
+k is stamped k x dt, a command or ack carries the stamp of the state it answers) and the ack's
+node name: deserializing every state, command and ack here took 0.6-0.8 ms of CPU per step,
+on the same two cores the graph runs on.
+
 Real time: the FDM steps on its 100 Hz wall timer; the latency is the receive time of the
 controller's command for state k minus the receive time of state k, both here (the controller's
 work plus one DDS hop), over --realtime-seconds.
@@ -19,6 +24,7 @@ Targets (issue 7): lockstep >= 5x real time; latency p99 <= 5 ms.
 from __future__ import annotations
 
 import argparse
+import struct
 import sys
 import tempfile
 from pathlib import Path
@@ -47,12 +53,27 @@ def _specs(options: RunOptions, subscribers: int) -> tuple[list, list]:
     return others, [type(fdm[0])(fdm[0].name, argv)]
 
 
+def _stamp_ns(cdr: bytes) -> int:
+    """header.stamp [ns] of a serialized message whose first field is a std_msgs/Header."""
+    sec, nanosec = struct.unpack_from('<iI', cdr, 4)  # after the 4-byte CDR encapsulation
+    return sec * 1_000_000_000 + nanosec
+
+
+def _ack_node(cdr: bytes) -> str:
+    """`node` of a serialized LockstepAck (header, then node, then step)."""
+    offset = 12 + 4 + struct.unpack_from('<I', cdr, 12)[0]  # past header.frame_id
+    offset += -offset % 4
+    (length,) = struct.unpack_from('<I', cdr, offset)
+    return cdr[offset + 4:offset + 3 + length].decode()
+
+
 def _by_step(received, node: str | None = None) -> dict[int, int]:
-    """step -> first receive time [ns] (of `node`'s acks when given)."""
+    """step -> first receive time [ns] (of `node`'s acks when given), from raw messages."""
+    dt_ns = round(1e9 / RATE_HZ)
     out: dict[int, int] = {}
-    for msg, ns in received:
-        if node is None or msg.node == node:
-            out.setdefault(int(msg.step), ns)
+    for cdr, ns in received:
+        if node is None or _ack_node(cdr) == node:
+            out.setdefault(_stamp_ns(cdr) // dt_ns, ns)
     return out
 
 
@@ -62,15 +83,15 @@ def lockstep(sim_seconds: float, log_dir: Path) -> None:
     options = RunOptions(field_seed=SEED, max_time=sim_seconds)
     others, fdm = _specs(options, subscribers=4)  # sensor, planner, controller, this process
     with graph_session(log_dir / 'lockstep') as graph:
-        states = graph.collect('/aircraft/state', AircraftState)
-        controls = graph.collect('/controls', ControlSurfaces)
-        acks = graph.collect('/lockstep/ack', LockstepAck)
+        states = graph.collect('/aircraft/state', AircraftState, raw=True)
+        controls = graph.collect('/controls', ControlSurfaces, raw=True)
+        acks = graph.collect('/lockstep/ack', LockstepAck, raw=True)
         for spec in others:
             graph.start(spec.argv, spec.name)
         graph.wait_for_subscribers('/aircraft/state', 4, timeout=60)
         graph.start(fdm[0].argv, 'fdm')
-        last = options.max_steps
-        graph.spin_until(lambda: bool(states) and states[-1][0].step >= last,
+        last, dt_ns = options.max_steps, round(1e9 / RATE_HZ)
+        graph.spin_until(lambda: bool(states) and _stamp_ns(states[-1][0]) >= last * dt_ns,
                          30 + 20 * sim_seconds, f'step {last}')
         graph.spin_for(0.3)
     state_at = _by_step(states)
@@ -111,8 +132,8 @@ def realtime(seconds: float, log_dir: Path) -> None:
     options = RunOptions(field_seed=SEED, pacing='realtime', max_time=seconds + 5.0)
     others, fdm = _specs(options, subscribers=0)
     with graph_session(log_dir / 'realtime') as graph:
-        states = graph.collect('/aircraft/state', AircraftState)
-        controls = graph.collect('/controls', ControlSurfaces)
+        states = graph.collect('/aircraft/state', AircraftState, raw=True)
+        controls = graph.collect('/controls', ControlSurfaces, raw=True)
         for spec in others:
             graph.start(spec.argv, spec.name)
         graph.wait_for_subscribers('/aircraft/state', 4, timeout=60)
