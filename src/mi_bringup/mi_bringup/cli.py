@@ -7,6 +7,7 @@ Errors the user can fix derive from `mi_fdm.errors.MiError` and print as one lin
 
 import argparse
 import importlib
+import os
 import sys
 
 from mi_fdm.errors import MiError
@@ -45,6 +46,10 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     except KeyboardInterrupt:
         return 130
+    except BrokenPipeError:
+        # the reader went away (`mi ... | head`): stop quietly, as a filter does
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 141
     return int(result or 0)
 
 
