@@ -108,7 +108,7 @@ def test_stop_kills_what_ignores_the_signal_and_what_a_child_left(tmp_path):
         _sh('polite', 'exec sleep 60'),
         _sh('stubborn', "trap '' INT TERM; sleep 60; sleep 60"),
         _sh('forker', 'sleep 60 & echo $!; wait'),
-    ], tmp_path, stop_timeout=0.5)
+    ], tmp_path, stop_timeout=2.0)  # ample for `sleep` to die of SIGINT on a loaded machine
     with launcher:
         _wait_for(lambda: (tmp_path / 'forker.log').read_text().strip(), 10, 'the forked pid')
         grandchild = int((tmp_path / 'forker.log').read_text())
