@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 from geometry_msgs.msg import Point
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from support.flight import LATCHED
 
 from mi_controller.scenarios import build_scenario
 from mi_fdm.conversions import aircraft_state_msg, time_msg
@@ -22,8 +22,6 @@ from mi_interfaces.msg import (
 )
 
 pytestmark = pytest.mark.graph
-LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
 STEPS = 2000  # 20 s of sim time at 100 Hz
 
 

@@ -10,11 +10,11 @@ cross the 750 m field without touching an obstacle.
 
 import numpy as np
 import pytest
+from support.flight import LATCHED
 
 from mi_fdm.frames import enu_to_ned
 from mi_interfaces.msg import AircraftState, InterruptionEvent, MotionPlan
 from mi_sensor.field import field_from_seed
-from tests.test_controller_node import LATCHED
 
 pytestmark = [pytest.mark.graph, pytest.mark.slow]
 

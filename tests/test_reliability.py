@@ -145,12 +145,13 @@ def test_controller_kill_flies_the_failsafe_and_recovers(graph):
     # little after its first answers, which fly the level hold until the plan is in)
     graph.spin_until(lambda: any(']: plan ' in line for line in controller.stderr().splitlines()),
                      15, 'the restarted controller to log the latched plan')
-    _fly_to_goal(flight, graph, RESTART_FIELD)
-    # Back on the plan: from 10 s after the commands resumed on, the controller tracks as on a
-    # flight without a failsafe (tests/test_run.py: a mean under 2 m). Not asserted: no
-    # collision. The failsafe can carry the aircraft tens of metres off the plan, and the
-    # planner keeps planning along the plan's reference, not from the aircraft, so the way back
-    # may cut an obstacle's bumper (README "Reliability", known limitation).
+    _finish(flight, graph, RESTART_FIELD)
+    # While the failsafe flew, the planner re-planned from where the aircraft was, so the
+    # restarted controller found a plan near the aircraft; from 10 s after the commands resumed
+    # on, it tracks as on a flight without a failsafe (tests/test_run.py: a mean under 2 m).
+    assert 'FDM failsafe at step' in flight.processes['planner'].stderr()
+    assert any(hold_step <= round(nanoseconds(p.header.stamp) * 1e-7) <= back_step
+               for p, _ in flight.plans)
     after = [m.position_error_norm for m, _ in errors
              if nanoseconds(m.header.stamp) * 1e-9 >= back_step * 0.01 + 10.0]
     assert len(after) > 500 and np.median(after) < 2.0, np.percentile(after, [50, 90, 100])

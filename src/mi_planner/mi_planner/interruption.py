@@ -251,8 +251,9 @@ class Replanner:
                                    clock=self.clock, cancel=lambda: self.clock() > deadline)
 
     def start(self, now: float, trim: int, position: np.ndarray, heading: float,
-              obstacles: ObstacleSet) -> Decision:
-        """Plan from trim `trim` at world position (3,) NED [m] / heading [rad] at sim time now."""
+              obstacles: ObstacleSet, why: str = 'initial plan') -> Decision:
+        """Plan from trim `trim` at world position (3,) NED [m] / heading [rad] at sim time now
+        (the first plan, or one from where the aircraft is; `why` says which)."""
         t0 = self.clock()
         self._searches = 0
         try:
@@ -260,10 +261,10 @@ class Replanner:
                                   self._workspace(obstacles), float(position[0]), 0.0,
                                   t0 + self.settings.decision_budget)
         except PlanningError as error:
-            return Decision(DecisionKind.FAILED, now, None, f'no initial plan: {error}',
+            return Decision(DecisionKind.FAILED, now, None, f'{why}: no plan ({error})',
                             searches=1, planning_time=self.clock() - t0)
         plan = self._install(list(result.segments), now)
-        return Decision(DecisionKind.REPLANNED_FROM_TRIM, now, plan, 'initial plan',
+        return Decision(DecisionKind.REPLANNED_FROM_TRIM, now, plan, why,
                         plan_id_after=plan.plan_id, searches=1,
                         planning_time=self.clock() - t0)
 

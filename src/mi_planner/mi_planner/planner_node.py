@@ -11,6 +11,11 @@ flight-path angle and turn rate (mi_planner.recovery), at the current pose, once
 obstacle map has arrived (at most MAP_WAIT sim seconds after the first state; without a map by
 then it plans on what it has, and replans when the map comes).
 
+While the FDM flies its failsafe (`fdm/status` FAILSAFE: the controller is silent), the plan's
+reference no longer says where the aircraft is, so every step that finds the aircraft more than
+half the bumper off the reference re-plans from the aircraft's pose, in the trim nearest its
+motion; when commands resume, the controller finds a plan that starts where the aircraft is.
+
 Obstacle maps are merged by obstacle id: obstacles stay known once received, so a restarted
 sensor (which starts over from an empty map) takes nothing away; a map of a restarted planner
 arrives at once (latched). Bad input is dropped and counted on `~/health`
@@ -41,6 +46,7 @@ from mi_fdm.params import DRIFT, params_hash
 from mi_fdm.ros_runtime import InputHealth, run_node, settings_from_parameters
 from mi_interfaces.msg import (
     AircraftState,
+    FdmStatus,
     InterruptionEvent,
     LockstepAck,
     MotionPlan,
@@ -49,7 +55,7 @@ from mi_interfaces.msg import (
 from mi_planner import conversions
 from mi_planner.connections import load_connections
 from mi_planner.errors import PlanningError
-from mi_planner.harness import CountingClock
+from mi_planner.harness import CountingClock, reference_pose
 from mi_planner.interruption import Corridor, DecisionKind, Replanner, ReplannerSettings
 from mi_planner.library import load_library
 from mi_planner.library_commands import DEFAULT_CONNECTIONS, DEFAULT_LIBRARY
@@ -106,6 +112,7 @@ class PlannerNode(Node):
         self.known: dict[int, Obstacle] = {}
         self.map_received = False
         self.first_state_time: float | None = None
+        self.fdm_failsafe = False      # fdm/status says FAILSAFE (module docstring)
         self.obstacles = ObstacleSet()
         self.revision = 0              # counts the changes of the merged map
         self.last_state_ns = -1
@@ -129,6 +136,7 @@ class PlannerNode(Node):
                                             durability=DurabilityPolicy.TRANSIENT_LOCAL))
         self.create_subscription(AircraftState, 'aircraft/state', self.state_callback,
                                  qos_profile_sensor_data)
+        self.create_subscription(FdmStatus, 'fdm/status', self.status_callback, latched)
         mode = 'with' if replanner_settings.interruption else 'without'
         self.get_logger().info(
             f'{len(library.trims)} trims, {len(library.maneuvers)} maneuvers, '
@@ -155,6 +163,14 @@ class PlannerNode(Node):
             self.obstacles = ObstacleSet(self.known.values())
             self.revision += 1
 
+    def status_callback(self, msg: FdmStatus) -> None:
+        self.health.count_received('fdm/status')
+        failsafe = msg.status == FdmStatus.FAILSAFE
+        if failsafe and not self.fdm_failsafe:
+            self.get_logger().info(f'FDM failsafe at step {msg.step}: planning from the '
+                                   'aircraft\'s pose while it lasts')
+        self.fdm_failsafe = failsafe
+
     def state_callback(self, msg: AircraftState) -> None:
         self.health.count_received('aircraft/state')
         if self.process_state(msg) and self.ack_pub is not None:
@@ -179,23 +195,37 @@ class PlannerNode(Node):
         if (self.replanner.plan is None and msg.step > 0 and not self.map_received
                 and now - self.first_state_time < MAP_WAIT):
             return True  # started mid-flight: the latched map is on its way
+        position = enu_to_ned(np.array([msg.position.x, msg.position.y, msg.position.z]))
         if self.replanner.plan is None:
-            position = enu_to_ned(np.array([msg.position.x, msg.position.y, msg.position.z]))
             decision = self.replanner.start(now, self.first_trim(msg), position, msg.heading,
                                             self.obstacles)
+        elif self.fdm_failsafe and self.off_plan(now, position):
+            decision = self.replanner.start(now, self.trim_of_motion(msg), position,
+                                            msg.heading, self.obstacles,
+                                            'FDM failsafe: re-planned from the aircraft')
         else:
             decision = self.replanner.step(now, self.obstacles, self.revision)
         self.publish(decision)
         return True
 
+    def off_plan(self, now: float, position: np.ndarray) -> bool:
+        """The aircraft at position (3,) NED [m] is more than half the bumper off the plan."""
+        plan = self.replanner.plan
+        reference = reference_pose(self.replanner.trajectory, now - plan.start_time).position
+        return float(np.linalg.norm(position - reference)) > 0.5 * self.replanner.settings.bumper
+
+    def trim_of_motion(self, msg: AircraftState) -> int:
+        """The library trim nearest the aircraft's airspeed, flight-path angle, turn rate."""
+        v = msg.velocity  # ENU
+        return nearest_trim(self.library.trims, msg.airspeed,
+                            math.atan2(v.z, math.hypot(v.x, v.y)),
+                            turn_rate_of(msg.roll, msg.pitch, msg.pitch_rate, msg.yaw_rate))
+
     def first_trim(self, msg: AircraftState) -> int:
         """The start trim on a fresh flight (step 0), else the trim nearest the motion."""
         if msg.step == 0:
             return self.start_trim
-        v = msg.velocity  # ENU
-        trim = nearest_trim(self.library.trims, msg.airspeed,
-                            math.atan2(v.z, math.hypot(v.x, v.y)),
-                            turn_rate_of(msg.roll, msg.pitch, msg.pitch_rate, msg.yaw_rate))
+        trim = self.trim_of_motion(msg)
         self.get_logger().info(f'started mid-flight (step {msg.step}): planning from trim '
                                f'{self.library.trims[trim].name} at the current pose')
         return trim
