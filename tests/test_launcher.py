@@ -105,11 +105,15 @@ def test_mi_launch_errors_are_one_line_exit_2():
 
 def test_stop_kills_what_ignores_the_signal_and_what_a_child_left(tmp_path):
     launcher = Launcher([
-        _sh('polite', 'exec sleep 60'),
-        _sh('stubborn', "trap '' INT TERM; sleep 60; sleep 60"),
+        _sh('polite', 'echo up; exec sleep 60'),
+        _sh('stubborn', "trap '' INT TERM; echo up; sleep 60; sleep 60"),
         _sh('forker', 'sleep 60 & echo $!; wait'),
     ], tmp_path, stop_timeout=2.0)  # ample for `sleep` to die of SIGINT on a loaded machine
     with launcher:
+        # each child runs its script (a signal that lands between fork and exec is lost)
+        for name in ('polite', 'stubborn'):
+            _wait_for(lambda name=name: (tmp_path / f'{name}.log').read_text().strip(), 10,
+                      f'{name} to start')
         _wait_for(lambda: (tmp_path / 'forker.log').read_text().strip(), 10, 'the forked pid')
         grandchild = int((tmp_path / 'forker.log').read_text())
         pids = [c.pid for c in launcher.children]

@@ -92,7 +92,9 @@ def test_the_bag_holds_every_topic_with_the_expected_counts(flight):
     # every state the FDM integrated, from step 0, none lost and none twice
     steps = np.sort(record.steps)
     assert np.array_equal(steps, np.arange(steps[-1] + 1))
-    assert counts['/aircraft/state'] == steps[-1] + 1 == counts['/aircraft/odom']
+    assert counts['/aircraft/state'] == steps[-1] + 1
+    # the FDM publishes state k, then its odometry: a stop can fall between the two
+    assert counts['/aircraft/state'] - 1 <= counts['/aircraft/odom'] <= counts['/aircraft/state']
     assert counts['/clock'] >= counts['/aircraft/state']
     # the controller answered and the sensor and planner acknowledged every state but the last
     # ones in flight when the FDM was stopped

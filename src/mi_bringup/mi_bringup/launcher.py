@@ -93,8 +93,14 @@ class GraphLaunch:
 
 
 def _die_with_parent(parent_pid: int) -> None:
-    """In the child before exec: SIGKILL when the parent dies; exit if it already has."""
-    ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGKILL)
+    """In the child before exec: SIGKILL when the parent dies; exit if it already has. Also
+    the stop signals back at their defaults: a launcher started in the background by a shell
+    (`&`, nohup) has SIGINT ignored, and an ignored signal stays ignored across exec."""
+    libc = ctypes.CDLL(None, use_errno=True)
+    libc.prctl(_PR_SET_PDEATHSIG, signal.SIGKILL)
+    libc.signal.argtypes = (ctypes.c_int, ctypes.c_void_p)
+    for stop_signal in (signal.SIGINT, signal.SIGTERM):
+        libc.signal(stop_signal, None)  # SIG_DFL (async-signal-safe, any thread)
     if os.getppid() != parent_pid:  # the parent died before prctl took effect
         os._exit(1)
 
