@@ -50,25 +50,18 @@ def _ned(points) -> np.ndarray:
     return enu_to_ned(np.array([[p.x, p.y, p.z] for p in points]))
 
 
-def _fly_to_goal(flight: FourNodeFlight, graph, field_settings: FieldSettings) -> np.ndarray:
-    """Fly on to the goal line with every process alive; the flown path (N, 3) NED [m]."""
-    length = field_from_seed(FIELD_SEED, field_settings).length
-    graph.spin_until(lambda: flight.crossed(length) or flight.fdm_stopped(), 240,
+def _finish(flight: FourNodeFlight, graph, field_settings: FieldSettings | None = None) -> None:
+    """Fly on to the goal line with every process alive; the flown path never touched a true
+    obstacle."""
+    field = field_from_seed(FIELD_SEED, field_settings or FieldSettings())
+    graph.spin_until(lambda: flight.crossed(field.length) or flight.fdm_stopped(), 240,
                      'the goal line')
-    assert flight.crossed(length)
+    assert flight.crossed(field.length)
     for process in flight.processes.values():
         assert process.returncode is None, process.describe()
     path = _ned([m.position for m in flight.flown()])
-    assert np.all(-path[:, 2] > 10.0)
-    return path
-
-
-def _finish(flight: FourNodeFlight, graph, field_settings: FieldSettings | None = None) -> None:
-    """Fly on to the goal line; the flown path never touched a true obstacle."""
-    field_settings = field_settings or FieldSettings()
-    path = _fly_to_goal(flight, graph, field_settings)
-    field = field_from_seed(FIELD_SEED, field_settings)
     assert field.obstacle_set().first_collision(path, 0.0) is None
+    assert np.all(-path[:, 2] > 10.0)
 
 
 def _known(flight: FourNodeFlight) -> ObstacleSet:

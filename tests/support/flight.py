@@ -27,10 +27,9 @@ import numpy as np
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import String
 
+from mi_fdm.ros_runtime import LATCHED
 from mi_interfaces.msg import AircraftState, FdmStatus, LockstepAck, MotionPlan, ObstacleArray
 
-LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
 NODE_NAMES = {'fdm': 'mi_fdm', 'sensor': 'mi_sensor_node', 'planner': 'mi_planner',
               'controller': 'mi_controller'}
 MODULES = {'fdm': 'mi_fdm.fdm_node', 'sensor': 'mi_sensor.sensor_node',

@@ -18,12 +18,12 @@ from pathlib import Path
 
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import QoSProfile
 
 from mi_bringup.bag_io import project_typestore, read_messages
 from mi_bringup.flight_report import RecordedEvent, load_flight
 from mi_fdm.errors import MiError
-from mi_fdm.ros_runtime import ros_session
+from mi_fdm.ros_runtime import LATCHED, ros_session
 from mi_interfaces.msg import (
     AircraftState,
     InterruptionEvent,
@@ -32,8 +32,6 @@ from mi_interfaces.msg import (
     ObstacleArray,
 )
 
-_LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
 ACK_TIMEOUT = 5.0   # [s] wall before state k is sent again
 MAX_RESENDS = 3
 QUIET_TIME = 0.5    # [s] wall without planner output after the last ack
@@ -90,7 +88,7 @@ class ReplayDriver(Node):
     def __init__(self, **kwargs) -> None:
         super().__init__('mi_replay_driver', **kwargs)
         self.state_pub = self.create_publisher(AircraftState, '/aircraft/state', 10)
-        self.obstacles_pub = self.create_publisher(ObstacleArray, '/obstacles', _LATCHED)
+        self.obstacles_pub = self.create_publisher(ObstacleArray, '/obstacles', LATCHED)
         self.acked = -1
         self.plans: list[tuple] = []
         self.events: list[tuple] = []

@@ -12,14 +12,11 @@ import time
 
 import numpy as np
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from mi_fdm.frames import enu_to_ned
+from mi_fdm.ros_runtime import LATCHED
 from mi_interfaces.msg import AircraftState, FdmStatus, LockstepAck, MotionPlan, TrackingError
 from mi_sensor.field import Field
-
-_LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
 class RunMonitor(Node):
@@ -37,10 +34,10 @@ class RunMonitor(Node):
         self._previous: np.ndarray | None = None
         self._last_message = time.monotonic()
         self.create_subscription(AircraftState, '/aircraft/state', self._state_callback, 100)
-        self.create_subscription(FdmStatus, '/fdm/status', self._status_callback, _LATCHED)
+        self.create_subscription(FdmStatus, '/fdm/status', self._status_callback, LATCHED)
         for msg_type, topic, qos in ((TrackingError, '/tracking_error', 100),
                                      (LockstepAck, '/lockstep/ack', 100),
-                                     (MotionPlan, '/plan', _LATCHED)):
+                                     (MotionPlan, '/plan', LATCHED)):
             self.create_subscription(msg_type, topic, self._touch, qos)
 
     def quiet_for(self) -> float:

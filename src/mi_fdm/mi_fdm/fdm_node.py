@@ -40,7 +40,6 @@ from pathlib import Path
 import numpy as np
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 
 from mi_fdm import conversions
@@ -56,7 +55,7 @@ from mi_fdm.failsafe import FailsafePhase, FailsafeSettings, failsafe_phase, saf
 from mi_fdm.flightgear import FlightGearError, FlightGearSender, FlightGearSettings
 from mi_fdm.frames import euler_to_quat
 from mi_fdm.params import DRIFT, DriftParams, params_hash
-from mi_fdm.ros_runtime import InputHealth, run_node, settings_from_parameters
+from mi_fdm.ros_runtime import LATCHED, InputHealth, run_node, settings_from_parameters
 from mi_fdm.simulator import Simulator
 from mi_fdm.trim import trim
 from mi_interfaces.msg import AircraftState, ControlSurfaces, FdmStatus, LockstepAck
@@ -164,9 +163,7 @@ class FdmNode(Node):
         # one message of each, refilled every step (a publish copies it): skips building
         # their nested messages anew, about 30 us of the node's CPU per step
         self.state_msg, self.odom_msg = AircraftState(), Odometry()
-        latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
-        self.status_pub = self.create_publisher(FdmStatus, 'fdm/status', latched)
+        self.status_pub = self.create_publisher(FdmStatus, 'fdm/status', LATCHED)
         self.clock_pub = self.create_publisher(Clock, '/clock', 10) if s.publish_clock else None
         self.flightgear = None
         if s.flightgear_enabled:

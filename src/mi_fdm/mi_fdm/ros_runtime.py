@@ -133,9 +133,8 @@ def spin(node: Node) -> None:
     C++ event queue instead of the Python wait-set executor, which rebuilds a wait set and
     several Python objects on every wake-up: in the lockstep graph it takes a third or more
     off each node's CPU per step (README "Development", bench/graph.py). Elsewhere (Jazzy)
-    rclpy.spin. The events executor's
-    own spin() busy-waits without running a callback (rclpy 9.1.2), so it spins in
-    spin_once calls instead.
+    rclpy.spin. The events executor's own spin() busy-waits without running a callback
+    (rclpy 9.1.2), so it spins in spin_once calls instead.
     """
     try:
         from rclpy.experimental import EventsExecutor

@@ -1,13 +1,13 @@
 """The planner node: Hybrid A* over the Maneuver Automaton with Algorithm 1 (interruption).
 
 Holds the primitive and connection libraries; subscribes `aircraft/state` (AircraftState) and
-`obstacles` (ObstacleArray, latched); every `step_period` of sim time runs one Algorithm 1 step
+`obstacles` (ObstacleArray, LATCHED); every `step_period` of sim time runs one Algorithm 1 step
 (mi_planner.interruption.Replanner) and publishes, when the plan changes, `plan` (MotionPlan,
 reliable + transient local), `plan/path` (nav_msgs/Path) and `plan/markers`; and
 `interruptions` (InterruptionEvent) whenever connections were tried. The first plan starts from
 the first state received: in the start trim when that state is step 0 (a fresh flight), else
 (a planner restarted mid-flight) in the library trim nearest to the aircraft's current airspeed,
-flight-path angle and turn rate (mi_planner.recovery), at the current pose, once the latched
+flight-path angle and turn rate (mi_planner.recovery), at the current pose, once the LATCHED
 obstacle map has arrived (at most MAP_WAIT sim seconds after the first state; without a map by
 then it plans on what it has, and replans when the map comes).
 
@@ -18,7 +18,7 @@ motion; when commands resume, the controller finds a plan that starts where the 
 
 Obstacle maps are merged by obstacle id: obstacles stay known once received, so a restarted
 sensor (which starts over from an empty map) takes nothing away; a map of a restarted planner
-arrives at once (latched). Bad input is dropped and counted on `~/health`
+arrives at once (LATCHED). Bad input is dropped and counted on `~/health`
 (mi_fdm.ros_runtime.InputHealth): states with a non-finite field (`aircraft/state.<field>`) or a
 stamp before the last state used (`aircraft/state.header.stamp`), which are then not
 acknowledged; maps with an invalid obstacle (`obstacles.obstacles.<field>`) or more than
@@ -43,7 +43,7 @@ from mi_fdm.errors import InvalidMessageError, MiError
 from mi_fdm.fileio import package_path
 from mi_fdm.frames import enu_to_ned
 from mi_fdm.params import DRIFT, params_hash
-from mi_fdm.ros_runtime import InputHealth, run_node, settings_from_parameters
+from mi_fdm.ros_runtime import LATCHED, InputHealth, run_node, settings_from_parameters
 from mi_interfaces.msg import (
     AircraftState,
     FdmStatus,
@@ -64,7 +64,7 @@ from mi_sensor.conversions import obstacles_from_msg
 from mi_sensor.geometry import Obstacle, ObstacleSet
 
 MAX_OBSTACLES = 10_000  # an obstacle map with more is refused as malformed
-MAP_WAIT = 0.5  # [s] sim a planner started mid-flight waits for the latched map before planning
+MAP_WAIT = 0.5  # [s] sim a planner started mid-flight waits for the LATCHED map before planning
 
 
 @dataclass(frozen=True)
@@ -121,11 +121,9 @@ class PlannerNode(Node):
         self.counters = {'interruptions': 0, 'replans': 0, 'failed_decisions': 0}
         self.health = InputHealth(self, s.warn_period)
 
-        latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
-        self.plan_pub = self.create_publisher(MotionPlan, 'plan', latched)
-        self.path_pub = self.create_publisher(Path, 'plan/path', latched)
-        self.markers_pub = self.create_publisher(MarkerArray, 'plan/markers', latched)
+        self.plan_pub = self.create_publisher(MotionPlan, 'plan', LATCHED)
+        self.path_pub = self.create_publisher(Path, 'plan/path', LATCHED)
+        self.markers_pub = self.create_publisher(MarkerArray, 'plan/markers', LATCHED)
         self.event_pub = self.create_publisher(InterruptionEvent, 'interruptions', 10)
         self.ack_pub = (self.create_publisher(LockstepAck, 'lockstep/ack', 10)
                         if s.lockstep_ack else None)
@@ -136,7 +134,7 @@ class PlannerNode(Node):
                                             durability=DurabilityPolicy.TRANSIENT_LOCAL))
         self.create_subscription(AircraftState, 'aircraft/state', self.state_callback,
                                  qos_profile_sensor_data)
-        self.create_subscription(FdmStatus, 'fdm/status', self.status_callback, latched)
+        self.create_subscription(FdmStatus, 'fdm/status', self.status_callback, LATCHED)
         mode = 'with' if replanner_settings.interruption else 'without'
         self.get_logger().info(
             f'{len(library.trims)} trims, {len(library.maneuvers)} maneuvers, '
@@ -194,12 +192,11 @@ class PlannerNode(Node):
             self.first_state_time = now
         if (self.replanner.plan is None and msg.step > 0 and not self.map_received
                 and now - self.first_state_time < MAP_WAIT):
-            return True  # started mid-flight: the latched map is on its way
-        position = enu_to_ned(np.array([msg.position.x, msg.position.y, msg.position.z]))
+            return True  # started mid-flight: the LATCHED map is on its way
         if self.replanner.plan is None:
-            decision = self.replanner.start(now, self.first_trim(msg), position, msg.heading,
-                                            self.obstacles)
-        elif self.fdm_failsafe and self.off_plan(now, position):
+            decision = self.replanner.start(now, self.first_trim(msg), self.position_of(msg),
+                                            msg.heading, self.obstacles)
+        elif self.fdm_failsafe and self.off_plan(now, position := self.position_of(msg)):
             decision = self.replanner.start(now, self.trim_of_motion(msg), position,
                                             msg.heading, self.obstacles,
                                             'FDM failsafe: re-planned from the aircraft')
@@ -207,6 +204,11 @@ class PlannerNode(Node):
             decision = self.replanner.step(now, self.obstacles, self.revision)
         self.publish(decision)
         return True
+
+    @staticmethod
+    def position_of(msg: AircraftState) -> np.ndarray:
+        """The aircraft's position (3,) NED [m]."""
+        return enu_to_ned(np.array([msg.position.x, msg.position.y, msg.position.z]))
 
     def off_plan(self, now: float, position: np.ndarray) -> bool:
         """The aircraft at position (3,) NED [m] is more than half the bumper off the plan."""

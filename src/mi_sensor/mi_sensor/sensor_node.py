@@ -28,21 +28,19 @@ import numpy as np
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.duration import Duration
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from rclpy.qos import qos_profile_sensor_data
 from visualization_msgs.msg import MarkerArray
 
 from mi_fdm.conversions import check_state_msg
 from mi_fdm.errors import InvalidMessageError
 from mi_fdm.frames import enu_to_ned
-from mi_fdm.ros_runtime import InputHealth, run_node
+from mi_fdm.ros_runtime import LATCHED, InputHealth, run_node
 from mi_interfaces.msg import AircraftState, LockstepAck, ObstacleArray
 from mi_sensor.conversions import field_markers, obstacles_to_msg
 from mi_sensor.errors import InvalidPositionError
 from mi_sensor.field import FieldSettings, field_from_seed, load_field
 from mi_sensor.sensor import RangeSensor, SensorSettings
 
-LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
 WARN_PERIOD = 5.0  # [s] least interval between two warnings about bad input
 
 
