@@ -17,7 +17,8 @@ CONNECTIONS := src/mi_planner/mi_planner/data/connections.npz
 
 setup: $(STAMPS)/interfaces $(STAMPS)/packages $(CONNECTIONS)
 
-$(STAMPS)/deps: requirements.lock
+$(STAMPS)/deps: requirements.lock tools/system_packages.sh
+	@tools/system_packages.sh $(PYTHON)
 	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	@touch $(VENV)/COLCON_IGNORE  # keep `colcon build` at the root out of the venv
 	$(PY) -m pip install --quiet --disable-pip-version-check -r requirements.lock
