@@ -6,21 +6,24 @@ exists, else (or with --synthetic) on a kinematic synthetic library of the paper
 connections each threshold gives (counted without a search), then times the pair search of both
 methods on the same data, checks that they find the same set of pairs with the same t_ab, and
 prints times, the speed-up, the full search time (splices and sorting included), the connection
-count and memory. With --sources N the brute force runs on N random source samples only and its
-time is extrapolated linearly to all samples (said in the output).
+count and memory, and then the two methods' times at tighter thresholds (--sweep), which show how
+the index's advantage grows as fewer pairs connect. With --sources N the brute force runs on N
+random source samples only and its time is extrapolated linearly to all samples (said in the
+output).
 
 Weights: measured by closed-loop settling (mi_controller, default) or the test stand-in settling
 times (--weights stand-in). The default stride is 4: at stride 1 the measured weights connect
 about 64 % of all sample pairs of the default library (about 183 million connections).
 
     .venv/bin/python bench/connections.py [--synthetic] [--weights measured|stand-in]
-        [--threshold S] [--stride K] [--sources N]
+        [--threshold S] [--stride K] [--sources N] [--sweep S S ...]
 """
 
 import argparse
 import resource
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -66,6 +69,8 @@ def main() -> int:
                         help='brute force on this many random source samples (0: all)')
     parser.add_argument('--max-connections', type=int, default=MAX_CONNECTIONS)
     parser.add_argument('--seed', type=int, default=0)
+    parser.add_argument('--sweep', type=float, nargs='*', default=[1.0, 0.5, 0.25, 0.1],
+                        help='thresholds [s] at which to time both pair searches again')
     args = parser.parse_args()
 
     if args.library.is_file() and not args.synthetic:
@@ -147,7 +152,27 @@ def main() -> int:
     print(f'memory: {len(connections) * ROW_BYTES / 1e6:.1f} MB stored ({ROW_BYTES} B per '
           f'connection); process peak RSS {rss_before / 1e6:.0f} MB before the search, '
           f'{rss_peak / 1e6:.0f} MB after')
+    if args.sweep and sources is None:
+        _sweep(args, points, weights, settings)
     return 0
+
+
+def _sweep(args, points, weights, settings: ConnectionSettings) -> None:
+    """Both pair searches at each --sweep threshold: the speed-up against the pair fraction."""
+    print(f'pair search at other thresholds, stride {settings.stride} (best of {args.repeat}; '
+          'same pairs checked):')
+    total = len(points) ** 2
+    for threshold in args.sweep:
+        tighter = replace(settings, threshold=threshold)
+        t_index = _best(args.repeat, lambda s=tighter: indexed_pairs(points, weights, s))
+        t_brute = _best(args.repeat, lambda s=tighter: brute_force_pairs(points, weights, s))
+        indexed = indexed_pairs(points, weights, tighter)
+        brute = brute_force_pairs(points, weights, tighter)
+        assert np.array_equal(np.sort(indexed.keys(points)), np.sort(brute.keys(points))), \
+            f'pair sets differ at {threshold} s'
+        print(f'  t_ab < {threshold:<5g} s: {len(indexed):>10} pairs '
+              f'({100 * len(indexed) / total:5.2f} % of all), cKDTree {t_index:7.3f} s, '
+              f'brute force {t_brute:7.3f} s, speed-up {t_brute / t_index:6.1f} x')
 
 
 def _best(repeat: int, run) -> float:

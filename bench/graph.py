@@ -1,22 +1,26 @@
 """Four-node graph speed: real-time factor in lockstep, state-to-command latency in real time.
 
 Lockstep: FDM, sensor, planner and controller as four processes (`mi run`'s parameters: acks
-from sensor and planner, the planner on its counting clock) fly field seed 3 for --sim-seconds;
-the real-time factor is sim time over wall time between the 1st and the last simulated second
-(start-up excluded). Where each step's wall time goes is measured at this process's subscriber
-(rmw receive times): state k -> the controller's command, the sensor's and the planner's acks of
-k, and the last answer -> state k+1 (the FDM's turnaround: its step plus the DDS hops).
+from sensor and planner, the planner on its counting clock) fly field seed 3 for --sim-seconds,
+twice. The real-time factor is measured with nothing else on the graph's topics: this process
+only takes the FDM's `~/health` counters (about 1 per wall second), and the factor is the
+published-state count over the receive time between the first counter past the 1st simulated
+second and the last one before the end (start-up and shutdown excluded). The second run says
+where each step's wall time goes, measured at this process's subscriber (rmw receive times):
+state k -> the controller's command, the sensor's and the planner's acks of k, and the last
+answer -> state k+1 (the FDM's turnaround: its step plus the DDS hops). That observer takes
+every state, command and ack (about 0.9 ms of CPU per step on the graph's two cores), so the
+second run is slower; its own factor is printed beside the breakdown.
 
-This process subscribes raw (CDR bytes, no Python messages) and reads only the header stamp (state
-k is stamped k x dt, a command or ack carries the stamp of the state it answers) and the ack's
-node name: deserializing every state, command and ack here took 0.6-0.8 ms of CPU per step,
-on the same two cores the graph runs on.
+The observer subscribes raw (CDR bytes, no Python messages) and reads only the header stamp
+(state k is stamped k x dt, a command or ack carries the stamp of the state it answers) and the
+ack's node name: deserializing every message here took 0.6-0.8 ms of CPU per step more.
 
 Real time: the FDM steps on its 100 Hz wall timer; the latency is the receive time of the
 controller's command for state k minus the receive time of state k, both here (the controller's
 work plus one DDS hop), over --realtime-seconds.
 
-    .venv/bin/python bench/graph.py [--sim-seconds 20] [--realtime-seconds 10]
+    .venv/bin/python bench/graph.py [--sim-seconds 40] [--realtime-seconds 10]
 
 Targets (issue 7): lockstep >= 5x real time; latency p99 <= 5 ms.
 """
@@ -24,6 +28,7 @@ Targets (issue 7): lockstep >= 5x real time; latency p99 <= 5 ms.
 from __future__ import annotations
 
 import argparse
+import json
 import struct
 import sys
 import tempfile
@@ -77,12 +82,47 @@ def _by_step(received, node: str | None = None) -> dict[int, int]:
     return out
 
 
-def lockstep(sim_seconds: float, log_dir: Path) -> None:
+def lockstep_rate(sim_seconds: float, log_dir: Path) -> float:
+    """Real-time factor of the four-node lockstep graph, observed through the FDM's ~/health."""
+    from std_msgs.msg import String
+
+    from mi_fdm.ros_runtime import LATCHED
+
+    options = RunOptions(field_seed=SEED, max_time=sim_seconds)
+    others, fdm = _specs(options, subscribers=3)  # sensor, planner, controller
+    last, first = options.max_steps, round(RATE_HZ)
+
+    def published(msg: String) -> int:
+        return json.loads(msg.data)['published'].get('aircraft/state', 0)
+
+    with graph_session(log_dir / 'lockstep-rate') as graph:
+        health = graph.collect('/mi_fdm/health', String, qos=LATCHED)
+        for spec in others:
+            graph.start(spec.argv, spec.name)
+        graph.wait_for_subscribers('/aircraft/state', 3, timeout=60)
+        graph.start(fdm[0].argv, 'fdm')
+        graph.spin_until(lambda: bool(health) and published(health[-1][0]) >= last,
+                         30 + 20 * sim_seconds, f'step {last}')
+    counts = [(published(msg), ns) for msg, ns in health if first <= published(msg) < last]
+    if len(counts) < 2:
+        raise SystemExit(f'lockstep: {len(counts)} health counters inside the run; '
+                         'give a longer --sim-seconds')
+    (steps0, ns0), (steps1, ns1) = counts[0], counts[-1]
+    wall = (ns1 - ns0) * 1e-9
+    rtf = (steps1 - steps0) / RATE_HZ / wall
+    print(f'lockstep: {steps1 - steps0} steps ({(steps1 - steps0) / RATE_HZ:.1f} s sim) in '
+          f'{wall:.2f} s wall: real-time factor {rtf:.2f}x (target >= {RTF_TARGET:g}x: '
+          f'{"met" if rtf >= RTF_TARGET else "NOT met"}); {1e3 / (rtf * RATE_HZ):.2f} ms/step')
+    return rtf
+
+
+def lockstep_breakdown(sim_seconds: float, log_dir: Path) -> None:
+    """Where a lockstep step's wall time goes, from a raw observer of every state and answer."""
     from mi_interfaces.msg import AircraftState, ControlSurfaces, LockstepAck
 
     options = RunOptions(field_seed=SEED, max_time=sim_seconds)
     others, fdm = _specs(options, subscribers=4)  # sensor, planner, controller, this process
-    with graph_session(log_dir / 'lockstep') as graph:
+    with graph_session(log_dir / 'lockstep-breakdown') as graph:
         states = graph.collect('/aircraft/state', AircraftState, raw=True)
         controls = graph.collect('/controls', ControlSurfaces, raw=True)
         acks = graph.collect('/lockstep/ack', LockstepAck, raw=True)
@@ -97,17 +137,14 @@ def lockstep(sim_seconds: float, log_dir: Path) -> None:
     state_at = _by_step(states)
     first = round(RATE_HZ)  # from the 1st simulated second on
     wall = (state_at[last] - state_at[first]) * 1e-9
-    rtf = (last - first) / RATE_HZ / wall
-    print(f'lockstep: {last - first} steps ({(last - first) / RATE_HZ:.1f} s sim) in '
-          f'{wall:.2f} s wall: real-time factor {rtf:.2f}x (target >= {RTF_TARGET:g}x: '
-          f'{"met" if rtf >= RTF_TARGET else "NOT met"}); {1e3 / (rtf * RATE_HZ):.2f} ms/step')
     answers = {'controller command': _by_step(controls),
                'sensor ack': _by_step(acks, 'mi_sensor_node'),
                'planner ack': _by_step(acks, 'mi_planner')}
     steps = [k for k in range(first, last) if all(k in a for a in answers.values())
              and k + 1 in state_at]
-    print(f'  per step, from state k received here (median / p99 / mean over {len(steps)} '
-          'steps):')
+    print(f'  with a raw observer of every state, command and ack: '
+          f'{(last - first) / RATE_HZ / wall:.2f}x; per step, from state k received there '
+          f'(median / p99 / mean over {len(steps)} steps):')
     latest = np.zeros(len(steps))
     for name, at in answers.items():
         delay = np.array([(at[k] - state_at[k]) * 1e-6 for k in steps])
@@ -155,12 +192,13 @@ def realtime(seconds: float, log_dir: Path) -> None:
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument('--sim-seconds', type=float, default=20.0)
+    parser.add_argument('--sim-seconds', type=float, default=40.0)
     parser.add_argument('--realtime-seconds', type=float, default=10.0)
     args = parser.parse_args()
     log_dir = Path(tempfile.mkdtemp(prefix='mi-bench-graph-'))
     print(f'logs in {log_dir}')
-    lockstep(args.sim_seconds, log_dir)
+    lockstep_rate(args.sim_seconds, log_dir)
+    lockstep_breakdown(args.sim_seconds, log_dir)
     realtime(args.realtime_seconds, log_dir)
     return 0
 

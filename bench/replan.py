@@ -1,6 +1,7 @@
 """Re-planning latency of Algorithm 1 + Hybrid A* on the paper's field distribution.
 
-    .venv/bin/python bench/replan.py [--decisions 400] [--library FILE --connections FILE]
+    .venv/bin/python bench/replan.py [--decisions 400] [--library FILE] [--connections FILE]
+        [--synthetic]
 
 Flies kinematic closed loops (mi_planner.harness, perfect tracking) on random paper-like fields
 (mi_sensor.field: 3 circles r 30-100 m, 4 walls 60-200 m, 750 m x 400 m, seeds 0, 1, ...) until
@@ -11,8 +12,10 @@ failure; its latency is the wall time of all the step's searches (Decision.plann
 Other steps only check the plan against the obstacles; their mean cost is printed as the
 per-step overhead.
 
-Without --library/--connections it builds the synthetic kinematic test library
-(tests/support/synthetic_library.py) and its brute-force connections, and says so.
+Primitives: by default the planner node's, the committed library and the full connection library
+`make setup` builds (mi_planner.library_commands.DEFAULT_LIBRARY, DEFAULT_CONNECTIONS); with
+--synthetic the small kinematic test library (tests/support/synthetic_library.py) and its
+brute-force connections.
 """
 
 import argparse
@@ -26,6 +29,7 @@ from mi_planner.connections import load_connections
 from mi_planner.harness import fly
 from mi_planner.interruption import ReplannerSettings
 from mi_planner.library import load_library
+from mi_planner.library_commands import DEFAULT_CONNECTIONS, DEFAULT_LIBRARY
 from mi_sensor.field import field_from_seed
 
 TARGET_MEDIAN_MS = 20.0
@@ -33,11 +37,9 @@ TARGET_P99_MS = 100.0
 
 
 def load(args):
-    if args.library or args.connections:
-        if not (args.library and args.connections):
-            sys.exit('replan.py: give both --library and --connections, or neither')
-        library = load_library(Path(args.library))
-        return library, load_connections(Path(args.connections), library.library_id), \
+    if not args.synthetic:
+        library = load_library(args.library)
+        return library, load_connections(args.connections, library.library_id), \
             f'library {args.library}, connections {args.connections}'
     sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'tests'))
     from support.synthetic_library import brute_force_connections, synthetic_library
@@ -49,8 +51,10 @@ def load(args):
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--decisions', type=int, default=400)
-    parser.add_argument('--library')
-    parser.add_argument('--connections')
+    parser.add_argument('--library', type=Path, default=DEFAULT_LIBRARY)
+    parser.add_argument('--connections', type=Path, default=DEFAULT_CONNECTIONS)
+    parser.add_argument('--synthetic', action='store_true',
+                        help='the synthetic kinematic test library instead of --library')
     parser.add_argument('--max-fields', type=int, default=500)
     args = parser.parse_args()
     library, connections, source = load(args)
