@@ -2,15 +2,16 @@
 
 Lockstep: FDM, sensor, planner and controller as four processes (`mi run`'s parameters: acks
 from sensor and planner, the planner on its counting clock) fly field seed 3 for --sim-seconds,
-twice. The real-time factor is measured with nothing else on the graph's topics: this process
-only takes the FDM's `~/health` counters (about 1 per wall second), and the factor is the
-published-state count over the receive time between the first counter past the 1st simulated
-second and the last one before the end (start-up and shutdown excluded). The second run says
-where each step's wall time goes, measured at this process's subscriber (rmw receive times):
-state k -> the controller's command, the sensor's and the planner's acks of k, and the last
-answer -> state k+1 (the FDM's turnaround: its step plus the DDS hops). That observer takes
-every state, command and ack (about 0.9 ms of CPU per step on the graph's two cores), so the
-second run is slower; its own factor is printed beside the breakdown.
+--runs times and then once more. The real-time factor (the median of the runs) is measured with
+nothing else on the graph's topics: this process only takes the FDM's `~/health` counters
+(about 1 per wall second), and a run's factor is the published-state count over the receive
+time between the first counter past the 1st simulated second and the last one before the end
+(start-up and shutdown excluded). The last flight says where each step's wall time goes,
+measured at this process's subscriber (rmw receive times): state k -> the controller's command,
+the sensor's and the planner's acks of k, and the last answer -> state k+1 (the FDM's
+turnaround: its step plus the DDS hops). That observer takes every state, command and ack
+(about 0.9 ms of CPU per step on the graph's two cores), so that flight is slower; its own
+factor is printed beside the breakdown.
 
 The observer subscribes raw (CDR bytes, no Python messages) and reads only the header stamp
 (state k is stamped k x dt, a command or ack carries the stamp of the state it answers) and the
@@ -20,7 +21,7 @@ Real time: the FDM steps on its 100 Hz wall timer; the latency is the receive ti
 controller's command for state k minus the receive time of state k, both here (the controller's
 work plus one DDS hop), over --realtime-seconds.
 
-    .venv/bin/python bench/graph.py [--sim-seconds 40] [--realtime-seconds 10]
+    .venv/bin/python bench/graph.py [--sim-seconds 40] [--runs 3] [--realtime-seconds 10]
 
 Targets (issue 7): lockstep >= 5x real time; latency p99 <= 5 ms.
 """
@@ -29,6 +30,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import struct
 import sys
 import tempfile
@@ -48,14 +50,20 @@ P99_TARGET = 5.0  # [ms]
 SEED = 3
 
 
-def _specs(options: RunOptions, subscribers: int) -> tuple[list, list]:
-    """The run's node processes without the recorder; the FDM waits for `subscribers`."""
-    field = field_from_seed(SEED)
-    others, fdm = graph_specs(options, field, Path('/nonexistent'))
-    others = [s for s in others if s.name != 'recorder']
-    argv = tuple(a.replace('wait_for_subscribers:=5', f'wait_for_subscribers:={subscribers}')
+def _start(graph, options: RunOptions, observers: int) -> None:
+    """Start sensor, planner and controller (`mi run`'s parameters, no recorder), then the FDM
+    once they and `observers` subscriptions of this process take the state; in lockstep the
+    FDM also waits for all of them before its first step."""
+    listeners = 3 + observers
+    others, fdm = graph_specs(options, field_from_seed(SEED), Path('/nonexistent'))
+    waits = listeners if options.pacing == 'lockstep' else 0
+    argv = tuple(a.replace('wait_for_subscribers:=5', f'wait_for_subscribers:={waits}')
                  for a in fdm[0].argv)
-    return others, [type(fdm[0])(fdm[0].name, argv)]
+    for spec in others:
+        if spec.name != 'recorder':
+            graph.start(spec.argv, spec.name)
+    graph.wait_for_subscribers('/aircraft/state', listeners, timeout=60)
+    graph.start(argv, 'fdm')
 
 
 def _stamp_ns(cdr: bytes) -> int:
@@ -82,25 +90,21 @@ def _by_step(received, node: str | None = None) -> dict[int, int]:
     return out
 
 
-def lockstep_rate(sim_seconds: float, log_dir: Path) -> float:
-    """Real-time factor of the four-node lockstep graph, observed through the FDM's ~/health."""
+def lockstep_rate(sim_seconds: float, log_dir: Path, run: int) -> float:
+    """Real-time factor of one four-node lockstep flight, seen through the FDM's ~/health."""
     from std_msgs.msg import String
 
     from mi_fdm.ros_runtime import LATCHED
 
     options = RunOptions(field_seed=SEED, max_time=sim_seconds)
-    others, fdm = _specs(options, subscribers=3)  # sensor, planner, controller
     last, first = options.max_steps, round(RATE_HZ)
 
     def published(msg: String) -> int:
         return json.loads(msg.data)['published'].get('aircraft/state', 0)
 
-    with graph_session(log_dir / 'lockstep-rate') as graph:
+    with graph_session(log_dir / f'lockstep-rate-{run}') as graph:
         health = graph.collect('/mi_fdm/health', String, qos=LATCHED)
-        for spec in others:
-            graph.start(spec.argv, spec.name)
-        graph.wait_for_subscribers('/aircraft/state', 3, timeout=60)
-        graph.start(fdm[0].argv, 'fdm')
+        _start(graph, options, observers=0)
         graph.spin_until(lambda: bool(health) and published(health[-1][0]) >= last,
                          30 + 20 * sim_seconds, f'step {last}')
     counts = [(published(msg), ns) for msg, ns in health if first <= published(msg) < last]
@@ -110,10 +114,19 @@ def lockstep_rate(sim_seconds: float, log_dir: Path) -> float:
     (steps0, ns0), (steps1, ns1) = counts[0], counts[-1]
     wall = (ns1 - ns0) * 1e-9
     rtf = (steps1 - steps0) / RATE_HZ / wall
-    print(f'lockstep: {steps1 - steps0} steps ({(steps1 - steps0) / RATE_HZ:.1f} s sim) in '
-          f'{wall:.2f} s wall: real-time factor {rtf:.2f}x (target >= {RTF_TARGET:g}x: '
-          f'{"met" if rtf >= RTF_TARGET else "NOT met"}); {1e3 / (rtf * RATE_HZ):.2f} ms/step')
+    print(f'  run {run}: {steps1 - steps0} steps ({(steps1 - steps0) / RATE_HZ:.1f} s sim) in '
+          f'{wall:.2f} s wall: {rtf:.2f}x, {1e3 / (rtf * RATE_HZ):.2f} ms/step')
     return rtf
+
+
+def lockstep(sim_seconds: float, runs: int, log_dir: Path) -> None:
+    """The median real-time factor of `runs` lockstep flights, against the target."""
+    print(f'lockstep, {runs} flights of {sim_seconds:g} s sim (load average before: '
+          f'{os.getloadavg()[0]:.2f} on {os.cpu_count()} cores):')
+    rtf = float(np.median([lockstep_rate(sim_seconds, log_dir, run)
+                           for run in range(1, runs + 1)]))
+    print(f'lockstep real-time factor, median: {rtf:.2f}x (target >= {RTF_TARGET:g}x: '
+          f'{"met" if rtf >= RTF_TARGET else "NOT met"})')
 
 
 def lockstep_breakdown(sim_seconds: float, log_dir: Path) -> None:
@@ -121,15 +134,11 @@ def lockstep_breakdown(sim_seconds: float, log_dir: Path) -> None:
     from mi_interfaces.msg import AircraftState, ControlSurfaces, LockstepAck
 
     options = RunOptions(field_seed=SEED, max_time=sim_seconds)
-    others, fdm = _specs(options, subscribers=4)  # sensor, planner, controller, this process
     with graph_session(log_dir / 'lockstep-breakdown') as graph:
         states = graph.collect('/aircraft/state', AircraftState, raw=True)
         controls = graph.collect('/controls', ControlSurfaces, raw=True)
         acks = graph.collect('/lockstep/ack', LockstepAck, raw=True)
-        for spec in others:
-            graph.start(spec.argv, spec.name)
-        graph.wait_for_subscribers('/aircraft/state', 4, timeout=60)
-        graph.start(fdm[0].argv, 'fdm')
+        _start(graph, options, observers=1)
         last, dt_ns = options.max_steps, round(1e9 / RATE_HZ)
         graph.spin_until(lambda: bool(states) and _stamp_ns(states[-1][0]) >= last * dt_ns,
                          30 + 20 * sim_seconds, f'step {last}')
@@ -167,14 +176,10 @@ def realtime(seconds: float, log_dir: Path) -> None:
     from mi_interfaces.msg import AircraftState, ControlSurfaces
 
     options = RunOptions(field_seed=SEED, pacing='realtime', max_time=seconds + 5.0)
-    others, fdm = _specs(options, subscribers=0)
     with graph_session(log_dir / 'realtime') as graph:
         states = graph.collect('/aircraft/state', AircraftState, raw=True)
         controls = graph.collect('/controls', ControlSurfaces, raw=True)
-        for spec in others:
-            graph.start(spec.argv, spec.name)
-        graph.wait_for_subscribers('/aircraft/state', 4, timeout=60)
-        graph.start(fdm[0].argv, 'fdm')
+        _start(graph, options, observers=1)
         graph.wait_for_match(states)
         graph.spin_until(lambda: bool(controls), 30, 'the first command')
         states.clear()
@@ -193,11 +198,13 @@ def realtime(seconds: float, log_dir: Path) -> None:
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--sim-seconds', type=float, default=40.0)
+    parser.add_argument('--runs', type=int, default=3,
+                        help='lockstep flights for the real-time factor (their median)')
     parser.add_argument('--realtime-seconds', type=float, default=10.0)
     args = parser.parse_args()
     log_dir = Path(tempfile.mkdtemp(prefix='mi-bench-graph-'))
     print(f'logs in {log_dir}')
-    lockstep_rate(args.sim_seconds, log_dir)
+    lockstep(args.sim_seconds, args.runs, log_dir)
     lockstep_breakdown(args.sim_seconds, log_dir)
     realtime(args.realtime_seconds, log_dir)
     return 0
