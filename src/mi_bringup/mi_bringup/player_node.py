@@ -24,7 +24,8 @@ from rosgraph_msgs.msg import Clock
 
 from mi_bringup.bag_io import BagError, BagInfo, absolute_topic, read_info, read_messages
 from mi_bringup.conversions import matching_qos, message_class
-from mi_fdm.ros_runtime import ros_session, settings_from_parameters
+from mi_fdm.errors import MiError
+from mi_fdm.ros_runtime import parameters_once, ros_session
 
 CLOCK_TOPIC = '/clock'
 _NS_PER_S = 1_000_000_000
@@ -155,14 +156,11 @@ def _play_once(player: BagPlayer, settings: PlayerSettings, info: BagInfo,
 def main(args: Sequence[str] | None = None) -> int:
     """Console script `mi_bag_player`: settings from ROS parameters (`--ros-args -p bag:=...`)."""
     try:
-        with ros_session(args) as (context, _):
-            probe = Node('mi_bag_player', context=context)
-            settings = settings_from_parameters(probe, PlayerSettings())
-            probe.destroy_node()
+        settings = parameters_once('mi_bag_player', PlayerSettings(), args)
         if not settings.bag:
             raise BagError('set the parameter bag (bag directory)')
         counts = play(settings, args)
-    except BagError as error:
+    except MiError as error:  # BagError, or a parameter of the wrong type
         print(f'mi_bag_player: error: {error}', file=sys.stderr)
         return 2
     print(f'played {sum(counts.values())} messages from {settings.bag}')

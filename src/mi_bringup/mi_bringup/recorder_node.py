@@ -22,7 +22,8 @@ from rclpy.subscription import MessageInfo, Subscription
 
 from mi_bringup.bag_io import BagError, BagWriter, absolute_topic
 from mi_bringup.conversions import matching_qos, message_class, qos_to_bag
-from mi_fdm.ros_runtime import ros_session, settings_from_parameters
+from mi_fdm.errors import MiError
+from mi_fdm.ros_runtime import parameters_once, ros_session
 
 # Topics every rclpy node creates; recorded only when named explicitly.
 INFRASTRUCTURE_TOPICS = frozenset({'/rosout', '/parameter_events'})
@@ -156,16 +157,12 @@ def _drain(executor: SingleThreadedExecutor, recorder: BagRecorder) -> None:
 
 def main(args: Sequence[str] | None = None) -> int:
     """Console script `mi_bag_recorder`: settings from ROS parameters (`--ros-args -p ...`)."""
-    with ros_session(args) as (context, _):
-        probe = Node('mi_bag_recorder', context=context)
-        settings = settings_from_parameters(probe, RecorderSettings())
-        probe.destroy_node()
-    if not settings.output:
-        print('mi_bag_recorder: error: set the parameter output (bag directory)', file=sys.stderr)
-        return 2
     try:
+        settings = parameters_once('mi_bag_recorder', RecorderSettings(), args)
+        if not settings.output:
+            raise BagError('set the parameter output (bag directory)')
         counts = record(settings, args)
-    except BagError as error:
+    except MiError as error:  # BagError, or a parameter of the wrong type
         print(f'mi_bag_recorder: error: {error}', file=sys.stderr)
         return 2
     print(f'recorded {sum(counts.values())} messages into {settings.output}')

@@ -275,7 +275,7 @@ def plot_flight(path: Path, field, record, outcome, title: str) -> None:
     matplotlib.use('Agg')
     from matplotlib import pyplot as plt
 
-    from mi_fdm.fileio import atomic_write
+    from mi_fdm.fileio import write_png
     from mi_sensor.plotting import draw_flight
 
     figure, axes = plt.subplots(figsize=(6, 2 + 8 * field.length / 750.0))
@@ -286,9 +286,7 @@ def plot_flight(path: Path, field, record, outcome, title: str) -> None:
     axes.plot([y_min, y_max], [x_max, x_max], color='tab:green', lw=2, label='goal line')
     axes.set_title(title, fontsize='small')
     axes.legend(loc='lower right', fontsize='small')
-    figure.tight_layout()
-    atomic_write(path, lambda stream: figure.savefig(stream, format='png', dpi=100), True)
-    plt.close(figure)
+    write_png(figure, path, overwrite=True)
 
 
 def _run(args: argparse.Namespace) -> int:

@@ -9,7 +9,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from mi_controller.errors import ControllerError
-from mi_fdm.fileio import atomic_write
+from mi_fdm.fileio import atomic_write, write_png
 
 if TYPE_CHECKING:
     from mi_controller.scenarios import ClosedLoopRun
@@ -136,6 +136,4 @@ def _plot(run: ClosedLoopRun, title: str, path: Path, overwrite: bool) -> None:
     ax.plot(t, run.controls[:, 3], 'C0')
     ax.set(xlabel='t [s]', ylabel='throttle [-]', title='throttle (commanded)', ylim=(-0.05, 1.05))
     fig.suptitle(f'{title}; dashed: reference')
-    fig.tight_layout()
-    atomic_write(path, lambda f: fig.savefig(f, dpi=90, format='png'), overwrite)
-    plt.close(fig)
+    write_png(fig, path, overwrite, dpi=90)

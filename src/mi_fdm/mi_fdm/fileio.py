@@ -1,5 +1,5 @@
 """File helpers shared by every package: atomic writes (libraries, connections, fields,
-Monte Carlo checkpoints) and `package://` file names in parameters."""
+Monte Carlo checkpoints, figures) and `package://` file names in parameters."""
 
 import importlib.util
 import os
@@ -37,6 +37,20 @@ def atomic_write(path: Path, write: Callable[[BinaryIO], None], overwrite: bool 
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
+
+
+
+def write_png(figure, path: Path, overwrite: bool = False, dpi: int = 100) -> None:
+    """Lay out a matplotlib `figure`, write it to `path` as PNG (atomic_write: refuses an
+    existing file unless `overwrite`) and close it."""
+    import matplotlib.pyplot as plt
+
+    try:
+        figure.tight_layout()
+        atomic_write(path, lambda stream: figure.savefig(stream, format='png', dpi=dpi),
+                     overwrite)
+    finally:
+        plt.close(figure)
 
 
 PACKAGE_SCHEME = 'package://'

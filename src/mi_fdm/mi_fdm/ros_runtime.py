@@ -77,6 +77,21 @@ def settings_from_parameters(node: Node, defaults: SettingsT) -> SettingsT:
     return replace(defaults, **values)
 
 
+def parameters_once(node_name: str, defaults: SettingsT,
+                    args: Sequence[str] | None = None) -> SettingsT:
+    """The settings dataclass `defaults` with the command line's ROS parameters for `node_name`
+    (`--ros-args -p ...`), read by a short-lived node: for tools that build their nodes later.
+
+    Raises MiError as settings_from_parameters does.
+    """
+    with ros_session(args) as (context, _):
+        probe = Node(node_name, context=context)
+        try:
+            return settings_from_parameters(probe, defaults)
+        finally:
+            probe.destroy_node()
+
+
 class InputHealth:
     """A node's counters of dropped input and of published messages, with rate-limited warnings.
 

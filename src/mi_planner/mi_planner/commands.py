@@ -68,7 +68,7 @@ def _plot(field, outcome, interruption: bool, out: Path, overwrite: bool, librar
     matplotlib.use('Agg')
     from matplotlib import pyplot as plt
 
-    from mi_fdm.fileio import atomic_write
+    from mi_fdm.fileio import write_png
     from mi_planner.experiments import plan_paths, switch_points
     from mi_sensor.plotting import draw_flight
 
@@ -81,6 +81,4 @@ def _plot(field, outcome, interruption: bool, out: Path, overwrite: bool, librar
                    f'{outcome.distance:.0f} m, {outcome.interruptions} interruptions',
                    fontsize='small')
     axes.legend(loc='lower right', fontsize='small')
-    figure.tight_layout()
-    atomic_write(out, lambda stream: figure.savefig(stream, format='png', dpi=100), overwrite)
-    plt.close(figure)
+    write_png(figure, out, overwrite)

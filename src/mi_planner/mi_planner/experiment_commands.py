@@ -268,7 +268,7 @@ def _plot_field(path: Path, seed: int, with_mi, without, library) -> None:
     matplotlib.use('Agg')
     from matplotlib import pyplot as plt
 
-    from mi_fdm.fileio import atomic_write
+    from mi_fdm.fileio import write_png
     from mi_planner.experiments import plan_paths, switch_points
     from mi_sensor.field import field_from_seed
     from mi_sensor.plotting import draw_flight
@@ -286,10 +286,7 @@ def _plot_field(path: Path, seed: int, with_mi, without, library) -> None:
         axes.legend(loc='lower right', fontsize='small')
     panels[1].set_ylabel('')
     figure.suptitle(f'field seed {seed}')
-    figure.tight_layout()
-    atomic_write(path, lambda stream: figure.savefig(stream, format='png', dpi=90),
-                 overwrite=True)
-    plt.close(figure)
+    write_png(figure, path, overwrite=True, dpi=90)
 
 
 def _fighter(args: argparse.Namespace) -> int:
@@ -298,7 +295,7 @@ def _fighter(args: argparse.Namespace) -> int:
     matplotlib.use('Agg')
     from matplotlib import pyplot as plt
 
-    from mi_fdm.fileio import atomic_write
+    from mi_fdm.fileio import write_png
     from mi_planner.experiments import (
         fighter_connection,
         fighter_connections,
@@ -348,10 +345,7 @@ def _fighter(args: argparse.Namespace) -> int:
             f'{after[0]:.2f} / {after[1]:.2f} m | {alone[0][0]:.2f} / {alone[0][1]:.2f} m | '
             f'{alone[1][0]:.2f} / {alone[1][1]:.2f} m |')
         figure = _fighter_figure(plt, first, second, plans, flights, connection)
-        atomic_write(args.out / f'{first}_to_{second}.png',
-                     lambda stream, f=figure: f.savefig(stream, format='png', dpi=90),
-                     overwrite=True)
-        plt.close(figure)
+        write_png(figure, args.out / f'{first}_to_{second}.png', overwrite=True, dpi=90)
     lines += ['', 'Plots (Fig. 9 style): `<first>_to_<second>.png`, (1) the first maneuver '
               '(red), (2) the second (blue), (3) the interrupted reference (first part red, '
               'second blue) and the FDM path (black).', '']

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from mi_fdm.fileio import FileExistsRefusedError, atomic_write
+from mi_fdm.fileio import FileExistsRefusedError, atomic_write, write_png
 from mi_fdm.params import DRIFT, params_hash
 from mi_planner.library import KIND_FIGHTER, Library, load_library, save_library
 
@@ -138,8 +138,6 @@ def _plot(args: argparse.Namespace) -> int:
     bfm.set_zlabel('height [m]')
     bfm.set_title('basic fighter maneuvers')
     bfm.legend()
-    fig.tight_layout()
-    atomic_write(args.out, lambda f: fig.savefig(f, format='png', dpi=110),
-                 overwrite=args.overwrite)
+    write_png(fig, args.out, args.overwrite, dpi=110)
     print(f'wrote {args.out}')
     return 0

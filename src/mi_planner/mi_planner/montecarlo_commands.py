@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from mi_fdm.fileio import FileExistsRefusedError, atomic_write
+from mi_fdm.fileio import FileExistsRefusedError, atomic_write, write_png
 from mi_planner.errors import LibraryError
 from mi_planner.library_commands import DEFAULT_CONNECTIONS, DEFAULT_LIBRARY
 from mi_planner.montecarlo import MonteCarloSettings
@@ -333,9 +333,7 @@ def _plot(rows: list[dict], path: Path, tally, settings) -> None:
                    fontsize='medium')
     axes.grid(True, which='both', alpha=0.3)
     axes.legend(fontsize='small', loc='lower right')
-    figure.tight_layout()
-    atomic_write(path, lambda f: figure.savefig(f, format='png', dpi=110), True)
-    plt.close(figure)
+    write_png(figure, path, overwrite=True, dpi=110)
 
 
 def _plot_example_flight(path: Path, tally, settings, args: argparse.Namespace) -> None:
@@ -374,9 +372,7 @@ def _plot_example_flight(path: Path, tally, settings, args: argparse.Namespace) 
                    f're-planning decisions, {outcome.interruptions} interrupted',
                    fontsize='small')
     axes.legend(loc='lower right', fontsize='x-small')
-    figure.tight_layout()
-    atomic_write(path, lambda f: figure.savefig(f, format='png', dpi=100), True)
-    plt.close(figure)
+    write_png(figure, path, overwrite=True)
 
 
 def target_status(rows: list[dict]) -> tuple[dict | None, float, str]:

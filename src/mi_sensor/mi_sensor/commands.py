@@ -66,7 +66,7 @@ def _show(args: argparse.Namespace) -> int:
     matplotlib.use('Agg')
     from matplotlib import pyplot as plt
 
-    from mi_fdm.fileio import atomic_write
+    from mi_fdm.fileio import write_png
     from mi_sensor.geometry import Circle
     from mi_sensor.plotting import draw_field
 
@@ -89,9 +89,6 @@ def _show(args: argparse.Namespace) -> int:
     title = f'seed {field.seed}' if field.seed is not None else str(args.file)
     axes.set_title(f'obstacle field, {title}')
     axes.legend(loc='lower right', fontsize='small')
-    figure.tight_layout()
-    atomic_write(args.out, lambda stream: figure.savefig(stream, format='png', dpi=100),
-                 args.overwrite)
-    plt.close(figure)
+    write_png(figure, args.out, args.overwrite)
     print(f'wrote {args.out}')
     return 0
