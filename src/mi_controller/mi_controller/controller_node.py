@@ -2,10 +2,11 @@
 
 Subscribes `plan` (MotionPlan, latched) and `aircraft/state` (AircraftState); publishes
 `controls` (ControlSurfaces, `step` = the state's step, for lockstep pacing) and `tracking_error`
-(TrackingError) once per state. Plan time is the state stamp minus the plan's stamp. Before the
-first plan it holds level flight at `hold_airspeed` along the first state's heading. A plan is
-tracked from the first state stamped after it: the planner makes it from state k while this
-node answers state k, so which one came first must not matter (lockstep runs repeat exactly).
+(TrackingError, built only while something subscribes) once per state. Plan time is the state
+stamp minus the plan's stamp. Before the first plan it holds level flight at `hold_airspeed`
+along the first state's heading. A plan is tracked from the first state stamped after it: the
+planner makes it from state k while this node answers state k, so which one came first must not
+matter (lockstep runs repeat exactly).
 
 A restarted controller gets the latest plan at once (latched) and resumes tracking it. With
 `library_file` set (graph.yaml: the planner's library), plans are also checked against that
@@ -131,10 +132,11 @@ class ControllerNode(Node):
 
     def publish_answer(self, step: int, stamp_ns: int, controls, tracking) -> None:
         self.controls_pub.publish(controls_msg(controls, step, stamp_ns))
-        self.tracking_pub.publish(conversions.tracking_error_msg(
-            tracking, self.plan_id, stamp_ns, self.settings.frame_id))
         self.health.count_published('controls')
-        self.health.count_published('tracking_error')
+        if self.tracking_pub.get_subscription_count():
+            self.tracking_pub.publish(conversions.tracking_error_msg(
+                tracking, self.plan_id, stamp_ns, self.settings.frame_id))
+            self.health.count_published('tracking_error')
 
 
 def main(args: list[str] | None = None) -> int:

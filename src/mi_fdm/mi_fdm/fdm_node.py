@@ -6,7 +6,8 @@ arrived and every node named in `lockstep_acks` has answered state k on `lockste
 (LockstepAck); if that takes longer than `lockstep_timeout` wall seconds the model steps on the
 last command and warns. Before the first command, and until `wait_for_subscribers` nodes
 subscribe to the state, the node keeps re-publishing state 0.
-The node is the clock source: it never uses sim time itself.
+The node is the clock source: it never uses sim time itself. Odometry (for viewers and bags) is
+built and published only while something subscribes to it.
 
 Failsafe (mi_fdm.failsafe): once commands have started, `command_timeout` sim seconds without an
 accepted command switch to holding the last command for `failsafe_hold` s, then to the
@@ -399,9 +400,10 @@ class FdmNode(Node):
             self.clock_pub.publish(conversions.clock_msg(stamp_ns))
             self.health.count_published('/clock')
         self.state_pub.publish(msg)
-        self.odom_pub.publish(conversions.odometry_msg(msg, state[3:6], out=self.odom_msg))
         self.health.count_published('aircraft/state')
-        self.health.count_published('aircraft/odom')
+        if self.odom_pub.get_subscription_count():
+            self.odom_pub.publish(conversions.odometry_msg(msg, state[3:6], out=self.odom_msg))
+            self.health.count_published('aircraft/odom')
         if self.flightgear is not None:
             try:
                 self.flightgear.update(stamp_ns * 1e-9, state, self.sim.controls)
