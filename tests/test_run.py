@@ -95,7 +95,6 @@ def test_the_bag_holds_every_topic_with_the_expected_counts(flight):
     assert counts['/aircraft/state'] == steps[-1] + 1
     # the FDM publishes state k, then its odometry: a stop can fall between the two
     assert counts['/aircraft/state'] - 1 <= counts['/aircraft/odom'] <= counts['/aircraft/state']
-    assert counts['/clock'] >= counts['/aircraft/state']
     # the controller answered and the sensor and planner acknowledged every state but the last
     # ones in flight when the FDM was stopped
     # (a state 0 re-offered before the recorder listened may be answered more than once)
@@ -114,15 +113,18 @@ def test_the_bag_holds_every_topic_with_the_expected_counts(flight):
     sim_end = steps[-1] * 0.01 + 1e-9
     assert all(0.0 <= p.time <= sim_end for p in record.plans)
     assert all(0.0 <= e.time <= sim_end for e in record.events)
-    for topic in ('/obstacles', '/obstacles/markers', '/plan/path', '/clock'):
+    for topic in ('/obstacles', '/obstacles/markers', '/plan/path'):
         for _, msgtype, _, data in read_messages(bag, [topic]):
             msg = store.deserialize_cdr(data, msgtype)
-            stamp = msg.clock if topic == '/clock' else (
-                msg.markers[0].header.stamp if topic.endswith('markers') else msg.header.stamp)
-            # /clock announces step k+1 just before state k+1 is published: when the run stops
-            # between the two, the bag's last /clock is one step past its last state
-            end = sim_end + 0.01 if topic == '/clock' else sim_end
-            assert stamp.sec + stamp.nanosec * 1e-9 <= end, topic
+            stamp = msg.markers[0].header.stamp if topic.endswith('markers') else msg.header.stamp
+            assert stamp.sec + stamp.nanosec * 1e-9 <= sim_end, topic
+    # /clock: the sim time of every 10th step (graph.yaml clock_period), none left out; it
+    # announces step k just before state k, so a stop between the two leaves one step more
+    clock_steps = set()
+    for _, msgtype, _, data in read_messages(bag, ['/clock']):
+        stamp = store.deserialize_cdr(data, msgtype).clock
+        clock_steps.add(round((stamp.sec * 10**9 + stamp.nanosec) / 10**7))
+    assert set(range(0, steps[-1] + 1, 10)) <= clock_steps <= set(range(0, steps[-1] + 2, 10))
     # every plan the planner published (its log names each) is in the bag, once, in order
     planner_log = (bag.parent / 'logs' / 'planner.log').read_text()
     published = [int(n) for n in re.findall(r': plan (\d+) \(', planner_log)]

@@ -25,6 +25,7 @@ mi_fdm:
     frame_id: map                 # world frame of /aircraft/state and /aircraft/odom (ENU)
     child_frame_id: base_link     # body frame (FLU)
     publish_clock: true           # publish the simulation time on /clock
+    clock_period: 10              # [steps] /clock on every N-th step (10 Hz sim at 100 Hz)
     warn_period: 2.0              # [s] wall, least spacing of repeated warnings
     flightgear_enabled: false     # stream the state to FlightGear (native-FDM UDP, version 24)
     flightgear_host: 127.0.0.1    # FlightGear's host; a non-loopback host is logged as such

@@ -6,8 +6,12 @@ arrived and every node named in `lockstep_acks` has answered state k on `lockste
 (LockstepAck); if that takes longer than `lockstep_timeout` wall seconds the model steps on the
 last command and warns. Before the first command, and until `wait_for_subscribers` nodes
 subscribe to the state, the node keeps re-publishing state 0.
-The node is the clock source: it never uses sim time itself. Odometry (for viewers and bags) is
-built and published only while something subscribes to it.
+The node is the clock source: it never uses sim time itself. It announces the sim time of every
+`clock_period`-th step on /clock, just before that state (default 10: 10 Hz of sim time at
+100 Hz, the rate gazebo_ros publishes its /clock at by default): each /clock costs every node
+with use_sim_time a message, and the planner and controller stamp and decide by the states'
+stamps, not by their clocks. Odometry (for viewers and bags) is built and published only while
+something subscribes to it.
 
 Failsafe (mi_fdm.failsafe): once commands have started, `command_timeout` sim seconds without an
 accepted command switch to holding the last command for `failsafe_hold` s, then to the
@@ -82,6 +86,7 @@ class FdmNodeSettings:
     frame_id: str = 'map'
     child_frame_id: str = 'base_link'
     publish_clock: bool = True
+    clock_period: int = 10               # [steps] /clock on every N-th step (1 = every step)
     warn_period: float = 2.0             # [s] wall, minimum spacing of repeated warnings
     flightgear_enabled: bool = False     # stream FGNetFDM packets to FlightGear over UDP
     flightgear_host: str = '127.0.0.1'   # a non-loopback host is the user's explicit choice
@@ -109,6 +114,8 @@ def validate(settings: FdmNodeSettings) -> None:
         raise FdmError(f'lockstep_timeout must be positive, got {settings.lockstep_timeout}')
     if settings.max_steps < 0:
         raise FdmError(f'max_steps must be >= 0, got {settings.max_steps}')
+    if settings.clock_period < 1:
+        raise FdmError(f'clock_period must be >= 1, got {settings.clock_period}')
     if settings.checkpoint_period < 1:
         raise FdmError(f'checkpoint_period must be >= 1, got {settings.checkpoint_period}')
 
@@ -396,7 +403,7 @@ class FdmNode(Node):
         msg = conversions.aircraft_state_msg(
             state, self.sim.observe(), self.sim.controls, self.sim.step_index, stamp_ns,
             self.settings.frame_id, self.settings.child_frame_id, out=self.state_msg)
-        if self.clock_pub is not None:
+        if self.clock_pub is not None and self.sim.step_index % self.settings.clock_period == 0:
             self.clock_pub.publish(conversions.clock_msg(stamp_ns))
             self.health.count_published('/clock')
         self.state_pub.publish(msg)
