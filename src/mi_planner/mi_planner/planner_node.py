@@ -8,8 +8,10 @@ reliable + transient local), `plan/path` (nav_msgs/Path) and `plan/markers`; and
 the first state received: in the start trim when that state is step 0 (a fresh flight), else
 (a planner restarted mid-flight) in the library trim nearest to the aircraft's current airspeed,
 flight-path angle and turn rate (mi_planner.recovery), at the current pose, once the LATCHED
-obstacle map has arrived (at most MAP_WAIT sim seconds after the first state; without a map by
-then it plans on what it has, and replans when the map comes).
+obstacle map has arrived. It holds that first state unanswered until then, at most MAP_WAIT wall
+seconds (DDS takes a moment to bring a latched map to a new participant): in lockstep no sim time
+passes meanwhile but the FDM's `lockstep_timeout`; without a map by then it plans on what it
+has, and replans when the map comes.
 
 While the FDM flies its failsafe (`fdm/status` FAILSAFE: the controller is silent), the plan's
 reference no longer says where the aircraft is, so every step that finds the aircraft more than
@@ -34,6 +36,7 @@ from pathlib import Path as FilePath
 
 import numpy as np
 from nav_msgs.msg import Path
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from visualization_msgs.msg import MarkerArray
@@ -64,7 +67,9 @@ from mi_sensor.conversions import obstacles_from_msg
 from mi_sensor.geometry import Obstacle, ObstacleSet
 
 MAX_OBSTACLES = 10_000  # an obstacle map with more is refused as malformed
-MAP_WAIT = 0.5  # [s] sim a planner started mid-flight waits for the LATCHED map before planning
+# [s] wall a planner started mid-flight waits for the LATCHED map before planning: a new
+# participant took about 1.4 s to get it here (the reliable repair of a late-joiner sample)
+MAP_WAIT = 3.0
 
 
 @dataclass(frozen=True)
@@ -111,7 +116,8 @@ class PlannerNode(Node):
         self.library = library
         self.known: dict[int, Obstacle] = {}
         self.map_received = False
-        self.first_state_time: float | None = None
+        self.held_state: AircraftState | None = None  # mid-flight start: answered with the map
+        self.map_wait = None  # the MAP_WAIT timer, from the first state held
         self.fdm_failsafe = False      # fdm/status says FAILSAFE (module docstring)
         self.obstacles = ObstacleSet()
         self.revision = 0              # counts the changes of the merged map
@@ -160,6 +166,7 @@ class PlannerNode(Node):
             self.known.update((o.id, o) for o in changed)
             self.obstacles = ObstacleSet(self.known.values())
             self.revision += 1
+        self.answer_held_state()
 
     def status_callback(self, msg: FdmStatus) -> None:
         self.health.count_received('fdm/status')
@@ -171,6 +178,26 @@ class PlannerNode(Node):
 
     def state_callback(self, msg: AircraftState) -> None:
         self.health.count_received('aircraft/state')
+        if self.replanner.plan is None and msg.step > 0 and not self.map_received and (
+                self.map_wait is None or not self.map_wait.is_canceled()):
+            self.held_state = msg  # started mid-flight: the LATCHED map is on its way
+            if self.map_wait is None:
+                self.map_wait = self.create_timer(
+                    MAP_WAIT, self.answer_held_state,
+                    clock=Clock(clock_type=ClockType.STEADY_TIME))
+            return
+        self.answer(msg)
+
+    def answer_held_state(self) -> None:
+        """Answer the state held for the map: the map came, or MAP_WAIT is over."""
+        if self.map_wait is not None:
+            self.map_wait.cancel()
+        if self.held_state is not None:
+            msg, self.held_state = self.held_state, None
+            self.answer(msg)
+
+    def answer(self, msg: AircraftState) -> None:
+        """Process one state and acknowledge it (lockstep) unless it was dropped."""
         if self.process_state(msg) and self.ack_pub is not None:
             self.ack_pub.publish(LockstepAck(header=msg.header, node=self.get_name(),
                                              step=msg.step))
@@ -188,11 +215,6 @@ class PlannerNode(Node):
         if now < self.next_step_time:
             return True
         self.next_step_time = now + self.settings.step_period
-        if self.first_state_time is None:
-            self.first_state_time = now
-        if (self.replanner.plan is None and msg.step > 0 and not self.map_received
-                and now - self.first_state_time < MAP_WAIT):
-            return True  # started mid-flight: the LATCHED map is on its way
         if self.replanner.plan is None:
             decision = self.replanner.start(now, self.first_trim(msg), self.position_of(msg),
                                             msg.heading, self.obstacles)
