@@ -134,8 +134,8 @@ def test_controller_kill_flies_the_failsafe_and_recovers(graph):
     assert trim_step - hold_step == 100  # failsafe_hold 1 s at 100 Hz
     # the last command answered a state 0.5 s (command_timeout) before the hold began
     assert 299 <= hold_step - 51 <= flight.step()  # killed after state 300 was seen
-    # the restarted controller gets the latched plan as a late joiner (its log line may land a
-    # little after its first answers, which fly the level hold until the plan is in)
+    # the restarted controller gets the latched plan as a late joiner (it holds its first state
+    # unanswered until then: mi_fdm.ros_runtime.LatchedWait)
     graph.spin_until(lambda: any(']: plan ' in line for line in controller.stderr().splitlines()),
                      15, 'the restarted controller to log the latched plan')
     _finish(flight, graph, RESTART_FIELD)

@@ -8,7 +8,10 @@ along the first state's heading. A plan is tracked from the first state stamped 
 planner makes it from state k while this node answers state k, so which one came first must not
 matter (lockstep runs repeat exactly).
 
-A restarted controller gets the latest plan at once (latched) and resumes tracking it. With
+A restarted controller gets the latest plan at once (latched) and resumes tracking it: started
+mid-flight (its first state past step 0), it holds that state unanswered until the plan is in,
+at most PLAN_WAIT wall seconds (mi_fdm.ros_runtime.LatchedWait), instead of flying the level
+hold meanwhile; in lockstep the sim then waits too. With
 `library_file` set (graph.yaml: the planner's library), plans are also checked against that
 primitive library's catalogue (mi_controller.catalogue). Bad input is dropped and counted on
 `~/health` (mi_fdm.ros_runtime.InputHealth), by reason: plans that fail
@@ -35,8 +38,10 @@ from mi_controller.scenarios import level_hold_reference
 from mi_fdm.conversions import check_state_msg, controls_msg, nanoseconds
 from mi_fdm.errors import InvalidMessageError, MiError
 from mi_fdm.fileio import package_path
-from mi_fdm.ros_runtime import InputHealth, run_node, settings_from_parameters
+from mi_fdm.ros_runtime import InputHealth, LatchedWait, run_node, settings_from_parameters
 from mi_interfaces.msg import AircraftState, ControlSurfaces, MotionPlan, TrackingError
+
+PLAN_WAIT = 3.0  # [s] wall a controller started mid-flight waits for the latched plan
 
 
 @dataclass(frozen=True)
@@ -66,6 +71,7 @@ class ControllerNode(Node):
         self.catalogue = (read_catalogue(package_path(self.settings.library_file))
                           if self.settings.library_file else None)
         self.health = InputHealth(self, self.settings.warn_period)
+        self.plan_wait = LatchedWait(self, PLAN_WAIT, self.answer)
         # transient local: a (re)started controller gets the latest plan; depth 10: a burst of
         # plans from several publishers cannot push the latest good one out before it is taken
         latched = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
@@ -101,14 +107,24 @@ class ControllerNode(Node):
         self.pending_plan = (msg.plan_id, stamp_ns, reference)
         self.get_logger().info(f'plan {msg.plan_id}: {len(msg.samples)} samples, '
                                f'{reference.duration:.1f} s')
+        self.plan_wait.release()
 
     def state_callback(self, msg: AircraftState) -> None:
         self.health.count_received('aircraft/state')
         try:
-            stamp_ns = check_state_msg(msg, self.last_state_ns)
+            check_state_msg(msg, self.last_state_ns)
         except InvalidMessageError as error:
             self.health.drop(f'aircraft/state.{error.field}', str(error))
             return
+        if (self.reference is None and self.pending_plan is None and msg.step > 0
+                and not self.plan_wait.done):
+            self.plan_wait.hold(msg)  # started mid-flight: the latched plan is on its way
+            return
+        self.answer(msg)
+
+    def answer(self, msg: AircraftState) -> None:
+        """Answer one checked state with controls (module docstring)."""
+        stamp_ns = nanoseconds(msg.header.stamp)
         if stamp_ns == self.last_state_ns and self.last_answer is not None:
             self.publish_answer(msg.step, stamp_ns, *self.last_answer)  # a re-offered state:
             return                                                      # integrators step once

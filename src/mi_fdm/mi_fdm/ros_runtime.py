@@ -141,6 +141,40 @@ class InputHealth:
             'published': self.published, 'received': self.received}, sort_keys=True)))
 
 
+class LatchedWait:
+    """A node started mid-flight holds its first state unanswered until a latched input (the
+    obstacle map, the plan) is in, at most `timeout` wall seconds: DDS takes a moment (1.4 s
+    seen here) to bring a latched message to a new participant, and in lockstep no sim time
+    passes while a state is unanswered, but the FDM's lockstep_timeout.
+
+    `hold(msg)` keeps the latest held state (the timer starts with the first); `release()`,
+    called when the input comes (the timer calls it when time is up), hands the held state to
+    `answer` once. After that `done` is True and nothing more is held.
+    """
+
+    def __init__(self, node: Node, timeout: float, answer: Callable[[object], None]) -> None:
+        self.node = node
+        self.timeout = timeout
+        self.answer = answer
+        self.done = False
+        self._held = None
+        self._timer = None
+
+    def hold(self, msg: object) -> None:
+        self._held = msg
+        if self._timer is None:
+            self._timer = self.node.create_timer(
+                self.timeout, self.release, clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    def release(self) -> None:
+        self.done = True
+        if self._timer is not None:
+            self._timer.cancel()
+        if self._held is not None:
+            msg, self._held = self._held, None
+            self.answer(msg)
+
+
 def spin(node: Node) -> None:
     """Run the node's callbacks until the default context shuts down.
 

@@ -8,10 +8,9 @@ reliable + transient local), `plan/path` (nav_msgs/Path) and `plan/markers`; and
 the first state received: in the start trim when that state is step 0 (a fresh flight), else
 (a planner restarted mid-flight) in the library trim nearest to the aircraft's current airspeed,
 flight-path angle and turn rate (mi_planner.recovery), at the current pose, once the LATCHED
-obstacle map has arrived. It holds that first state unanswered until then, at most MAP_WAIT wall
-seconds (DDS takes a moment to bring a latched map to a new participant): in lockstep no sim time
-passes meanwhile but the FDM's `lockstep_timeout`; without a map by then it plans on what it
-has, and replans when the map comes.
+obstacle map has arrived: it holds that first state unanswered until then, at most MAP_WAIT wall
+seconds (mi_fdm.ros_runtime.LatchedWait); without a map by then it plans on what it has, and
+replans when the map comes.
 
 While the FDM flies its failsafe (`fdm/status` FAILSAFE: the controller is silent), the plan's
 reference no longer says where the aircraft is, so every step that finds the aircraft more than
@@ -36,17 +35,22 @@ from pathlib import Path as FilePath
 
 import numpy as np
 from nav_msgs.msg import Path
-from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from visualization_msgs.msg import MarkerArray
 
-from mi_fdm.conversions import check_state_msg
+from mi_fdm.conversions import check_state_msg, nanoseconds
 from mi_fdm.errors import InvalidMessageError, MiError
 from mi_fdm.fileio import package_path
 from mi_fdm.frames import enu_to_ned
 from mi_fdm.params import DRIFT, params_hash
-from mi_fdm.ros_runtime import LATCHED, InputHealth, run_node, settings_from_parameters
+from mi_fdm.ros_runtime import (
+    LATCHED,
+    InputHealth,
+    LatchedWait,
+    run_node,
+    settings_from_parameters,
+)
 from mi_interfaces.msg import (
     AircraftState,
     FdmStatus,
@@ -67,9 +71,7 @@ from mi_sensor.conversions import obstacles_from_msg
 from mi_sensor.geometry import Obstacle, ObstacleSet
 
 MAX_OBSTACLES = 10_000  # an obstacle map with more is refused as malformed
-# [s] wall a planner started mid-flight waits for the LATCHED map before planning: a new
-# participant took about 1.4 s to get it here (the reliable repair of a late-joiner sample)
-MAP_WAIT = 3.0
+MAP_WAIT = 3.0  # [s] wall a planner started mid-flight waits for the LATCHED map before planning
 
 
 @dataclass(frozen=True)
@@ -116,8 +118,7 @@ class PlannerNode(Node):
         self.library = library
         self.known: dict[int, Obstacle] = {}
         self.map_received = False
-        self.held_state: AircraftState | None = None  # mid-flight start: answered with the map
-        self.map_wait = None  # the MAP_WAIT timer, from the first state held
+        self.map_wait = LatchedWait(self, MAP_WAIT, self.answer)
         self.fdm_failsafe = False      # fdm/status says FAILSAFE (module docstring)
         self.obstacles = ObstacleSet()
         self.revision = 0              # counts the changes of the merged map
@@ -166,7 +167,7 @@ class PlannerNode(Node):
             self.known.update((o.id, o) for o in changed)
             self.obstacles = ObstacleSet(self.known.values())
             self.revision += 1
-        self.answer_held_state()
+        self.map_wait.release()
 
     def status_callback(self, msg: FdmStatus) -> None:
         self.health.count_received('fdm/status')
@@ -178,42 +179,30 @@ class PlannerNode(Node):
 
     def state_callback(self, msg: AircraftState) -> None:
         self.health.count_received('aircraft/state')
-        if self.replanner.plan is None and msg.step > 0 and not self.map_received and (
-                self.map_wait is None or not self.map_wait.is_canceled()):
-            self.held_state = msg  # started mid-flight: the LATCHED map is on its way
-            if self.map_wait is None:
-                self.map_wait = self.create_timer(
-                    MAP_WAIT, self.answer_held_state,
-                    clock=Clock(clock_type=ClockType.STEADY_TIME))
+        try:
+            check_state_msg(msg, self.last_state_ns)
+        except InvalidMessageError as error:
+            self.health.drop(f'aircraft/state.{error.field}', str(error))
+            return  # not acknowledged
+        if self.replanner.plan is None and msg.step > 0 and not self.map_wait.done:
+            self.map_wait.hold(msg)  # started mid-flight: the LATCHED map is on its way
             return
         self.answer(msg)
 
-    def answer_held_state(self) -> None:
-        """Answer the state held for the map: the map came, or MAP_WAIT is over."""
-        if self.map_wait is not None:
-            self.map_wait.cancel()
-        if self.held_state is not None:
-            msg, self.held_state = self.held_state, None
-            self.answer(msg)
-
     def answer(self, msg: AircraftState) -> None:
-        """Process one state and acknowledge it (lockstep) unless it was dropped."""
-        if self.process_state(msg) and self.ack_pub is not None:
+        """Process one checked state and acknowledge it (lockstep)."""
+        self.process_state(msg)
+        if self.ack_pub is not None:
             self.ack_pub.publish(LockstepAck(header=msg.header, node=self.get_name(),
                                              step=msg.step))
             self.health.count_published('lockstep/ack')
 
-    def process_state(self, msg: AircraftState) -> bool:
-        """One Algorithm 1 step when due; False if the state was dropped."""
-        try:
-            stamp_ns = check_state_msg(msg, self.last_state_ns)
-        except InvalidMessageError as error:
-            self.health.drop(f'aircraft/state.{error.field}', str(error))
-            return False
-        self.last_state_ns = stamp_ns
-        now = stamp_ns * 1e-9
+    def process_state(self, msg: AircraftState) -> None:
+        """One Algorithm 1 step when due, from a checked state."""
+        self.last_state_ns = nanoseconds(msg.header.stamp)
+        now = self.last_state_ns * 1e-9
         if now < self.next_step_time:
-            return True
+            return
         self.next_step_time = now + self.settings.step_period
         if self.replanner.plan is None:
             decision = self.replanner.start(now, self.first_trim(msg), self.position_of(msg),
@@ -225,7 +214,6 @@ class PlannerNode(Node):
         else:
             decision = self.replanner.step(now, self.obstacles, self.revision)
         self.publish(decision)
-        return True
 
     @staticmethod
     def position_of(msg: AircraftState) -> np.ndarray:
