@@ -89,7 +89,10 @@ def test_sensor_and_planner_restarts_keep_the_flight_going(graph):
 
     # Planner: killed and restarted mid-flight; its first plan starts at the aircraft's pose of
     # the first state it answered, within 1 s of sim time, and clears every known obstacle.
-    flight.spin_until_step(1000)
+    # Killed at step 600, 90 m before the wall it must plan around: a planner killed while the
+    # aircraft passes within the bumper of an obstacle cannot plan until it is out of it (README
+    # Reliability), which is the planner's limit, not this recovery.
+    flight.spin_until_step(600)
     plans_before = len(flight.plans)
     restarted_ns = time.time_ns()  # the receive stamps are of the system clock
     planner = flight.restart('planner')

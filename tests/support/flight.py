@@ -27,7 +27,6 @@ import numpy as np
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import String
 
-from mi_bringup.run_commands import CLOCK_TICK
 from mi_fdm.ros_runtime import LATCHED
 from mi_interfaces.msg import AircraftState, FdmStatus, LockstepAck, MotionPlan, ObstacleArray
 
@@ -99,10 +98,7 @@ class FourNodeFlight:
                     'wait_for_subscribers': self.wait_for_subscribers, **self.fdm_params},
             'sensor': {'field_seed': self.field_seed, 'lockstep_ack': 'true',
                        **self.sensor_params},
-            # the planner's budgets on `mi run`'s counting clock: the same searches whatever
-            # the machine's load
-            'planner': {'lockstep_ack': 'true', 'clock_tick': CLOCK_TICK,
-                        **self.planner_params},
+            'planner': {'lockstep_ack': 'true', **self.planner_params},
             'controller': {'library_file': PLANNER_LIBRARY},  # as graph.yaml wires it
         }[name]
         args = [a for key, value in params.items() for a in ('-p', f'{key}:={value}')]
