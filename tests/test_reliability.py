@@ -315,7 +315,10 @@ class Fuzzer:
 
 
 def test_thousands_of_malformed_messages_do_not_stop_the_flight(graph):
-    flight = FourNodeFlight(graph, field_seed=FIELD_SEED)
+    # the sparser field too: the planner's wall-clock budgets make its plans depend on the load
+    # (and the fuzzing adds to it), and on the dense field one variant meets a dead end at the
+    # wall (a CI dry run); the test is about the malformed input, not the planner's dead ends
+    flight = _restart_flight(graph)
     fuzzer = Fuzzer(graph, flight, seed=8)
     flight.start()
     graph.spin_until(lambda: flight.step() >= 100 and flight.plans, 60, 'the first plan')
@@ -328,7 +331,7 @@ def test_thousands_of_malformed_messages_do_not_stop_the_flight(graph):
 
     graph.spin_until(fuzzing, 240, 'the goal line under fuzzing')
     assert fuzzer.total() >= 2000, fuzzer.sent
-    _finish(flight, graph)
+    _finish(flight, graph, RESTART_FIELD)
     graph.spin_for(1.5)  # one more ~/health period
     dropped = {name: flight.health(name).get('dropped', {}) for name in NODE_NAMES}
     assert {'controls.step', 'lockstep/ack.node', 'lockstep/ack.step'} <= set(dropped['fdm'])

@@ -38,7 +38,13 @@ from mi_controller.scenarios import level_hold_reference
 from mi_fdm.conversions import check_state_msg, controls_msg, nanoseconds
 from mi_fdm.errors import InvalidMessageError, MiError
 from mi_fdm.fileio import package_path
-from mi_fdm.ros_runtime import InputHealth, LatchedWait, run_node, settings_from_parameters
+from mi_fdm.ros_runtime import (
+    STREAM_DEPTH,
+    InputHealth,
+    LatchedWait,
+    run_node,
+    settings_from_parameters,
+)
 from mi_interfaces.msg import AircraftState, ControlSurfaces, MotionPlan, TrackingError
 
 PLAN_WAIT = 3.0  # [s] wall a controller started mid-flight waits for the latched plan
@@ -76,8 +82,8 @@ class ControllerNode(Node):
         # plans from several publishers cannot push the latest good one out before it is taken
         latched = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
-        self.controls_pub = self.create_publisher(ControlSurfaces, 'controls', 10)
-        self.tracking_pub = self.create_publisher(TrackingError, 'tracking_error', 10)
+        self.controls_pub = self.create_publisher(ControlSurfaces, 'controls', STREAM_DEPTH)
+        self.tracking_pub = self.create_publisher(TrackingError, 'tracking_error', STREAM_DEPTH)
         self.create_subscription(MotionPlan, 'plan', self.plan_callback, latched)
         self.create_subscription(AircraftState, 'aircraft/state', self.state_callback, 10)
         self.get_logger().info('tracking plans; holding level flight at '

@@ -60,7 +60,13 @@ from mi_fdm.failsafe import FailsafePhase, FailsafeSettings, failsafe_phase, saf
 from mi_fdm.flightgear import FlightGearError, FlightGearSender, FlightGearSettings
 from mi_fdm.frames import euler_to_quat
 from mi_fdm.params import DRIFT, DriftParams, params_hash
-from mi_fdm.ros_runtime import LATCHED, InputHealth, run_node, settings_from_parameters
+from mi_fdm.ros_runtime import (
+    LATCHED,
+    STREAM_DEPTH,
+    InputHealth,
+    run_node,
+    settings_from_parameters,
+)
 from mi_fdm.simulator import Simulator
 from mi_fdm.trim import trim
 from mi_interfaces.msg import AircraftState, ControlSurfaces, FdmStatus, LockstepAck
@@ -166,13 +172,14 @@ class FdmNode(Node):
         resumed = self.resume_or_start()
         self.health = InputHealth(self, s.warn_period)
 
-        self.state_pub = self.create_publisher(AircraftState, 'aircraft/state', 10)
-        self.odom_pub = self.create_publisher(Odometry, 'aircraft/odom', 10)
+        self.state_pub = self.create_publisher(AircraftState, 'aircraft/state', STREAM_DEPTH)
+        self.odom_pub = self.create_publisher(Odometry, 'aircraft/odom', STREAM_DEPTH)
         # one message of each, refilled every step (a publish copies it): skips building
         # their nested messages anew, about 30 us of the node's CPU per step
         self.state_msg, self.odom_msg = AircraftState(), Odometry()
         self.status_pub = self.create_publisher(FdmStatus, 'fdm/status', LATCHED)
-        self.clock_pub = self.create_publisher(Clock, '/clock', 10) if s.publish_clock else None
+        self.clock_pub = (self.create_publisher(Clock, '/clock', STREAM_DEPTH)
+                          if s.publish_clock else None)
         self.flightgear = None
         if s.flightgear_enabled:
             self.flightgear = FlightGearSender(FlightGearSettings(

@@ -37,6 +37,11 @@ SettingsT = TypeVar('SettingsT')
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
 HEALTH_PERIOD = 1.0  # [s] wall, between two ~/health messages
+# Publisher history [messages] of the per-step streams (states, commands, acks, tracking, clock):
+# reliable keep-last drops what a subscriber has not acknowledged beyond it, so a bag recorder
+# that falls a moment behind the lockstep graph (hundreds of steps a second) must catch up from
+# here; 10 lost 35 states of a CI run.
+STREAM_DEPTH = 1000
 SPIN_PERIOD = 0.1    # [s] wall, longest wait of one spin_once (the signal handlers run between)
 
 

@@ -46,6 +46,7 @@ from mi_fdm.frames import enu_to_ned
 from mi_fdm.params import DRIFT, params_hash
 from mi_fdm.ros_runtime import (
     LATCHED,
+    STREAM_DEPTH,
     InputHealth,
     LatchedWait,
     run_node,
@@ -131,8 +132,8 @@ class PlannerNode(Node):
         self.plan_pub = self.create_publisher(MotionPlan, 'plan', LATCHED)
         self.path_pub = self.create_publisher(Path, 'plan/path', LATCHED)
         self.markers_pub = self.create_publisher(MarkerArray, 'plan/markers', LATCHED)
-        self.event_pub = self.create_publisher(InterruptionEvent, 'interruptions', 10)
-        self.ack_pub = (self.create_publisher(LockstepAck, 'lockstep/ack', 10)
+        self.event_pub = self.create_publisher(InterruptionEvent, 'interruptions', STREAM_DEPTH)
+        self.ack_pub = (self.create_publisher(LockstepAck, 'lockstep/ack', STREAM_DEPTH)
                         if s.lockstep_ack else None)
         # depth 10: a burst of maps from more than one publisher must not push the sensor's
         # latest out of the queue before it is taken (the publisher side keeps 1 for late joiners)

@@ -34,7 +34,7 @@ from visualization_msgs.msg import MarkerArray
 from mi_fdm.conversions import check_state_msg
 from mi_fdm.errors import InvalidMessageError
 from mi_fdm.frames import enu_to_ned
-from mi_fdm.ros_runtime import LATCHED, InputHealth, run_node
+from mi_fdm.ros_runtime import LATCHED, STREAM_DEPTH, InputHealth, run_node
 from mi_interfaces.msg import AircraftState, LockstepAck, ObstacleArray
 from mi_sensor.conversions import field_markers, obstacles_to_msg
 from mi_sensor.errors import InvalidPositionError
@@ -73,7 +73,7 @@ class SensorNode(Node):
 
         self.obstacles_pub = self.create_publisher(ObstacleArray, '/obstacles', LATCHED)
         self.markers_pub = self.create_publisher(MarkerArray, '/obstacles/markers', LATCHED)
-        self.ack_pub = (self.create_publisher(LockstepAck, '/lockstep/ack', 10)
+        self.ack_pub = (self.create_publisher(LockstepAck, '/lockstep/ack', STREAM_DEPTH)
                         if lockstep_ack else None)
         self.create_subscription(AircraftState, '/aircraft/state', self._state_callback,
                                  qos_profile_sensor_data)
