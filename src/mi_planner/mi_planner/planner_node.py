@@ -118,7 +118,6 @@ class PlannerNode(Node):
                                    clock=clock)
         self.library = library
         self.known: dict[int, Obstacle] = {}
-        self.map_received = False
         self.map_wait = LatchedWait(self, MAP_WAIT, self.answer)
         self.fdm_failsafe = False      # fdm/status says FAILSAFE (module docstring)
         self.obstacles = ObstacleSet()
@@ -162,7 +161,6 @@ class PlannerNode(Node):
             field = re.sub(r'\[\d+\]', '', str(error).split(':', 1)[0])
             self.health.drop(f'obstacles.{field}', str(error))
             return
-        self.map_received = True
         changed = [o for o in obstacles if self.known.get(o.id) != o]
         if changed:
             self.known.update((o.id, o) for o in changed)
