@@ -10,6 +10,15 @@ python=${1:-python3}
 
 missing=()
 command -v "$python" > /dev/null || missing+=(python3)
+# the pinned ROS 2 Kilted wheels exist for CPython 3.11 and 3.12 only (requirements.lock)
+if command -v "$python" > /dev/null \
+    && ! "$python" -c 'import sys; raise SystemExit(sys.version_info[:2] not in ((3, 11), (3, 12)))'
+then
+  echo "make setup: error: $python is Python $("$python" -c 'import platform
+print(platform.python_version())'); the ROS 2 Kilted wheels need 3.11 or 3.12:" \
+       "install one and run make PYTHON=python3.12 (or python3.11)" >&2
+  exit 1
+fi
 if command -v "$python" > /dev/null; then
   "$python" -c 'import ensurepip, venv' 2> /dev/null || missing+=(python3-venv)
   "$python" -c 'import os, sysconfig
