@@ -139,6 +139,17 @@ def _forces_moments(x: np.ndarray, c: np.ndarray, P: np.ndarray):
 def derivative(x: np.ndarray, c: np.ndarray, P: np.ndarray, out: np.ndarray) -> None:
     """State derivative dx/dt (13,) of state x under controls c, written into out."""
     fx, fy, fz, ml, mm, mn = _forces_moments(x, c, P)
+    rigid_body_derivative(x, fx, fy, fz, ml, mm, mn, P, out)
+
+
+@njit(cache=True)
+def rigid_body_derivative(x: np.ndarray, fx: float, fy: float, fz: float, ml: float, mm: float,
+                          mn: float, P: np.ndarray, out: np.ndarray) -> None:
+    """dx/dt (13,) of a rigid body under body force [N] and moment about the CG [N m] (FRD).
+
+    Flat, non-rotating Earth; mass and inertia (Ixx Iyy Izz Ixz, body symmetric in x-z) from P.
+    The Drift's `derivative` calls it with its forces; mi_fdm.nesc with the NASA check cases'.
+    """
     u, v, w = x[3], x[4], x[5]
     e0, e1, e2, e3 = x[6], x[7], x[8], x[9]
     p, q, r = x[10], x[11], x[12]
