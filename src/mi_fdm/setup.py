@@ -13,7 +13,7 @@ setup(
         (f'share/{PACKAGE}', ['package.xml']),
         (f'share/{PACKAGE}/config', glob('config/*')),
     ],
-    package_data={PACKAGE: ['data/*']},
+    package_data={PACKAGE: ['data/*', 'data/nesc/*']},
     install_requires=['setuptools'],
     zip_safe=True,
     maintainer='Maneuver Interruption maintainers',
