@@ -6,7 +6,7 @@ PYTHON ?= python3
 VENV := .venv
 PY := $(VENV)/bin/python
 STAMPS := $(VENV)/.mi-stamps
-PY_PACKAGES := mi_fdm mi_controller mi_sensor mi_planner mi_bringup
+PY_PACKAGES := mi_common mi_fdm mi_controller mi_sensor mi_planner mi_lab mi_bringup
 MSGS := $(wildcard src/mi_interfaces/msg/*.msg)
 PY_PACKAGE_META := $(foreach p,$(PY_PACKAGES),src/$(p)/setup.py src/$(p)/setup.cfg src/$(p)/package.xml)
 

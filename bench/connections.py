@@ -33,13 +33,14 @@ sys.path.insert(0, str(ROOT / 'tests'))  # the synthetic library lives with the 
 
 from support.connections_fixtures import make_library, stand_in_settle  # noqa: E402
 
-from mi_planner.connection_search import (  # noqa: E402
+from mi_lab.connection_search import (  # noqa: E402
     brute_force_pairs,
     connection_counts,
     find_connections,
     indexed_pairs,
     sample_points,
 )
+from mi_lab.weights import measure_weights  # noqa: E402
 from mi_planner.connections import (  # noqa: E402
     MAX_CONNECTIONS,
     ROW_BYTES,
@@ -47,7 +48,6 @@ from mi_planner.connections import (  # noqa: E402
     ConnectionSettings,
 )
 from mi_planner.library import load_library  # noqa: E402
-from mi_planner.weights import measure_weights  # noqa: E402
 
 DEFAULT_LIBRARY = ROOT / 'src' / 'mi_planner' / 'mi_planner' / 'data' / 'library.npz'
 

@@ -95,7 +95,7 @@ def lockstep_rate(sim_seconds: float, log_dir: Path, run: int) -> float:
     """Real-time factor of one four-node lockstep flight, seen through the FDM's ~/health."""
     from std_msgs.msg import String
 
-    from mi_fdm.ros_runtime import LATCHED
+    from mi_common.ros_runtime import LATCHED
 
     options = RunOptions(field_seed=SEED, max_time=sim_seconds)
     last, first = options.max_steps, round(RATE_HZ)

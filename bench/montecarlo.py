@@ -19,13 +19,13 @@ import time
 import numpy as np
 from distributed import Client, LocalCluster
 
-from mi_planner.library_commands import DEFAULT_CONNECTIONS, DEFAULT_LIBRARY
-from mi_planner.montecarlo import (
+from mi_lab.montecarlo import (
     LibraryFiles,
     MonteCarloSettings,
     run_montecarlo,
     worker_planner,
 )
+from mi_planner.library import DEFAULT_CONNECTIONS, DEFAULT_LIBRARY
 
 PAPER_DECISIONS = 400_000
 TARGET_MINUTES = 30.0

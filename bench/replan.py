@@ -3,7 +3,7 @@
     .venv/bin/python bench/replan.py [--decisions 400] [--library FILE] [--connections FILE]
         [--synthetic]
 
-Flies kinematic closed loops (mi_planner.harness, perfect tracking) on random paper-like fields
+Flies kinematic closed loops (mi_lab.harness, perfect tracking) on random paper-like fields
 (mi_sensor.field: 3 circles r 30-100 m, 4 walls 60-200 m, 750 m x 400 m, seeds 0, 1, ...) until
 `--decisions` re-planning decisions were made, once with maneuver interruption on and once off.
 A re-planning decision is a step that ran Hybrid A* at least once: the initial plan, a re-plan
@@ -13,7 +13,7 @@ Other steps only check the plan against the obstacles; their mean cost is printe
 per-step overhead.
 
 Primitives: by default the planner node's, the committed library and the full connection library
-`make setup` builds (mi_planner.library_commands.DEFAULT_LIBRARY, DEFAULT_CONNECTIONS); with
+`make setup` builds (mi_lab.library_commands.DEFAULT_LIBRARY, DEFAULT_CONNECTIONS); with
 --synthetic the small kinematic test library (tests/support/synthetic_library.py) and its
 brute-force connections.
 """
@@ -25,11 +25,10 @@ from pathlib import Path
 
 import numpy as np
 
+from mi_lab.harness import fly
 from mi_planner.connections import load_connections
-from mi_planner.harness import fly
 from mi_planner.interruption import ReplannerSettings
-from mi_planner.library import load_library
-from mi_planner.library_commands import DEFAULT_CONNECTIONS, DEFAULT_LIBRARY
+from mi_planner.library import DEFAULT_CONNECTIONS, DEFAULT_LIBRARY, load_library
 from mi_sensor.field import field_from_seed
 
 TARGET_MEDIAN_MS = 20.0

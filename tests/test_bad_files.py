@@ -14,8 +14,7 @@ from mi_bringup.bag_io import BagWriter
 from mi_fdm.checkpoint import FdmCheckpoint, save_checkpoint
 from mi_fdm.fdm_node import FdmNodeSettings, flight_identity
 from mi_interfaces.msg import LockstepAck
-from mi_planner.library import load_library, save_library
-from mi_planner.library_commands import DEFAULT_LIBRARY
+from mi_planner.library import DEFAULT_LIBRARY, load_library, save_library
 from mi_sensor.field import field_from_seed, save_field
 
 
@@ -90,7 +89,7 @@ def test_mi_commands_refuse_bad_files_in_one_line(files, command, file):
 
 
 def test_mismatched_connections_are_refused(files):
-    from mi_planner.library_commands import DEFAULT_CONNECTIONS
+    from mi_planner.library import DEFAULT_CONNECTIONS
 
     result = _mi('connections', 'info', '--library', str(files['other_library']),
                  str(DEFAULT_CONNECTIONS))

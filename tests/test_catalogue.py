@@ -1,4 +1,4 @@
-"""The controller's catalogue of the primitive library (mi_controller.catalogue) and the check of
+"""The controller's catalogue of the primitive library (mi_common.catalogue) and the check of
 a plan's primitives against it (mi_controller.conversions.check_plan_library)."""
 
 import copy
@@ -7,14 +7,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from mi_controller.catalogue import KIND_FIGHTER, read_catalogue
+from mi_common.catalogue import KIND_FIGHTER, read_catalogue
+from mi_common.errors import FileFormatError, InvalidMessageError
+from mi_common.fileio import package_path
 from mi_controller.conversions import check_plan_library, reference_from_msg
-from mi_fdm.errors import FileFormatError, InvalidMessageError
-from mi_fdm.fileio import package_path
 from mi_interfaces.msg import PrimitiveSegment
 from mi_planner.conversions import plan_msg
-from mi_planner.library import load_library
-from mi_planner.library_commands import DEFAULT_LIBRARY
+from mi_planner.library import DEFAULT_LIBRARY, load_library
 from mi_planner.plan import Plan, maneuver_segment, sample_plan, trim_segment
 
 

@@ -11,8 +11,8 @@ from hypothesis import strategies as st
 from support.connections_fixtures import make_library, make_trims, stand_in_settle
 
 from mi_bringup import cli
-from mi_fdm.npz_format import write_npz
-from mi_planner.connection_search import (
+from mi_common.npz_format import write_npz
+from mi_lab.connection_search import (
     brute_force_pairs,
     connection_counts,
     count_bound,
@@ -20,6 +20,7 @@ from mi_planner.connection_search import (
     indexed_pairs,
     sample_points,
 )
+from mi_lab.weights import measure_weights
 from mi_planner.connections import (
     ConnectionLibrary,
     ConnectionSettings,
@@ -38,7 +39,6 @@ from mi_planner.library import (
     rotate_z,
     save_library,
 )
-from mi_planner.weights import measure_weights
 
 WEIGHTS = measure_weights(stand_in_settle, source='stand-in', criterion='test stand-in')
 
@@ -231,8 +231,7 @@ def test_a_spliced_trajectory_has_no_position_or_heading_jump(library, connectio
 
 
 def test_splices_on_the_default_fdm_library_are_continuous():
-    from mi_planner.library import load_library
-    from mi_planner.library_commands import DEFAULT_LIBRARY
+    from mi_planner.library import DEFAULT_LIBRARY, load_library
 
     if not DEFAULT_LIBRARY.is_file():
         pytest.skip(f'{DEFAULT_LIBRARY} missing')

@@ -6,9 +6,10 @@ from hypothesis import given
 from hypothesis import strategies as st
 from numpy.testing import assert_allclose
 
+from mi_common.errors import InvalidStateError
+from mi_common.flight_state import FlightState
 from mi_controller.controller import (
     ControllerSettings,
-    FlightState,
     PrimitiveTracker,
     blend_weight,
     euler_rate_matrix,
@@ -239,7 +240,7 @@ def test_inner_loop_signs_follow_control_surfaces_msg():
 
 
 def test_tracker_rejects_non_finite_input():
-    with pytest.raises(ControllerError):
+    with pytest.raises(InvalidStateError, match='velocity'):
         FlightState(position=np.zeros(3), velocity=np.array([np.nan, 0, 0]), state=np.zeros(9))
     with pytest.raises(ControllerError, match='blend_low'):
         ControllerSettings(blend_low=5.0, blend_high=2.0)

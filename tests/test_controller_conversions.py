@@ -4,6 +4,9 @@ import pytest
 from geometry_msgs.msg import Point
 from numpy.testing import assert_allclose
 
+from mi_common.conversions import aircraft_state_msg
+from mi_common.errors import InvalidMessageError, MiError
+from mi_common.frames import ned_to_enu
 from mi_controller.controller import DEFAULT_SETTINGS, outer_loop
 from mi_controller.conversions import (
     MAX_PLAN_SAMPLES,
@@ -14,9 +17,6 @@ from mi_controller.conversions import (
 from mi_controller.errors import ControllerError
 from mi_controller.scenarios import build_scenario, flight_state
 from mi_controller.settling import offset_state
-from mi_fdm.conversions import aircraft_state_msg
-from mi_fdm.errors import InvalidMessageError, MiError
-from mi_fdm.frames import ned_to_enu
 from mi_fdm.simulator import observe_state
 from mi_fdm.trim import trim
 from mi_interfaces.msg import MotionPlan, PrimitiveSegment, ReferenceSample

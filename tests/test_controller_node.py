@@ -7,9 +7,9 @@ import pytest
 from geometry_msgs.msg import Point
 from support.flight import LATCHED
 
+from mi_common.conversions import aircraft_state_msg, time_msg
+from mi_common.frames import ned_to_enu
 from mi_controller.scenarios import build_scenario
-from mi_fdm.conversions import aircraft_state_msg, time_msg
-from mi_fdm.frames import ned_to_enu
 from mi_fdm.simulator import observe_state
 from mi_fdm.trim import trim
 from mi_interfaces.msg import (

@@ -1,4 +1,4 @@
-"""The Sec. IV.D / IV.E experiments (mi_planner.experiments, `mi experiment ...`)."""
+"""The Sec. IV.D / IV.E experiments (mi_lab.experiments, `mi experiment ...`)."""
 
 import csv
 import itertools
@@ -7,8 +7,7 @@ import numpy as np
 import pytest
 
 from mi_bringup.cli import main
-from mi_planner.connections import load_connections
-from mi_planner.experiments import (
+from mi_lab.experiments import (
     FieldResult,
     fighter_connection,
     fighter_connections,
@@ -17,8 +16,8 @@ from mi_planner.experiments import (
     shared_prefix,
     summarize,
 )
-from mi_planner.library import KIND_FIGHTER, load_library
-from mi_planner.library_commands import DEFAULT_CONNECTIONS, DEFAULT_LIBRARY
+from mi_planner.connections import load_connections
+from mi_planner.library import DEFAULT_CONNECTIONS, DEFAULT_LIBRARY, KIND_FIGHTER, load_library
 from mi_planner.plan import junction_gaps
 
 

@@ -8,6 +8,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+from mi_common.fileio import FileExistsRefusedError
 from mi_fdm.checkpoint import (
     CheckpointError,
     FdmCheckpoint,
@@ -16,7 +17,6 @@ from mi_fdm.checkpoint import (
     pending_path,
     save_checkpoint,
 )
-from mi_fdm.fileio import FileExistsRefusedError
 from mi_fdm.params import DRIFT, params_hash
 from mi_fdm.simulator import Simulator
 from mi_fdm.trim import trim

@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
+from mi_common.frames import euler_to_quat
 from mi_fdm import atmosphere
 from mi_fdm.errors import DivergedError, GroundContactError, InvalidCommandError
-from mi_fdm.frames import euler_to_quat
 from mi_fdm.model import forces_and_moments, lift_drag_coefficients, params_array, stall_angle
 from mi_fdm.model import state_derivative as f
 from mi_fdm.params import DRIFT

@@ -1,4 +1,4 @@
-"""FDM in the loop (mi_planner.fdm_tracker): the harness flown by the Drift FDM and the tracker.
+"""FDM in the loop (mi_lab.fdm_tracker): the harness flown by the Drift FDM and the tracker.
 
 Uses the product primitive library (committed) and its connection library (built by
 `make setup`); the planners run on a counting clock, so every flight is reproducible.
@@ -10,19 +10,19 @@ import numpy as np
 import pytest
 
 from mi_fdm.params import DRIFT
-from mi_planner.connections import load_connections
-from mi_planner.experiments import REPORTED_REPLANNER
-from mi_planner.fdm_tracker import (
+from mi_lab.experiments import REPORTED_REPLANNER
+from mi_lab.fdm_tracker import (
     FAILURE_PREFIX,
     FINISH_TIME,
     FdmTracker,
     fly_fdm,
     trim_start_state,
 )
-from mi_planner.harness import CountingClock, HarnessSettings, fly, straight_level_trim
+from mi_lab.harness import HarnessSettings, fly, straight_level_trim
+from mi_planner.clock import CountingClock
+from mi_planner.connections import load_connections
 from mi_planner.interruption import DecisionKind, ReplannerSettings
-from mi_planner.library import load_library
-from mi_planner.library_commands import DEFAULT_CONNECTIONS, DEFAULT_LIBRARY
+from mi_planner.library import DEFAULT_CONNECTIONS, DEFAULT_LIBRARY, load_library
 from mi_planner.plan import sample_plan
 from mi_sensor.field import Field, field_from_seed
 from mi_sensor.geometry import Circle, Segment

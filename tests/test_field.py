@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import yaml
 
-from mi_fdm.fileio import FileExistsRefusedError
+from mi_common.fileio import FileExistsRefusedError
 from mi_sensor.errors import FieldError
 from mi_sensor.field import (
     Field,

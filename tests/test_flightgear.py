@@ -11,6 +11,7 @@ import struct
 import numpy as np
 import pytest
 
+from mi_common.frames import euler_to_quat
 from mi_fdm.flightgear import (
     FlightGearError,
     FlightGearSender,
@@ -18,7 +19,6 @@ from mi_fdm.flightgear import (
     fdm_packet,
     ned_to_geodetic,
 )
-from mi_fdm.frames import euler_to_quat
 from mi_fdm.params import DRIFT
 
 FT = 0.3048

@@ -1,11 +1,11 @@
-"""mi_fdm.frames: the NED/FRD <-> ENU/FLU conversion against hand-computed values."""
+"""mi_common.frames: the NED/FRD <-> ENU/FLU conversion against hand-computed values."""
 
 import numpy as np
 from hypothesis import given
 from hypothesis import strategies as st
 from numpy.testing import assert_allclose
 
-from mi_fdm import frames
+from mi_common import frames
 
 angles = st.floats(-3.0, 3.0)
 

@@ -8,7 +8,7 @@ from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 from numpy.testing import assert_allclose
 
-from mi_fdm.errors import MiError
+from mi_common.errors import MiError
 from mi_sensor.errors import InvalidObstacleError
 from mi_sensor.geometry import (
     Circle,

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 from support.flight import LATCHED
 
-from mi_fdm.frames import enu_to_ned
+from mi_common.frames import enu_to_ned
 from mi_interfaces.msg import AircraftState, InterruptionEvent, MotionPlan
 from mi_sensor.field import field_from_seed
 

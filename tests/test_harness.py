@@ -1,12 +1,13 @@
-"""The in-process kinematic closed loop (mi_planner.harness) on paper-like and built fields."""
+"""The in-process kinematic closed loop (mi_lab.harness) on paper-like and built fields."""
 
 import itertools
 
 import numpy as np
 import pytest
 
-from mi_planner.harness import AircraftPose, HarnessSettings, fly, reference_pose
+from mi_lab.harness import HarnessSettings, fly
 from mi_planner.interruption import DecisionKind, ReplannerSettings
+from mi_planner.plan import AircraftPose, reference_pose
 from mi_sensor.field import Field, field_from_seed
 from mi_sensor.geometry import Circle, Segment
 

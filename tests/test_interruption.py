@@ -7,7 +7,6 @@ import pytest
 from support.synthetic_library import STRAIGHT
 
 from mi_planner.errors import PlanningError
-from mi_planner.harness import reference_pose
 from mi_planner.hybrid_astar import HybridAStar
 from mi_planner.interruption import (
     PRIORITY_EARLIEST,
@@ -18,7 +17,14 @@ from mi_planner.interruption import (
     ReplannerSettings,
     connection_queue,
 )
-from mi_planner.plan import Plan, junction_gaps, maneuver_segment, sample_plan, trim_segment
+from mi_planner.plan import (
+    Plan,
+    junction_gaps,
+    maneuver_segment,
+    reference_pose,
+    sample_plan,
+    trim_segment,
+)
 from mi_sensor.geometry import Circle, ObstacleSet
 
 CORRIDOR = Corridor(goal_x=750.0, x_min=0.0, y_min=-200.0, y_max=200.0)

@@ -15,9 +15,9 @@ import yaml
 
 from mi_bringup.graph_nodes import GRAPH_NODES, PARAMS_FILE, default_params_file, graph_node
 from mi_bringup.launcher import node_parameters
+from mi_common.fileio import package_path
 from mi_fdm.fdm_node import FdmNodeSettings
-from mi_fdm.fileio import package_path
-from mi_planner.library_commands import DEFAULT_LIBRARY
+from mi_planner.library import DEFAULT_LIBRARY
 from mi_sensor.field import FieldSettings
 from mi_sensor.sensor import SensorSettings
 

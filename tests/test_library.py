@@ -5,12 +5,11 @@ import math
 import numpy as np
 import pytest
 
-from mi_fdm.fileio import FileExistsRefusedError
+from mi_common.fileio import FileExistsRefusedError
 from mi_fdm.params import DRIFT, params_hash
-from mi_planner import library_builder as builder
+from mi_lab import library_builder as builder
 from mi_planner.errors import LibraryError
-from mi_planner.library import KIND_FIGHTER, Library, load_library, save_library
-from mi_planner.library_commands import DEFAULT_LIBRARY
+from mi_planner.library import DEFAULT_LIBRARY, KIND_FIGHTER, Library, load_library, save_library
 
 
 @pytest.fixture(scope='module')

@@ -1,4 +1,4 @@
-"""Monte Carlo tallies (mi_planner.montecarlo): determinism over workers and resumes, pruning."""
+"""Monte Carlo tallies (mi_lab.montecarlo): determinism over workers and resumes, pruning."""
 
 import csv
 
@@ -8,11 +8,8 @@ from distributed import Client, LocalCluster
 from support.synthetic_library import synthetic_library
 
 from mi_bringup.cli import main as mi
-from mi_planner.connections import load_connections, save_connections
-from mi_planner.harness import CountingClock, fly
-from mi_planner.interruption import DecisionKind
-from mi_planner.library import save_library
-from mi_planner.montecarlo import (
+from mi_lab.harness import fly
+from mi_lab.montecarlo import (
     LibraryFiles,
     MonteCarloError,
     MonteCarloSettings,
@@ -27,6 +24,10 @@ from mi_planner.montecarlo import (
     run_montecarlo,
     save_tally,
 )
+from mi_planner.clock import CountingClock
+from mi_planner.connections import load_connections, save_connections
+from mi_planner.interruption import DecisionKind
+from mi_planner.library import save_library
 from mi_sensor.field import field_from_seed
 
 SETTINGS = MonteCarloSettings(decisions=36, chunk_decisions=12)

@@ -8,8 +8,7 @@ import pytest
 from mi_fdm.failsafe import FailsafePhase, FailsafeSettings, failsafe_phase, safe_trim_controls
 from mi_fdm.simulator import Simulator
 from mi_fdm.trim import trim
-from mi_planner.library import load_library
-from mi_planner.library_commands import DEFAULT_LIBRARY
+from mi_planner.library import DEFAULT_LIBRARY, load_library
 from mi_planner.recovery import nearest_trim, turn_rate_of
 
 

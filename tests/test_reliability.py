@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 from support.flight import FUZZ_FRAME, LATCHED, NODE_NAMES, FourNodeFlight
 
-from mi_fdm.conversions import CONTROL_FIELDS, STATE_FIELDS, nanoseconds
-from mi_fdm.frames import enu_to_ned
+from mi_common.conversions import CONTROL_FIELDS, STATE_FIELDS, nanoseconds
+from mi_common.frames import enu_to_ned
 from mi_interfaces.msg import (
     AircraftState,
     ControlSurfaces,
@@ -138,7 +138,7 @@ def test_controller_kill_flies_the_failsafe_and_recovers(graph):
     # the last command answered a state 0.5 s (command_timeout) before the hold began
     assert 299 <= hold_step - 51 <= flight.step()  # killed after state 300 was seen
     # the restarted controller gets the latched plan as a late joiner (it holds its first state
-    # unanswered until then: mi_fdm.ros_runtime.LatchedWait)
+    # unanswered until then: mi_common.ros_runtime.LatchedWait)
     graph.spin_until(lambda: any(']: plan ' in line for line in controller.stderr().splitlines()),
                      15, 'the restarted controller to log the latched plan')
     _finish(flight, graph, RESTART_FIELD)

@@ -176,11 +176,10 @@ def test_a_lockstep_run_repeats_to_the_step(flight):
 
 def test_the_graph_flies_as_the_in_process_harness_within_tolerance(flight):
     from mi_fdm.params import DRIFT, params_hash
+    from mi_lab.fdm_tracker import fly_fdm
+    from mi_planner.clock import CountingClock
     from mi_planner.connections import load_connections
-    from mi_planner.fdm_tracker import fly_fdm
-    from mi_planner.harness import CountingClock
-    from mi_planner.library import load_library
-    from mi_planner.library_commands import DEFAULT_CONNECTIONS, DEFAULT_LIBRARY
+    from mi_planner.library import DEFAULT_CONNECTIONS, DEFAULT_LIBRARY, load_library
 
     library = load_library(Path(DEFAULT_LIBRARY), fdm_hash=params_hash(DRIFT))
     connections = load_connections(Path(DEFAULT_CONNECTIONS), library.library_id)

@@ -5,9 +5,9 @@ import math
 import numpy as np
 import pytest
 
-from mi_fdm.atmosphere import STANDARD_GRAVITY, gravity
 from mi_common.frames import euler_to_quat
-from mi_fdm.model import forces_and_moments, state_derivative, stall_angle
+from mi_fdm.atmosphere import STANDARD_GRAVITY, gravity
+from mi_fdm.model import forces_and_moments, stall_angle, state_derivative
 from mi_fdm.params import DRIFT, DriftParams
 from mi_fdm.symbolic_model import SymbolicDrift
 from mi_fdm.trim import trim

@@ -10,7 +10,7 @@ from std_msgs.msg import Float64MultiArray, MultiArrayDimension, UInt8MultiArray
 
 from mi_bringup.topic_node import build_message
 from mi_bringup.yaml_conversions import message_to_dict, message_to_yaml
-from mi_fdm.errors import MiError
+from mi_common.errors import MiError
 from mi_interfaces.msg import AircraftState, ControlSurfaces, Obstacle, ObstacleArray
 
 

@@ -6,8 +6,9 @@ import numpy as np
 import pytest
 
 from mi_controller.errors import ControllerError
+from mi_lab.weights import measure_weights
 from mi_planner.library import STATE_NAMES
-from mi_planner.weights import ConnectionWeights, WeightsError, measure_weights
+from mi_planner.weights import ConnectionWeights, WeightsError
 
 X0 = (0.1, 0.1, 0.3, 0.2, 0.3, 3.0, 1.0, 0.5, 0.5)
 TIMES = (0.2, 1.0, 0.7, 0.9, 4.0, 1.8, 0.05, 0.1, 0.2)

@@ -27,7 +27,7 @@ import numpy as np
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import String
 
-from mi_fdm.ros_runtime import LATCHED
+from mi_common.ros_runtime import LATCHED
 from mi_interfaces.msg import AircraftState, FdmStatus, LockstepAck, MotionPlan, ObstacleArray
 
 NODE_NAMES = {'fdm': 'mi_fdm', 'sensor': 'mi_sensor_node', 'planner': 'mi_planner',
@@ -202,7 +202,7 @@ def run_soak(graph, sim_time: float, bag: Path, field_seed: int = 5,
     from rclpy.serialization import deserialize_message
 
     from mi_bringup.bag_io import read_messages
-    from mi_fdm.frames import enu_to_ned
+    from mi_common.frames import enu_to_ned
     from mi_sensor.field import FieldSettings, field_from_seed
 
     sensor, planner, length = soak_field_params(sim_time)

@@ -21,7 +21,7 @@ import math
 
 import numpy as np
 
-from mi_fdm.frames import euler_to_quat
+from mi_common.frames import euler_to_quat
 from mi_planner.connections import ConnectionLibrary, ConnectionSettings, from_pairs
 from mi_planner.library import KIND_MANEUVER, Library, Maneuver, Trim
 

@@ -22,7 +22,7 @@ from rosbags.rosbag2 import Reader, StoragePlugin, Writer, WriterError
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from rosbags.typesys.store import Typestore
 
-from mi_fdm.errors import MiError
+from mi_common.errors import MiError
 
 METADATA_VERSION = 9
 STORAGE = 'mcap'

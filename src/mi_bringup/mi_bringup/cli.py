@@ -2,7 +2,7 @@
 
 Each package that has commands exposes `<package>.commands.register(subparsers)`, which adds its
 group (e.g. `mi fdm ...`, `mi bag ...`). Handlers import heavy modules (rclpy, matplotlib) lazily.
-Errors the user can fix derive from `mi_fdm.errors.MiError` and print as one line, exit code 2.
+Errors the user can fix derive from `mi_common.errors.MiError` and print as one line, exit code 2.
 """
 
 import argparse
@@ -10,7 +10,7 @@ import importlib
 import os
 import sys
 
-from mi_fdm.errors import MiError
+from mi_common.errors import MiError
 
 # Packages whose `commands` module contributes a sub-command group, in help order.
 COMMAND_MODULES = (
@@ -20,11 +20,11 @@ COMMAND_MODULES = (
     'mi_bringup.graph_commands',
     'mi_bringup.run_commands',
     'mi_sensor.commands',
-    'mi_planner.library_commands',
-    'mi_planner.connection_commands',
-    'mi_planner.commands',
-    'mi_planner.montecarlo_commands',
-    'mi_planner.experiment_commands',
+    'mi_lab.library_commands',
+    'mi_lab.connection_commands',
+    'mi_lab.plan_commands',
+    'mi_lab.montecarlo_commands',
+    'mi_lab.experiment_commands',
 )
 
 

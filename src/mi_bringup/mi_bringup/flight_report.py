@@ -8,7 +8,7 @@ reached (altitude <= 0), or the last recorded state (`max time` when the run was
 `stopped` otherwise). Everything after the end (the graph flies on while it is being stopped) is
 left out of the numbers, so the outcome does not depend on how fast the stop was.
 
-Frames: paths are world NED [m] (the bag's ENU converted with mi_fdm.frames); times are sim
+Frames: paths are world NED [m] (the bag's ENU converted with mi_common.frames); times are sim
 times [s] from the header stamps.
 """
 
@@ -23,8 +23,8 @@ from pathlib import Path
 import numpy as np
 
 from mi_bringup.bag_io import BagError, project_typestore, read_messages
-from mi_fdm.fileio import atomic_write
-from mi_fdm.frames import enu_to_ned
+from mi_common.fileio import atomic_write
+from mi_common.frames import enu_to_ned
 from mi_sensor.field import Field
 from mi_sensor.geometry import ObstacleSet
 

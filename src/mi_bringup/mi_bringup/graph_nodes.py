@@ -13,7 +13,7 @@ import sys
 from dataclasses import dataclass
 from pathlib import Path
 
-from mi_fdm.errors import MiError
+from mi_common.errors import MiError
 
 PACKAGE = 'mi_bringup'
 PARAMS_FILE = 'graph.yaml'  # in share/mi_bringup/config (installed) or src/mi_bringup/config

@@ -24,8 +24,8 @@ from rosgraph_msgs.msg import Clock
 
 from mi_bringup.bag_io import BagError, BagInfo, absolute_topic, read_info, read_messages
 from mi_bringup.conversions import matching_qos, message_class
-from mi_fdm.errors import MiError
-from mi_fdm.ros_runtime import parameters_once, ros_session
+from mi_common.errors import MiError
+from mi_common.ros_runtime import parameters_once, ros_session
 
 CLOCK_TOPIC = '/clock'
 _NS_PER_S = 1_000_000_000

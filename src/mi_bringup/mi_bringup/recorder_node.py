@@ -22,8 +22,8 @@ from rclpy.subscription import MessageInfo, Subscription
 
 from mi_bringup.bag_io import BagError, BagWriter, absolute_topic
 from mi_bringup.conversions import matching_qos, message_class, qos_to_bag
-from mi_fdm.errors import MiError
-from mi_fdm.ros_runtime import parameters_once, ros_session
+from mi_common.errors import MiError
+from mi_common.ros_runtime import parameters_once, ros_session
 
 # Topics every rclpy node creates; recorded only when named explicitly.
 INFRASTRUCTURE_TOPICS = frozenset({'/rosout', '/parameter_events'})

@@ -22,8 +22,8 @@ from rclpy.qos import QoSProfile
 
 from mi_bringup.bag_io import project_typestore, read_messages
 from mi_bringup.flight_report import RecordedEvent, load_flight
-from mi_fdm.errors import MiError
-from mi_fdm.ros_runtime import LATCHED, ros_session
+from mi_common.errors import MiError
+from mi_common.ros_runtime import LATCHED, ros_session
 from mi_interfaces.msg import (
     AircraftState,
     InterruptionEvent,

@@ -30,11 +30,11 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from mi_fdm.errors import MiError
+from mi_common.errors import MiError
 
 DEFAULT_SEED = 3          # a field that needs an interruption (tests/test_graph_flight.py)
 DEFAULT_MAX_TIME = 90.0   # [s] sim time
-CLOCK_TICK = 3e-5         # [s] per planner clock call in lockstep (as mi_planner.montecarlo)
+CLOCK_TICK = 3e-5         # [s] per planner clock call in lockstep (as mi_lab.montecarlo)
 RATE_HZ = 100.0           # [Hz] FDM rate (graph.yaml default)
 LOCKSTEP_TIMEOUT = 5.0    # [s] wall: a slow planner decision is waited for, never skipped
 LOCKSTEP_ACKS = ('mi_sensor_node', 'mi_planner')
@@ -225,7 +225,7 @@ def fly_graph(options: RunOptions, field, run_dir: Path, wall_timeout: float) ->
 
     from mi_bringup.launcher import Launcher
     from mi_bringup.run_monitor_node import RunMonitor
-    from mi_fdm.ros_runtime import ros_session
+    from mi_common.ros_runtime import ros_session
 
     others, fdm_spec = graph_specs(options, field, run_dir / 'bag')
     logs = run_dir / 'logs'
@@ -275,7 +275,7 @@ def plot_flight(path: Path, field, record, outcome, title: str) -> None:
     matplotlib.use('Agg')
     from matplotlib import pyplot as plt
 
-    from mi_fdm.fileio import write_png
+    from mi_common.fileio import write_png
     from mi_sensor.plotting import draw_flight
 
     figure, axes = plt.subplots(figsize=(6, 2 + 8 * field.length / 750.0))

@@ -13,8 +13,8 @@ import time
 import numpy as np
 from rclpy.node import Node
 
-from mi_fdm.frames import enu_to_ned
-from mi_fdm.ros_runtime import LATCHED
+from mi_common.frames import enu_to_ned
+from mi_common.ros_runtime import LATCHED
 from mi_interfaces.msg import AircraftState, FdmStatus, LockstepAck, MotionPlan, TrackingError
 from mi_sensor.field import Field
 

@@ -22,7 +22,7 @@ from mi_bringup.bag_io import absolute_topic
 from mi_bringup.conversions import matching_qos, message_class, qos_to_bag
 from mi_bringup.graph_nodes import LaunchError
 from mi_bringup.yaml_conversions import message_to_yaml, set_message_fields
-from mi_fdm.ros_runtime import ros_session
+from mi_common.ros_runtime import ros_session
 
 _RELIABILITY = {'reliable': ReliabilityPolicy.RELIABLE,
                 'best_effort': ReliabilityPolicy.BEST_EFFORT}

@@ -16,7 +16,7 @@ import sys
 import numpy as np
 import yaml
 
-from mi_fdm.errors import MiError
+from mi_common.errors import MiError
 
 
 def is_message(value: object) -> bool:

@@ -8,8 +8,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from mi_common.fileio import atomic_write, write_png
 from mi_controller.errors import ControllerError
-from mi_fdm.fileio import atomic_write, write_png
 
 if TYPE_CHECKING:
     from mi_controller.scenarios import ClosedLoopRun

@@ -67,9 +67,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from mi_common.flight_state import FlightState
+from mi_common.frames import wrap_angle
 from mi_controller.errors import ControllerError
 from mi_controller.reference import ANGLE_COLUMNS, Reference
-from mi_fdm.frames import wrap_angle
 
 GRAVITY = 9.80665  # [m/s^2] standard gravity
 
@@ -150,27 +151,6 @@ class ControllerSettings:
 
 
 DEFAULT_SETTINGS = ControllerSettings()
-
-
-@dataclass(frozen=True)
-class FlightState:
-    """What the controller measures: position (3,) NED [m], inertial velocity (3,) NED [m/s],
-    and the eq. 1 state (9,) `[alpha beta phi theta psi u p q r]` (rad, m/s, rad/s)."""
-
-    position: np.ndarray
-    velocity: np.ndarray
-    state: np.ndarray
-
-    def __post_init__(self) -> None:
-        for name, size in (('position', 3), ('velocity', 3), ('state', 9)):
-            value = np.array(getattr(self, name), dtype=float)
-            if value.shape != (size,):
-                raise ControllerError(f'FlightState.{name} has shape {value.shape}, '
-                                      f'expected ({size},)')
-            if not np.all(np.isfinite(value)):
-                raise ControllerError(f'FlightState.{name} holds non-finite values: '
-                                      f'{value.tolist()}')
-            object.__setattr__(self, name, value)
 
 
 @dataclass(frozen=True)

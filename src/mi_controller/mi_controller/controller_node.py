@@ -10,11 +10,11 @@ matter (lockstep runs repeat exactly).
 
 A restarted controller gets the latest plan at once (latched) and resumes tracking it: started
 mid-flight (its first state past step 0), it holds that state unanswered until the plan is in,
-at most PLAN_WAIT wall seconds (mi_fdm.ros_runtime.LatchedWait), instead of flying the level
+at most PLAN_WAIT wall seconds (mi_common.ros_runtime.LatchedWait), instead of flying the level
 hold meanwhile; in lockstep the sim then waits too. With
 `library_file` set (graph.yaml: the planner's library), plans are also checked against that
-primitive library's catalogue (mi_controller.catalogue). Bad input is dropped and counted on
-`~/health` (mi_fdm.ros_runtime.InputHealth), by reason: plans that fail
+primitive library's catalogue (mi_common.catalogue). Bad input is dropped and counted on
+`~/health` (mi_common.ros_runtime.InputHealth), by reason: plans that fail
 mi_controller.conversions.check_plan_msg or check_plan_library (`plan.<field>`, e.g.
 `plan.library_id`, `plan.segments.primitive_id`) or are stamped before the current plan
 (`plan.header.stamp`), while the last good plan is flown on; states with a non-finite field
@@ -31,20 +31,20 @@ from dataclasses import dataclass
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
-from mi_controller import conversions
-from mi_controller.catalogue import read_catalogue
-from mi_controller.controller import DEFAULT_SETTINGS, PrimitiveTracker
-from mi_controller.scenarios import level_hold_reference
-from mi_fdm.conversions import check_state_msg, controls_msg, nanoseconds
-from mi_fdm.errors import InvalidMessageError, MiError
-from mi_fdm.fileio import package_path
-from mi_fdm.ros_runtime import (
+from mi_common.catalogue import read_catalogue
+from mi_common.conversions import check_state_msg, controls_msg, nanoseconds
+from mi_common.errors import InvalidMessageError, MiError
+from mi_common.fileio import package_path
+from mi_common.ros_runtime import (
     STREAM_DEPTH,
     InputHealth,
     LatchedWait,
     run_node,
     settings_from_parameters,
 )
+from mi_controller import conversions
+from mi_controller.controller import DEFAULT_SETTINGS, PrimitiveTracker
+from mi_controller.scenarios import level_hold_reference
 from mi_interfaces.msg import AircraftState, ControlSurfaces, MotionPlan, TrackingError
 
 PLAN_WAIT = 3.0  # [s] wall a controller started mid-flight waits for the latched plan

@@ -1,6 +1,6 @@
 """Controller values <-> ROS messages (MotionPlan, AircraftState in; TrackingError out).
 
-Positions and velocities go between ENU and NED through mi_fdm.frames; the named aerospace
+Positions and velocities go between ENU and NED through mi_common.frames; the named aerospace
 angles and rates of the messages (roll, pitch, heading, alpha, beta, *_rate) already have the
 NED/FRD meaning the core uses. ControlSurfaces and time stamps come from mi_fdm.conversions.
 """
@@ -8,12 +8,13 @@ NED/FRD meaning the core uses. ControlSurfaces and time stamps come from mi_fdm.
 import numpy as np
 from geometry_msgs.msg import Vector3
 
-from mi_controller.catalogue import KIND_FIGHTER, PrimitiveCatalogue
-from mi_controller.controller import FlightState, TrackingError
+from mi_common.catalogue import KIND_FIGHTER, PrimitiveCatalogue
+from mi_common.conversions import first_nonfinite, time_msg
+from mi_common.errors import InvalidMessageError
+from mi_common.flight_state import FlightState
+from mi_common.frames import enu_to_ned, ned_to_enu
+from mi_controller.controller import TrackingError
 from mi_controller.reference import Reference
-from mi_fdm.conversions import first_nonfinite, time_msg
-from mi_fdm.errors import InvalidMessageError
-from mi_fdm.frames import enu_to_ned, ned_to_enu
 from mi_interfaces.msg import AircraftState, MotionPlan, PrimitiveSegment
 from mi_interfaces.msg import TrackingError as TrackingErrorMsg
 

@@ -1,6 +1,6 @@
 """Typed errors of the controller package."""
 
-from mi_fdm.errors import MiError
+from mi_common.errors import MiError
 
 
 class ControllerError(MiError):

@@ -14,8 +14,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from mi_common.frames import wrap_angle
 from mi_controller.errors import ControllerError
-from mi_fdm.frames import wrap_angle
 
 # Columns of the eq. 1 state that are angles: alpha, beta, phi, theta, psi.
 ANGLE_COLUMNS = slice(0, 5)

@@ -12,17 +12,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from mi_common.flight_state import FlightState
+from mi_common.frames import euler_to_quat
 from mi_controller.controller import (
     DEFAULT_SETTINGS,
     GRAVITY,
     ControllerSettings,
-    FlightState,
     PrimitiveTracker,
     euler_rate_matrix,
 )
 from mi_controller.errors import ControllerError
 from mi_controller.reference import Reference
-from mi_fdm.frames import euler_to_quat
 from mi_fdm.params import DRIFT, DriftParams
 from mi_fdm.simulator import Observation, Simulator, body_to_ned
 from mi_fdm.trim import Trim, trim

@@ -19,10 +19,10 @@ from dataclasses import replace
 
 import numpy as np
 
+from mi_common.frames import euler_to_quat, quat_to_euler
 from mi_controller.controller import DEFAULT_SETTINGS, ControllerSettings
 from mi_controller.errors import ControllerError
 from mi_controller.scenarios import fly_closed_loop, reference_start, trim_transition_reference
-from mi_fdm.frames import euler_to_quat, quat_to_euler
 from mi_fdm.params import DRIFT, DriftParams
 from mi_fdm.trim import trim
 

@@ -24,8 +24,8 @@ from pathlib import Path
 
 import numpy as np
 
+from mi_common.fileio import FileExistsRefusedError
 from mi_fdm.errors import FdmError
-from mi_fdm.fileio import FileExistsRefusedError
 
 FORMAT_NAME = 'mi-fdm-checkpoint'
 FORMAT_VERSION = 1
@@ -91,7 +91,7 @@ def save_checkpoint(path: Path, checkpoint: FdmCheckpoint, overwrite: bool = Fal
 
     The contents go to `<path>.new`, then `path` is unlinked and `<path>.new` renamed to it;
     load_checkpoint reads `<path>.new` while `path` is missing. The atomic rename over the old
-    file of mi_fdm.fileio.atomic_write would make ext4 flush the new data first (0.3 to several
+    file of mi_common.fileio.atomic_write would make ext4 flush the new data first (0.3 to several
     ms; auto_da_alloc), too slow for a checkpoint of every step; this costs some 50 us. Like
     atomic_write without its fsync, it survives a crash of the process, not an OS crash.
     """

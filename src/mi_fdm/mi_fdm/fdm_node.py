@@ -18,7 +18,7 @@ accepted command switch to holding the last command for `failsafe_hold` s, then 
 wings-level safe trim at `initial_airspeed`; /fdm/status says FAILSAFE (with the phase) until a
 command is accepted again, then RUNNING.
 
-Bad input is dropped and counted on `~/health` (mi_fdm.ros_runtime.InputHealth): non-finite
+Bad input is dropped and counted on `~/health` (mi_common.ros_runtime.InputHealth): non-finite
 controls (`controls.<field>`), realtime commands stamped before the last accepted one
 (`controls.header.stamp`), lockstep commands answering another step (`controls.step`: counted
 without a warning, late answers after a timeout are normal), acks of nodes not awaited
@@ -47,6 +47,16 @@ from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 
+from mi_common import conversions as codec
+from mi_common.errors import InvalidMessageError, MiError
+from mi_common.frames import euler_to_quat
+from mi_common.ros_runtime import (
+    LATCHED,
+    STREAM_DEPTH,
+    InputHealth,
+    run_node,
+    settings_from_parameters,
+)
 from mi_fdm import conversions
 from mi_fdm.checkpoint import (
     COUNTERS,
@@ -55,18 +65,10 @@ from mi_fdm.checkpoint import (
     pending_path,
     save_checkpoint,
 )
-from mi_fdm.errors import FdmError, GroundContactError, InvalidCommandError, MiError
+from mi_fdm.errors import FdmError, GroundContactError
 from mi_fdm.failsafe import FailsafePhase, FailsafeSettings, failsafe_phase, safe_trim_controls
 from mi_fdm.flightgear import FlightGearError, FlightGearSender, FlightGearSettings
-from mi_fdm.frames import euler_to_quat
 from mi_fdm.params import DRIFT, DriftParams, params_hash
-from mi_fdm.ros_runtime import (
-    LATCHED,
-    STREAM_DEPTH,
-    InputHealth,
-    run_node,
-    settings_from_parameters,
-)
 from mi_fdm.simulator import Simulator
 from mi_fdm.trim import trim
 from mi_interfaces.msg import AircraftState, ControlSurfaces, FdmStatus, LockstepAck
@@ -263,12 +265,10 @@ class FdmNode(Node):
         self.commands_received += 1
         self.health.count_received('controls')
         try:
-            command = conversions.controls_from_msg(msg)
-        except InvalidCommandError as error:
+            command = codec.controls_from_msg(msg)
+        except InvalidMessageError as error:
             self.commands_rejected += 1
-            field = next(n for n in conversions.CONTROL_FIELDS
-                         if not math.isfinite(getattr(msg, n)))
-            self.health.drop(f'controls.{field}', str(error))
+            self.health.drop(f'controls.{error.field}', str(error))
             return
         limits = np.array([self.sim.params.elevator_limit, self.sim.params.aileron_limit,
                            self.sim.params.rudder_limit])
@@ -287,7 +287,7 @@ class FdmNode(Node):
             self.commanded_step = msg.step
             self.advance_when_answered()
         else:
-            stamp_ns = conversions.nanoseconds(msg.header.stamp)
+            stamp_ns = codec.nanoseconds(msg.header.stamp)
             if stamp_ns < self.last_command_ns:
                 self.health.drop('controls.header.stamp',
                                  f'stamp {stamp_ns} ns before the last command\'s '
@@ -407,7 +407,7 @@ class FdmNode(Node):
     def publish_state(self) -> None:
         stamp_ns = self.sim.step_index * self.dt_ns
         state = self.sim.state
-        msg = conversions.aircraft_state_msg(
+        msg = codec.aircraft_state_msg(
             state, self.sim.observe(), self.sim.controls, self.sim.step_index, stamp_ns,
             self.settings.frame_id, self.settings.child_frame_id, out=self.state_msg)
         if self.clock_pub is not None and self.sim.step_index % self.settings.clock_period == 0:
@@ -433,7 +433,7 @@ class FdmNode(Node):
                         commands_rejected=self.commands_rejected,
                         commands_clamped=self.commands_clamped,
                         lockstep_timeouts=self.lockstep_timeouts)
-        msg.header.stamp = conversions.time_msg(self.sim.step_index * self.dt_ns)
+        msg.header.stamp = codec.time_msg(self.sim.step_index * self.dt_ns)
         self.status_pub.publish(msg)
         self.health.count_published('fdm/status')
         self.health.publish()

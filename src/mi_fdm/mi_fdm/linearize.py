@@ -12,8 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from mi_common.frames import euler_to_quat, quat_to_euler
 from mi_fdm import paper_model
-from mi_fdm.frames import euler_to_quat, quat_to_euler
 from mi_fdm.model import derivative, params_array
 from mi_fdm.params import DRIFT, DriftParams
 from mi_fdm.trim import Trim

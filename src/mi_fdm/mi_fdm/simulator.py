@@ -14,8 +14,8 @@ from enum import IntEnum
 import numpy as np
 from numba import njit
 
+from mi_common.frames import quat_to_euler
 from mi_fdm.errors import DivergedError, GroundContactError, InvalidCommandError
-from mi_fdm.frames import quat_to_euler
 from mi_fdm.model import (
     DA_LIM,
     DE_LIM,

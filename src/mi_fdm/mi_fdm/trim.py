@@ -13,9 +13,9 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import least_squares
 
+from mi_common.frames import euler_to_quat
 from mi_fdm.atmosphere import density, gravity
 from mi_fdm.errors import TrimError
-from mi_fdm.frames import euler_to_quat
 from mi_fdm.model import derivative, lift_drag_coefficients, params_array, stall_angle
 from mi_fdm.params import DRIFT, DriftParams
 from mi_fdm.simulator import body_to_ned

@@ -6,7 +6,7 @@ to b at that point. The splice places b's frame in a's frame so position and hea
 continuous: yaw = heading_a[i] - heading_b[j], translation = position_a[i] - Rz(yaw) position_b[j]
 (NED, metres, radians).
 
-File format (`.npz` through `mi_fdm.npz_format`): the arrays of `ConnectionLibrary` and a JSON
+File format (`.npz` through `mi_common.npz_format`): the arrays of `ConnectionLibrary` and a JSON
 `meta` with the format version, the `library_id` of the primitive library the connections belong
 to, the search settings (threshold, stride, literal), the eq. 1 weights, counts and digests. A
 pruned subset is the same format (its `full_count` says how many connections it was cut from).
@@ -22,8 +22,8 @@ from pathlib import Path
 
 import numpy as np
 
-from mi_fdm.frames import wrap_angle
-from mi_fdm.npz_format import read_npz, write_npz
+from mi_common.frames import wrap_angle
+from mi_common.npz_format import read_npz, write_npz
 from mi_planner.errors import LibraryError
 from mi_planner.library import Library, rotate_z
 from mi_planner.weights import ConnectionWeights

@@ -1,6 +1,6 @@
 """Planner values <-> ROS messages: MotionPlan, InterruptionEvent, nav_msgs/Path, plan markers.
 
-World positions go to `map` ENU through mi_fdm.frames; headings and the eq. 1 state keep the
+World positions go to `map` ENU through mi_common.frames; headings and the eq. 1 state keep the
 aerospace meaning the .msg files state (heading clockwise from north, FRD rates).
 """
 
@@ -10,8 +10,8 @@ from nav_msgs.msg import Path
 from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
 
-from mi_fdm.conversions import time_msg
-from mi_fdm.frames import euler_to_quat, ned_to_enu, quat_ned_frd_to_enu_flu, wrap_angle
+from mi_common.conversions import time_msg
+from mi_common.frames import euler_to_quat, ned_to_enu, quat_ned_frd_to_enu_flu, wrap_angle
 from mi_interfaces.msg import InterruptionEvent, MotionPlan, PrimitiveSegment, ReferenceSample
 from mi_planner.interruption import Decision
 from mi_planner.plan import Plan, Trajectory

@@ -18,15 +18,18 @@ from pathlib import Path
 import numpy as np
 
 # The file's identity (format, kinds, content id) is shared with the controller, which reads
-# the table of contents of this file (mi_controller.catalogue); the planner takes it from here.
-from mi_controller.catalogue import KIND_FIGHTER, KIND_MANEUVER, KINDS, library_id_of  # noqa: F401
-from mi_controller.catalogue import LIBRARY_FORMAT as FORMAT_NAME
-from mi_controller.catalogue import LIBRARY_FORMAT_VERSION as FORMAT_VERSION
-from mi_fdm.npz_format import digest, read_npz, write_npz
+# the table of contents of this file (mi_common.catalogue); the planner takes it from here.
+from mi_common.catalogue import KIND_FIGHTER, KIND_MANEUVER, KINDS, library_id_of  # noqa: F401
+from mi_common.catalogue import LIBRARY_FORMAT as FORMAT_NAME
+from mi_common.catalogue import LIBRARY_FORMAT_VERSION as FORMAT_VERSION
+from mi_common.npz_format import digest, read_npz, write_npz
 from mi_planner.errors import LibraryError
 
 STATE_NAMES = ('alpha', 'beta', 'phi', 'theta', 'psi', 'u', 'p', 'q', 'r')
 PSI = STATE_NAMES.index('psi')
+DATA = Path(__file__).resolve().parent / 'data'
+DEFAULT_LIBRARY = DATA / 'library.npz'  # committed
+DEFAULT_CONNECTIONS = DATA / 'connections.npz'  # full eq. 1 library, built by `make setup`
 
 
 def rotate_z(heading: float | np.ndarray, xy: np.ndarray) -> np.ndarray:

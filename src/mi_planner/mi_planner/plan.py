@@ -184,3 +184,26 @@ def junction_gaps(plan: Plan, library: Library) -> tuple[np.ndarray, np.ndarray,
         turns.append(abs(float(np.angle(np.exp(1j * (start_heading[0] - end_heading))))))
         gaps.append(b.start_time - a.end_time)
     return np.array(jumps), np.array(turns), np.array(gaps)
+
+
+@dataclass(frozen=True)
+class AircraftPose:
+    """World position (3,) NED [m] and heading [rad, clockwise from north]."""
+
+    position: np.ndarray
+    heading: float
+
+
+def reference_pose(trajectory: Trajectory, plan_time: float) -> AircraftPose:
+    """The reference pose at plan time [s], interpolated between samples (held at the ends)."""
+    t = trajectory.time
+    if plan_time <= t[0] or plan_time >= t[-1] or len(t) < 2:
+        k = 0 if plan_time <= t[0] else len(t) - 1
+        return AircraftPose(trajectory.position[k].copy(), float(trajectory.heading[k]))
+    # np.interp's formula on the bracketing samples, for the four columns at once
+    k = min(int(np.searchsorted(t, plan_time, side='right')) - 1, len(t) - 2)
+    ends = np.empty((2, 4))
+    ends[:, :3] = trajectory.position[k:k + 2]
+    ends[:, 3] = trajectory.heading[k:k + 2]
+    value = (ends[1] - ends[0]) / (t[k + 1] - t[k]) * (plan_time - t[k]) + ends[0]
+    return AircraftPose(value[:3], float(value[3]))

@@ -9,7 +9,7 @@ the first state received: in the start trim when that state is step 0 (a fresh f
 (a planner restarted mid-flight) in the library trim nearest to the aircraft's current airspeed,
 flight-path angle and turn rate (mi_planner.recovery), at the current pose, once the LATCHED
 obstacle map has arrived: it holds that first state unanswered until then, at most MAP_WAIT wall
-seconds (mi_fdm.ros_runtime.LatchedWait); without a map by then it plans on what it has, and
+seconds (mi_common.ros_runtime.LatchedWait); without a map by then it plans on what it has, and
 replans when the map comes.
 
 While the FDM flies its failsafe (`fdm/status` FAILSAFE: the controller is silent), the plan's
@@ -20,7 +20,7 @@ motion; when commands resume, the controller finds a plan that starts where the 
 Obstacle maps are merged by obstacle id: obstacles stay known once received, so a restarted
 sensor (which starts over from an empty map) takes nothing away; a map of a restarted planner
 arrives at once (LATCHED). Bad input is dropped and counted on `~/health`
-(mi_fdm.ros_runtime.InputHealth): states with a non-finite field (`aircraft/state.<field>`) or a
+(mi_common.ros_runtime.InputHealth): states with a non-finite field (`aircraft/state.<field>`) or a
 stamp before the last state used (`aircraft/state.header.stamp`), which are then not
 acknowledged; maps with an invalid obstacle (`obstacles.obstacles.<field>`) or more than
 MAX_OBSTACLES obstacles (`obstacles.obstacles`).
@@ -39,12 +39,11 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from visualization_msgs.msg import MarkerArray
 
-from mi_fdm.conversions import check_state_msg, nanoseconds
-from mi_fdm.errors import InvalidMessageError, MiError
-from mi_fdm.fileio import package_path
-from mi_fdm.frames import enu_to_ned
-from mi_fdm.params import DRIFT, params_hash
-from mi_fdm.ros_runtime import (
+from mi_common.conversions import check_state_msg, nanoseconds
+from mi_common.errors import InvalidMessageError, MiError
+from mi_common.fileio import package_path
+from mi_common.frames import enu_to_ned
+from mi_common.ros_runtime import (
     LATCHED,
     STREAM_DEPTH,
     InputHealth,
@@ -52,6 +51,7 @@ from mi_fdm.ros_runtime import (
     run_node,
     settings_from_parameters,
 )
+from mi_fdm.params import DRIFT, params_hash
 from mi_interfaces.msg import (
     AircraftState,
     FdmStatus,
@@ -61,12 +61,12 @@ from mi_interfaces.msg import (
     ObstacleArray,
 )
 from mi_planner import conversions
+from mi_planner.clock import CountingClock
 from mi_planner.connections import load_connections
 from mi_planner.errors import PlanningError
-from mi_planner.harness import CountingClock, reference_pose
 from mi_planner.interruption import Corridor, DecisionKind, Replanner, ReplannerSettings
-from mi_planner.library import load_library
-from mi_planner.library_commands import DEFAULT_CONNECTIONS, DEFAULT_LIBRARY
+from mi_planner.library import DEFAULT_CONNECTIONS, DEFAULT_LIBRARY, load_library
+from mi_planner.plan import reference_pose
 from mi_planner.recovery import nearest_trim, turn_rate_of
 from mi_sensor.conversions import obstacles_from_msg
 from mi_sensor.geometry import Obstacle, ObstacleSet

@@ -1,4 +1,4 @@
-"""The weights of eq. 1, w = t_x0 / x0, measured by closed-loop settling (paper Sec. III.A).
+"""The weights of eq. 1, w = t_x0 / x0, as connection files store them (paper Sec. III.A).
 
 For each of the nine non-invariant states x = [alpha beta phi theta psi u p q r], t_x0 is the
 time [s] the closed loop (the mi_controller tracker on the mi_fdm Drift model) takes to settle
@@ -6,38 +6,24 @@ back to the level trim after that one state is offset by its nominal x0; w = t_x
 rad, s per m/s, s per rad/s], so w * (x_a - x_b) is roughly the time to recover from a state
 jump of x_a - x_b.
 
-The measurement is `mi_controller.settling.settling_time`, and x0 its `NOMINAL_OFFSETS`
-(alpha, beta 5 deg; phi 20 deg; theta 10 deg; psi 20 deg; u 3 m/s; p 60 deg/s; q, r 30 deg/s).
-Settling criterion (`WeightSettings`): the last time any of the nine state errors lies outside
-band_fraction * x0_i (default 10 %) in a `horizon` (20 s) run from the level trim at `airspeed`
-(22 m/s), pure eq. 2 state feedback. Tests inject other settling functions.
+The measurement (mi_lab.weights) is `mi_controller.settling.settling_time`, and x0 its
+`NOMINAL_OFFSETS` (alpha, beta 5 deg; phi 20 deg; theta 10 deg; psi 20 deg; u 3 m/s; p 60 deg/s;
+q, r 30 deg/s). Settling criterion (`mi_lab.weights.WeightSettings`): the last time any of the
+nine state errors lies outside band_fraction * x0_i (default 10 %) in a `horizon` (20 s) run
+from the level trim at `airspeed` (22 m/s), pure eq. 2 state feedback.
+Tests inject other settling functions.
 
 The weights are stored in the connection library file's metadata (`weights`: x0, settling times,
 w, source, criterion), so every connection file says which weights produced its t_ab.
 """
 
 import math
-from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 
-from mi_fdm.errors import MiError
 from mi_planner.errors import LibraryError
 from mi_planner.library import STATE_NAMES
-
-# settle(state_index, x0) -> settling time [s] of the closed loop after eq. 1 state
-# `state_index` (order of STATE_NAMES) is offset by x0 (rad, m/s or rad/s).
-SettlingFunction = Callable[[int, float], float]
-
-
-@dataclass(frozen=True)
-class WeightSettings:
-    """The settling run: level trim airspeed [m/s], band as a fraction of x0, run length [s]."""
-
-    airspeed: float = 22.0
-    band_fraction: float = 0.1
-    horizon: float = 20.0
 
 
 class WeightsError(LibraryError):
@@ -92,45 +78,3 @@ class ConnectionWeights:
                        source=str(meta['source']), criterion=str(meta['criterion']))
         except (KeyError, TypeError, ValueError) as error:
             raise WeightsError(f'malformed weights metadata ({error!r})') from None
-
-
-def controller_settling(settings: WeightSettings = WeightSettings()
-                        ) -> tuple[SettlingFunction, str, str]:
-    """The controller's closed-loop settling measurement: (function, source, criterion text)."""
-    from mi_controller import settling  # the FDM and its JIT come with it: only when measuring
-
-    def settle(index: int, x0: float) -> float:
-        return settling.settling_time(index, x0, airspeed=settings.airspeed,
-                                      band_fraction=settings.band_fraction,
-                                      horizon=settings.horizon)
-
-    criterion = (f'last time any of the nine eq. 1 state errors is outside '
-                 f'{settings.band_fraction:g} x0_i, closed loop from the '
-                 f'{settings.airspeed:g} m/s level trim over {settings.horizon:g} s '
-                 '(pure eq. 2 state feedback)')
-    return settle, 'mi_controller.settling.settling_time', criterion
-
-
-def measure_weights(settle: SettlingFunction | None = None,
-                    x0: tuple[float, ...] | None = None, source: str = 'injected',
-                    criterion: str = 'given by the injected settling function',
-                    settings: WeightSettings = WeightSettings()) -> ConnectionWeights:
-    """Measure t_x0 for each state with `settle(index, x0[index])` and return the weights.
-
-    Without `settle`, the controller's closed-loop measurement (`controller_settling(settings)`)
-    is used, with its source and criterion. x0 defaults to the controller's NOMINAL_OFFSETS.
-    A run that does not settle raises WeightsError.
-    """
-    if settle is None:
-        settle, source, criterion = controller_settling(settings)
-    if x0 is None:
-        from mi_controller.settling import NOMINAL_OFFSETS
-        x0 = tuple(NOMINAL_OFFSETS)
-    x0 = tuple(float(v) for v in x0)
-    if len(x0) != len(STATE_NAMES):
-        raise WeightsError(f'x0 has {len(x0)} entries, expected {len(STATE_NAMES)}')
-    try:
-        times = tuple(float(settle(i, offset)) for i, offset in enumerate(x0))
-    except MiError as error:
-        raise WeightsError(f'cannot measure the eq. 1 weights: {error}') from None
-    return ConnectionWeights(x0=x0, settling_time=times, source=source, criterion=criterion)

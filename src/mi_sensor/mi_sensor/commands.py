@@ -66,7 +66,7 @@ def _show(args: argparse.Namespace) -> int:
     matplotlib.use('Agg')
     from matplotlib import pyplot as plt
 
-    from mi_fdm.fileio import write_png
+    from mi_common.fileio import write_png
     from mi_sensor.geometry import Circle
     from mi_sensor.plotting import draw_field
 

@@ -1,7 +1,7 @@
 """Known obstacles <-> mi_interfaces/ObstacleArray, and the field as a visualization MarkerArray.
 
 Messages are in the `map` frame, ENU; the core keeps obstacles as (x north, y east). Every position
-goes through `mi_fdm.frames` (ned_to_enu / enu_to_ned); obstacles lie on the ground (z = 0).
+goes through `mi_common.frames` (ned_to_enu / enu_to_ned); obstacles lie on the ground (z = 0).
 """
 
 import math
@@ -13,7 +13,7 @@ from geometry_msgs.msg import Point
 from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
 
-from mi_fdm.frames import enu_to_ned, ned_to_enu
+from mi_common.frames import enu_to_ned, ned_to_enu
 from mi_interfaces.msg import Obstacle as ObstacleMsg
 from mi_interfaces.msg import ObstacleArray
 from mi_sensor.errors import InvalidObstacleError

@@ -1,6 +1,6 @@
-"""Typed errors of mi_sensor; every one is a `mi_fdm.errors.MiError` with a one-line message."""
+"""Typed errors of mi_sensor; every one is a `mi_common.errors.MiError` with a one-line message."""
 
-from mi_fdm.errors import MiError
+from mi_common.errors import MiError
 
 
 class SensorError(MiError):

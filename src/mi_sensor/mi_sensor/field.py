@@ -35,7 +35,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from mi_fdm.fileio import atomic_write
+from mi_common.fileio import atomic_write
 from mi_sensor.errors import FieldError, InvalidObstacleError
 from mi_sensor.geometry import Circle, Obstacle, ObstacleSet, Segment
 
@@ -271,7 +271,7 @@ def load_field(path: str | os.PathLike) -> Field:
 
 
 def save_field(field: Field, path: str | os.PathLike, overwrite: bool = False) -> None:
-    """Write a field file atomically (`mi_fdm.fileio.atomic_write`); an existing file is
+    """Write a field file atomically (`mi_common.fileio.atomic_write`); an existing file is
     replaced only with overwrite, else FileExistsRefusedError."""
     text = dump_field(field).encode('utf-8')
     try:

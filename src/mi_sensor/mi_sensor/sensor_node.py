@@ -15,7 +15,7 @@ field of SensorSettings (sensing_range, wall_growth_step) and of FieldSettings (
 They are read at start; a bad value or field file logs one clear error and the node exits with
 status 1. A state with a non-finite field (`aircraft/state.<field>`) or a stamp before the last
 state used (`aircraft/state.header.stamp`) is dropped, not acknowledged, counted on `~/health`
-(mi_fdm.ros_runtime.InputHealth) and warned about (rate-limited).
+(mi_common.ros_runtime.InputHealth) and warned about (rate-limited).
 
 A restarted sensor starts from an empty map again and re-publishes what it sees; the planner
 keeps the obstacles it already knew (it merges maps by obstacle id).
@@ -31,10 +31,10 @@ from rclpy.node import Node
 from rclpy.qos import qos_profile_sensor_data
 from visualization_msgs.msg import MarkerArray
 
-from mi_fdm.conversions import check_state_msg
-from mi_fdm.errors import InvalidMessageError
-from mi_fdm.frames import enu_to_ned
-from mi_fdm.ros_runtime import LATCHED, STREAM_DEPTH, InputHealth, run_node
+from mi_common.conversions import check_state_msg
+from mi_common.errors import InvalidMessageError
+from mi_common.frames import enu_to_ned
+from mi_common.ros_runtime import LATCHED, STREAM_DEPTH, InputHealth, run_node
 from mi_interfaces.msg import AircraftState, LockstepAck, ObstacleArray
 from mi_sensor.conversions import field_markers, obstacles_to_msg
 from mi_sensor.errors import InvalidPositionError

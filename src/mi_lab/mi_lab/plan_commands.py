@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from mi_planner.errors import LibraryError
-from mi_planner.library_commands import DEFAULT_CONNECTIONS, DEFAULT_LIBRARY
+from mi_planner.library import DEFAULT_CONNECTIONS, DEFAULT_LIBRARY
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -34,8 +34,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def _fly(args: argparse.Namespace) -> int:
+    from mi_lab.harness import fly
     from mi_planner.connections import load_connections
-    from mi_planner.harness import fly
     from mi_planner.interruption import ReplannerSettings
     from mi_planner.library import load_library
     from mi_sensor.field import field_from_seed, load_field
@@ -68,8 +68,8 @@ def _plot(field, outcome, interruption: bool, out: Path, overwrite: bool, librar
     matplotlib.use('Agg')
     from matplotlib import pyplot as plt
 
-    from mi_fdm.fileio import write_png
-    from mi_planner.experiments import plan_paths, switch_points
+    from mi_common.fileio import write_png
+    from mi_lab.experiments import plan_paths, switch_points
     from mi_sensor.plotting import draw_flight
 
     figure, axes = plt.subplots(figsize=(6, 9))

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from mi_fdm.fileio import FileExistsRefusedError
+from mi_common.fileio import FileExistsRefusedError
 from mi_planner.connections import (
     MAX_CONNECTIONS,
     ROW_BYTES,
@@ -65,7 +65,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def _weights(path: Path | None) -> ConnectionWeights:
     """Weights measured now, or those stored in the connection file `path`."""
-    from mi_planner.weights import measure_weights
+    from mi_lab.weights import measure_weights
 
     if path is None:
         return measure_weights()
@@ -76,7 +76,7 @@ def _weights(path: Path | None) -> ConnectionWeights:
 
 
 def _build(args: argparse.Namespace) -> int:
-    from mi_planner.connection_search import find_connections
+    from mi_lab.connection_search import find_connections
 
     settings = ConnectionSettings(threshold=args.threshold, stride=args.stride,
                                   literal=args.literal)
@@ -97,7 +97,7 @@ def _build(args: argparse.Namespace) -> int:
 
 
 def _count(args: argparse.Namespace) -> int:
-    from mi_planner.connection_search import connection_counts, sample_points
+    from mi_lab.connection_search import connection_counts, sample_points
 
     ConnectionSettings(stride=args.stride)  # validates the stride
     library = load_library(args.library)

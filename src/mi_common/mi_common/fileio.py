@@ -8,7 +8,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import BinaryIO
 
-from mi_fdm.errors import MiError
+from mi_common.errors import MiError
 
 
 class FileExistsRefusedError(MiError):

@@ -1,6 +1,6 @@
 """FDM in the loop: the harness Tracker flown by the Drift flight model and the primitive tracker.
 
-`FdmTracker` implements `mi_planner.harness.Tracker`. Each harness step of dt it runs the 6-DOF
+`FdmTracker` implements `mi_lab.harness.Tracker`. Each harness step of dt it runs the 6-DOF
 RK4 simulator (mi_fdm) at its own step (10 ms) under `mi_controller.PrimitiveTracker`, which
 tracks the harness's current reference trajectory at plan times plan_time .. plan_time + dt, and
 returns the aircraft's actual pose. The Reference is rebuilt only when the trajectory object
@@ -32,23 +32,23 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from mi_common.errors import MiError
+from mi_common.frames import euler_to_quat, quat_to_euler
 from mi_controller.controller import DEFAULT_SETTINGS, ControllerSettings, PrimitiveTracker
 from mi_controller.reference import Reference
 from mi_controller.scenarios import flight_state
-from mi_fdm.errors import MiError
-from mi_fdm.frames import euler_to_quat, quat_to_euler
 from mi_fdm.params import DRIFT, DriftParams
 from mi_fdm.simulator import Simulator
-from mi_planner.collision import PackedObstacles
-from mi_planner.connections import ConnectionLibrary
-from mi_planner.errors import PlanningError
-from mi_planner.harness import (
+from mi_lab.harness import (
     AircraftPose,
     HarnessSettings,
     Outcome,
     fly,
     straight_level_trim,
 )
+from mi_planner.collision import PackedObstacles
+from mi_planner.connections import ConnectionLibrary
+from mi_planner.errors import PlanningError
 from mi_planner.hybrid_astar import SearchSettings
 from mi_planner.interruption import DecisionKind, ReplannerSettings
 from mi_planner.library import Library

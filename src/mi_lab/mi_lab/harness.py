@@ -35,33 +35,9 @@ from mi_planner.interruption import (
     corridor_of,
 )
 from mi_planner.library import Library
-from mi_planner.plan import Plan, Trajectory
+from mi_planner.plan import AircraftPose, Plan, Trajectory, reference_pose
 from mi_sensor.field import Field
 from mi_sensor.sensor import RangeSensor, SensorSettings
-
-
-class CountingClock:
-    """A deterministic clock: each call returns `tick` [s] more than the previous one (from 0).
-
-    Replaces `time.perf_counter` in the planner so its wall-time budgets become call-count
-    budgets: the search calls it about twice per expansion.
-    """
-
-    def __init__(self, tick: float) -> None:
-        self.tick = tick
-        self.calls = 0
-
-    def __call__(self) -> float:
-        self.calls += 1
-        return self.calls * self.tick
-
-
-@dataclass(frozen=True)
-class AircraftPose:
-    """World position (3,) NED [m] and heading [rad, clockwise from north]."""
-
-    position: np.ndarray
-    heading: float
 
 
 class Tracker(Protocol):
@@ -78,21 +54,6 @@ class KinematicTracker:
 
     def step(self, trajectory: Trajectory, plan_time: float, dt: float) -> AircraftPose:
         return reference_pose(trajectory, plan_time + dt)
-
-
-def reference_pose(trajectory: Trajectory, plan_time: float) -> AircraftPose:
-    """The reference pose at plan time [s], interpolated between samples (held at the ends)."""
-    t = trajectory.time
-    if plan_time <= t[0] or plan_time >= t[-1] or len(t) < 2:
-        k = 0 if plan_time <= t[0] else len(t) - 1
-        return AircraftPose(trajectory.position[k].copy(), float(trajectory.heading[k]))
-    # np.interp's formula on the bracketing samples, for the four columns at once
-    k = min(int(np.searchsorted(t, plan_time, side='right')) - 1, len(t) - 2)
-    ends = np.empty((2, 4))
-    ends[:, :3] = trajectory.position[k:k + 2]
-    ends[:, 3] = trajectory.heading[k:k + 2]
-    value = (ends[1] - ends[0]) / (t[k + 1] - t[k]) * (plan_time - t[k]) + ends[0]
-    return AircraftPose(value[:3], float(value[3]))
 
 
 @dataclass(frozen=True)

@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from mi_planner.errors import LibraryError
-from mi_planner.library_commands import DEFAULT_CONNECTIONS, DEFAULT_LIBRARY
+from mi_planner.library import DEFAULT_CONNECTIONS, DEFAULT_LIBRARY
 
 REPORT_SEED_BASE = 10000
 DEVELOPMENT_SEEDS = (0, 99)
@@ -100,7 +100,7 @@ def _worker_init(library_path: Path, connections_path: Path) -> None:
 
 
 def _worker_fly(job: tuple):
-    from mi_planner.experiments import run_field
+    from mi_lab.experiments import run_field
 
     seed, interruption, keep, settings = job
     result, flight = run_field(seed, interruption, _WORKER['library'], _WORKER['connections'],
@@ -109,7 +109,7 @@ def _worker_fly(job: tuple):
 
 
 def _field_settings(args: argparse.Namespace):
-    from mi_planner.experiments import FieldSettings
+    from mi_lab.experiments import FieldSettings
 
     base = FieldSettings()
     changes = {name: value for name, value in (('t_h', args.t_h),
@@ -122,8 +122,8 @@ def _field_settings(args: argparse.Namespace):
 def _fields(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
-    from mi_fdm.errors import MiError
-    from mi_planner.experiments import summarize
+    from mi_common.errors import MiError
+    from mi_lab.experiments import summarize
 
     if args.fields < 1 or args.workers < 1 or args.plots < 0:
         raise MiError('--fields and --workers must be >= 1, --plots >= 0')
@@ -174,7 +174,7 @@ def _command_line(args: argparse.Namespace) -> str:
 
 
 def _write_text(path: Path, text: str) -> None:
-    from mi_fdm.fileio import atomic_write
+    from mi_common.fileio import atomic_write
 
     atomic_write(path, lambda stream: stream.write(text.encode()), overwrite=True)
 
@@ -190,7 +190,7 @@ def _write_csv(path: Path, results) -> None:
 
 
 def _summary_markdown(summaries, seeds: range, wall: float, settings, command: str) -> str:
-    from mi_planner.experiments import (
+    from mi_lab.experiments import (
         PAPER_WITH,
         PAPER_WITHOUT,
         TARGET_ERROR,
@@ -268,8 +268,8 @@ def _plot_field(path: Path, seed: int, with_mi, without, library) -> None:
     matplotlib.use('Agg')
     from matplotlib import pyplot as plt
 
-    from mi_fdm.fileio import write_png
-    from mi_planner.experiments import plan_paths, switch_points
+    from mi_common.fileio import write_png
+    from mi_lab.experiments import plan_paths, switch_points
     from mi_sensor.field import field_from_seed
     from mi_sensor.plotting import draw_flight
 
@@ -295,8 +295,8 @@ def _fighter(args: argparse.Namespace) -> int:
     matplotlib.use('Agg')
     from matplotlib import pyplot as plt
 
-    from mi_fdm.fileio import write_png
-    from mi_planner.experiments import (
+    from mi_common.fileio import write_png
+    from mi_lab.experiments import (
         fighter_connection,
         fighter_connections,
         fighter_plan,
@@ -314,7 +314,7 @@ def _fighter(args: argparse.Namespace) -> int:
         '',
         f'Eq. 1 connections among the {fighters} fighter maneuvers (stride 1, t_ab < 2.5 s, '
         'the weights of the product connection '
-        f'library): {len(connections)}. Connection rule (`mi_planner.experiments`): the '
+        f'library): {len(connections)}. Connection rule (`mi_lab.experiments`): the '
         'smallest t_ab from the middle third of the first maneuver, skipping switches on a '
         'shared prefix. Each reference: 1 s of the start trim, the first maneuver to the '
         'switch, the second from its connection sample, 2 s of its end trim; flown by the '

@@ -20,8 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from mi_planner.connections import ConnectionLibrary
-from mi_planner.montecarlo import (
+from mi_lab.montecarlo import (
     LibraryFiles,
     MonteCarloError,
     PlannerSettings,
@@ -33,6 +32,7 @@ from mi_planner.montecarlo import (
     worker_libraries,
     worker_planner,
 )
+from mi_planner.connections import ConnectionLibrary
 from mi_sensor.field import field_from_seed
 
 FULL = 'full'

@@ -29,16 +29,17 @@ from dataclasses import dataclass
 import numpy as np
 
 from mi_controller.controller import DEFAULT_SETTINGS, ControllerSettings
-from mi_planner.connection_search import find_connections
-from mi_planner.connections import ConnectionLibrary, ConnectionSettings
-from mi_planner.errors import PlanningError
-from mi_planner.fdm_tracker import (
+from mi_lab.connection_search import find_connections
+from mi_lab.fdm_tracker import (
     FdmFlight,
     FdmTracker,
     fly_fdm,
     trim_start_state,
 )
-from mi_planner.harness import CountingClock, HarnessSettings, Outcome, fly
+from mi_lab.harness import HarnessSettings, Outcome, fly
+from mi_planner.clock import CountingClock
+from mi_planner.connections import ConnectionLibrary, ConnectionSettings
+from mi_planner.errors import PlanningError
 from mi_planner.hybrid_astar import SearchSettings
 from mi_planner.interruption import DecisionKind, ReplannerSettings
 from mi_planner.library import KIND_FIGHTER, Library, rotate_z

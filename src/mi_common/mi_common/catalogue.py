@@ -4,10 +4,10 @@ number of samples.
 The controller holds no library (a MotionPlan carries its own reference samples), but with the
 catalogue of the planner's library it refuses plans of another library or naming primitives and
 samples that library does not have (mi_controller.conversions.check_plan_library). The library
-file is mi_planner.library's (written through mi_fdm.npz_format); its identity (format name and
-version, primitive kinds, and the content id `library_id_of`) lives here, below the planner, so
-that both packages take it from one place (DEVELOPERS.md: mi_controller does not import
-mi_planner). `read_catalogue` reads only the file's table of contents, checksums checked.
+file is mi_planner.library's (written through mi_common.npz_format); its identity (format name
+and version, primitive kinds, and the content id `library_id_of`) lives here, on the ground
+floor, so that both packages take it from one place. `read_catalogue` reads only the file's
+table of contents, checksums checked.
 """
 
 from __future__ import annotations
@@ -19,8 +19,8 @@ from pathlib import Path
 
 import numpy as np
 
-from mi_fdm.errors import FileFormatError
-from mi_fdm.npz_format import read_npz
+from mi_common.errors import FileFormatError
+from mi_common.npz_format import read_npz
 
 LIBRARY_FORMAT = 'mi-primitive-library'
 LIBRARY_FORMAT_VERSION = 1
@@ -31,7 +31,7 @@ KINDS = (KIND_MANEUVER, KIND_FIGHTER)
 
 def library_id_of(digests: dict[str, str]) -> str:
     """Content id of a primitive library (16 hex digits): a SHA-256 over the SHA-256 of each of
-    its file's arrays (mi_fdm.npz_format.digest), by array name."""
+    its file's arrays (mi_common.npz_format.digest), by array name."""
     return hashlib.sha256(json.dumps(digests, sort_keys=True).encode()).hexdigest()[:16]
 
 

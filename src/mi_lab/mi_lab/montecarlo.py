@@ -39,10 +39,11 @@ from pathlib import Path
 
 import numpy as np
 
-from mi_fdm.npz_format import read_npz, write_npz
+from mi_common.npz_format import read_npz, write_npz
+from mi_lab.harness import HarnessSettings, Outcome, fly
+from mi_planner.clock import CountingClock
 from mi_planner.connections import ConnectionLibrary, load_connections
 from mi_planner.errors import LibraryError, PlanningError
-from mi_planner.harness import CountingClock, HarnessSettings, Outcome, fly
 from mi_planner.hybrid_astar import HybridAStar, SearchSettings
 from mi_planner.interruption import Decision, DecisionKind, ReplannerSettings
 from mi_planner.library import Library, load_library

@@ -27,7 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import cKDTree
 
-from mi_fdm.frames import wrap_angle
+from mi_common.frames import wrap_angle
 from mi_planner.connections import (
     INDEX_DTYPE,
     MAX_CONNECTIONS,

@@ -8,13 +8,9 @@ from pathlib import Path
 
 import numpy as np
 
-from mi_fdm.fileio import FileExistsRefusedError, atomic_write, write_png
+from mi_common.fileio import FileExistsRefusedError, atomic_write, write_png
 from mi_fdm.params import DRIFT, params_hash
-from mi_planner.library import KIND_FIGHTER, Library, load_library, save_library
-
-DATA = Path(__file__).resolve().parent / 'data'
-DEFAULT_LIBRARY = DATA / 'library.npz'  # committed
-DEFAULT_CONNECTIONS = DATA / 'connections.npz'  # full eq. 1 library, built by `make setup`
+from mi_planner.library import DEFAULT_LIBRARY, KIND_FIGHTER, Library, load_library, save_library
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -44,7 +40,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 def _build(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
-    from mi_planner.library_builder import build_library
+    from mi_lab.library_builder import build_library
 
     report_path = args.report or args.out.with_suffix('.csv')
     for path in (args.out, report_path):

@@ -30,7 +30,7 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 from std_msgs.msg import String
 
-from mi_fdm.errors import MiError
+from mi_common.errors import MiError
 
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 SettingsT = TypeVar('SettingsT')

@@ -19,11 +19,11 @@ from pathlib import Path
 
 import numpy as np
 
-from mi_fdm.fileio import FileExistsRefusedError, atomic_write, write_png
+from mi_common.fileio import FileExistsRefusedError, atomic_write, write_png
+from mi_lab.montecarlo import MonteCarloSettings
+from mi_lab.pruning_experiment import PruningExperimentSettings
 from mi_planner.errors import LibraryError
-from mi_planner.library_commands import DEFAULT_CONNECTIONS, DEFAULT_LIBRARY
-from mi_planner.montecarlo import MonteCarloSettings
-from mi_planner.pruning_experiment import PruningExperimentSettings
+from mi_planner.library import DEFAULT_CONNECTIONS, DEFAULT_LIBRARY
 
 MC = MonteCarloSettings()
 EXP = PruningExperimentSettings()
@@ -126,7 +126,7 @@ def dask_client(workers: int | None, scheduler: str | None):
 
 
 def _files(args: argparse.Namespace):
-    from mi_planner.montecarlo import LibraryFiles
+    from mi_lab.montecarlo import LibraryFiles
 
     for path, what, how in ((args.library, 'primitive library', '`mi library build`'),
                             (args.connections, 'connection library', '`make setup`')):
@@ -138,7 +138,7 @@ def _files(args: argparse.Namespace):
 def _run(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
-    from mi_planner.montecarlo import open_tally, run_montecarlo, save_tally, worker_libraries
+    from mi_lab.montecarlo import open_tally, run_montecarlo, save_tally, worker_libraries
 
     if args.out.exists() and not args.overwrite:
         raise FileExistsRefusedError(f'{args.out} exists; pass --overwrite to replace it')
@@ -176,7 +176,7 @@ def _run(args: argparse.Namespace) -> int:
 
 
 def _info(args: argparse.Namespace) -> int:
-    from mi_planner.montecarlo import load_tally
+    from mi_lab.montecarlo import load_tally
 
     tally = load_tally(args.tally)
     c = tally.counters
@@ -200,9 +200,9 @@ def _interrupted(signum, frame) -> None:
 
 
 def _prune(args: argparse.Namespace) -> int:
+    from mi_lab.montecarlo import load_tally, prune_random, prune_top, tally_for
     from mi_planner.connections import load_connections, save_connections
     from mi_planner.library import load_library
-    from mi_planner.montecarlo import load_tally, prune_random, prune_top, tally_for
 
     if args.out.exists() and not args.overwrite:
         raise FileExistsRefusedError(f'{args.out} exists; pass --overwrite to replace it')
@@ -226,8 +226,8 @@ def _prune(args: argparse.Namespace) -> int:
 def _experiment(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
-    from mi_planner.montecarlo import load_tally
-    from mi_planner.pruning_experiment import run_experiment, variants
+    from mi_lab.montecarlo import load_tally
+    from mi_lab.pruning_experiment import run_experiment, variants
 
     settings = PruningExperimentSettings(
         fields=args.fields, first_seed=args.first_seed, sizes=args.sizes,
@@ -260,8 +260,8 @@ def _experiment(args: argparse.Namespace) -> int:
 
 
 def _rate_rows(results: dict, full_count: int) -> list[dict]:
-    from mi_planner.montecarlo import pruned_size
-    from mi_planner.pruning_experiment import FULL, NONE, pass_rate
+    from mi_lab.montecarlo import pruned_size
+    from mi_lab.pruning_experiment import FULL, NONE, pass_rate
 
     rows = []
     for variant, records in results.items():
@@ -344,9 +344,9 @@ def _plot_example_flight(path: Path, tally, settings, args: argparse.Namespace) 
     from matplotlib import pyplot as plt
     from matplotlib.patches import Circle as CirclePatch
 
-    from mi_planner.experiments import plan_paths, switch_points
+    from mi_lab.experiments import plan_paths, switch_points
+    from mi_lab.montecarlo import example_flight, is_replanning_decision, worker_libraries
     from mi_planner.interruption import DecisionKind
-    from mi_planner.montecarlo import example_flight, is_replanning_decision, worker_libraries
     from mi_sensor.field import FieldSettings
     from mi_sensor.plotting import draw_flight
     from mi_sensor.sensor import SensorSettings

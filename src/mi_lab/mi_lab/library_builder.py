@@ -18,10 +18,10 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from mi_common.frames import euler_to_quat, wrap_angle
 from mi_controller.controller import DEFAULT_SETTINGS, ControllerSettings, euler_rate_matrix
 from mi_controller.reference import Reference
 from mi_controller.scenarios import fly_closed_loop
-from mi_fdm.frames import euler_to_quat, wrap_angle
 from mi_fdm.params import DRIFT, DriftParams, params_hash
 from mi_fdm.simulator import Simulator, body_to_ned
 from mi_fdm.trim import Trim as FdmTrim
@@ -29,7 +29,7 @@ from mi_fdm.trim import trim
 from mi_planner.errors import LibraryError
 from mi_planner.library import KIND_FIGHTER, KIND_MANEUVER, Library, Maneuver, Trim
 
-GENERATOR_VERSION = 'mi_planner.library_builder/1'
+GENERATOR_VERSION = 'mi_lab.library_builder/1'
 GRAVITY = 9.80665  # [m/s^2]
 
 

@@ -1,7 +1,7 @@
 """Versioned `.npz` files with a JSON metadata array and a SHA-256 of every other array.
 
 The layout of the primitive and connection libraries and the Monte Carlo tallies (mi_planner),
-read also by the controller (mi_controller.catalogue): NumPy's zip of arrays (no pickles), the
+read also by the controller (mi_common.catalogue): NumPy's zip of arrays (no pickles), the
 array `meta` holding UTF-8 JSON with `format`, `format_version` and `digests` (one SHA-256 per
 array) plus whatever the caller adds. Reading checks all of it and raises the caller's error
 type (a FileFormatError by default) naming the problem.
@@ -14,8 +14,8 @@ from pathlib import Path
 
 import numpy as np
 
-from mi_fdm.errors import FileFormatError, MiError
-from mi_fdm.fileio import atomic_write
+from mi_common.errors import FileFormatError, MiError
+from mi_common.fileio import atomic_write
 
 
 def digest(array: np.ndarray) -> str:
