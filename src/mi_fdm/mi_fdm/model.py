@@ -4,8 +4,15 @@ Equations of Beard & McLain, "Small Unmanned Aircraft" (2012): translational and
 dynamics in body FRD axes (eq. 3.14-3.17, with their inertia constants Gamma_1..8), attitude as a
 unit quaternion body-to-NED, scalar first (app. B, eq. B.3-B.5), so loops and barrel rolls have
 no gimbal lock; aerodynamics of ch. 4 (eq. 4.6-4.16) with the sigmoid stall blend of the lift
-curve towards the flat plate 2 sign(a) sin^2(a) cos(a) (eq. 4.9-4.10). Still air (no wind), so
-the relative wind is the body velocity.
+curve towards the flat plate 2 sign(a) sin^2(a) cos(a) (eq. 4.9-4.10).
+
+Wind (Beard & McLain sec. 4.4): the state's body velocity is inertial (relative to the ground);
+the aerodynamics see the velocity relative to the air, u_r = u - R^T w_ned - gust_body, and the
+relative rates p - p_g, q - q_g, r - r_g (`mi_fdm.air`); the kinematics and the rigid-body
+equations keep the inertial velocity. The `*_air` kernels take one row of `mi_fdm.air.Air`,
+[w_n w_e w_d u_g v_g w_g p_g q_g r_g], held over the step. `derivative`, `rk4_step` and
+`state_derivative` are the still-air model (their arithmetic is that of the model before wind
+came, bit for bit).
 
 State (13,): [pn pe pd u v w e0 e1 e2 e3 p q r]; NED position [m], FRD velocity [m/s], quaternion,
 FRD body rates [rad/s]. Controls (4,): [elevator aileron rudder throttle] in rad, rad, rad, 0..1.
@@ -51,6 +58,9 @@ SURF_RATE, THR_RATE, GROUND = _I['surface_rate_limit'], _I['throttle_rate_limit'
     _I['ground_altitude']
 
 
+STILL_AIR = np.zeros(9)  # the air row of still air (read-only constant in the kernels)
+
+
 def params_array(params: DriftParams = DRIFT) -> np.ndarray:
     """Flat float64 array of `params` in the `FIELDS` layout the numba kernels read."""
     names = {f.name for f in dataclasses.fields(params)}
@@ -62,7 +72,12 @@ def params_array(params: DriftParams = DRIFT) -> np.ndarray:
 @njit(cache=True)
 def air_data(x: np.ndarray) -> tuple[float, float, float]:
     """Airspeed [m/s], angle of attack alpha [rad], sideslip beta [rad] of state x (still air)."""
-    u, v, w = x[3], x[4], x[5]
+    return air_data_of(x[3], x[4], x[5])
+
+
+@njit(cache=True)
+def air_data_of(u: float, v: float, w: float) -> tuple[float, float, float]:
+    """Airspeed [m/s], alpha [rad], beta [rad] of the air-relative FRD velocity (u, v, w)."""
     va = math.sqrt(u * u + v * v + w * w)
     alpha = math.atan2(w, u)
     beta = math.asin(min(1.0, max(-1.0, v / va))) if va > 0.0 else 0.0
@@ -98,11 +113,43 @@ def lift_drag_coefficients(alpha: float, P: np.ndarray) -> tuple[float, float]:
 
 
 @njit(cache=True)
+def relative_motion(x: np.ndarray, air: np.ndarray) -> tuple[float, float, float, float,
+                                                              float, float]:
+    """Air-relative FRD velocity (u, v, w) [m/s] and rates (p, q, r) [rad/s] of state x in the
+    air row `air` (9,): body velocity minus the NED wind turned into the body minus the body
+    gust; body rates minus the gust rates."""
+    e0, e1, e2, e3 = x[6], x[7], x[8], x[9]
+    wn, we, wd = air[0], air[1], air[2]
+    bu = (e1 * e1 + e0 * e0 - e2 * e2 - e3 * e3) * wn + 2.0 * (e1 * e2 + e3 * e0) * we \
+        + 2.0 * (e1 * e3 - e2 * e0) * wd
+    bv = 2.0 * (e1 * e2 - e3 * e0) * wn + (e2 * e2 + e0 * e0 - e1 * e1 - e3 * e3) * we \
+        + 2.0 * (e2 * e3 + e1 * e0) * wd
+    bw = 2.0 * (e1 * e3 + e2 * e0) * wn + 2.0 * (e2 * e3 - e1 * e0) * we \
+        + (e3 * e3 + e0 * e0 - e1 * e1 - e2 * e2) * wd
+    return (x[3] - bu - air[3], x[4] - bv - air[4], x[5] - bw - air[5],
+            x[10] - air[6], x[11] - air[7], x[12] - air[8])
+
+
+@njit(cache=True)
 def _forces_moments(x: np.ndarray, c: np.ndarray, P: np.ndarray):
     """Body forces [N] and moments [N m] (FRD, about the CG): aerodynamic + thrust + gravity."""
-    va, alpha, beta = air_data(x)
+    return _forces_moments_relative(x, c, P, x[3], x[4], x[5], x[10], x[11], x[12])
+
+
+@njit(cache=True)
+def _forces_moments_air(x: np.ndarray, c: np.ndarray, P: np.ndarray, air: np.ndarray):
+    """`_forces_moments` in the air row `air` (9,) (module docstring)."""
+    ur, vr, wr, pr, qr, rr = relative_motion(x, air)
+    return _forces_moments_relative(x, c, P, ur, vr, wr, pr, qr, rr)
+
+
+@njit(cache=True)
+def _forces_moments_relative(x: np.ndarray, c: np.ndarray, P: np.ndarray, ur: float,
+                             vr: float, wr: float, p: float, q: float, r: float):
+    """Forces and moments of state x (attitude, altitude) with the aerodynamics of the
+    air-relative FRD velocity (ur, vr, wr) [m/s] and rates (p, q, r) [rad/s]."""
+    va, alpha, beta = air_data_of(ur, vr, wr)
     e0, e1, e2, e3 = x[6], x[7], x[8], x[9]
-    p, q, r = x[10], x[11], x[12]
     de, da, dr, dt = c[0], c[1], c[2], c[3]
     h = -x[2]
     rho = density(h)
@@ -137,8 +184,17 @@ def _forces_moments(x: np.ndarray, c: np.ndarray, P: np.ndarray):
 
 @njit(cache=True)
 def derivative(x: np.ndarray, c: np.ndarray, P: np.ndarray, out: np.ndarray) -> None:
-    """State derivative dx/dt (13,) of state x under controls c, written into out."""
+    """State derivative dx/dt (13,) of state x under controls c in still air, into out."""
     fx, fy, fz, ml, mm, mn = _forces_moments(x, c, P)
+    rigid_body_derivative(x, fx, fy, fz, ml, mm, mn, P, out)
+
+
+@njit(cache=True)
+def derivative_air(x: np.ndarray, c: np.ndarray, P: np.ndarray, air: np.ndarray,
+                   out: np.ndarray) -> None:
+    """State derivative dx/dt (13,) of state x under controls c in the air row `air` (9,):
+    aerodynamics of the air-relative motion, kinematics of the inertial (module docstring)."""
+    fx, fy, fz, ml, mm, mn = _forces_moments_air(x, c, P, air)
     rigid_body_derivative(x, fx, fy, fz, ml, mm, mn, P, out)
 
 
@@ -184,21 +240,43 @@ def rigid_body_derivative(x: np.ndarray, fx: float, fy: float, fz: float, ml: fl
 @njit(cache=True)
 def rk4_step(x: np.ndarray, c: np.ndarray, P: np.ndarray, dt: float, out: np.ndarray) -> None:
     """One classical RK4 step of length dt [s] with controls held; quaternion renormalised."""
+    _rk4(x, c, P, STILL_AIR, False, dt, out)
+
+
+@njit(cache=True)
+def rk4_step_air(x: np.ndarray, c: np.ndarray, P: np.ndarray, air: np.ndarray, dt: float,
+                 out: np.ndarray) -> None:
+    """`rk4_step` with the air row `air` (9,) held over the step."""
+    _rk4(x, c, P, air, True, dt, out)
+
+
+@njit(cache=True)
+def _stage(x: np.ndarray, c: np.ndarray, P: np.ndarray, air: np.ndarray, in_air: bool,
+           out: np.ndarray) -> None:
+    if in_air:
+        derivative_air(x, c, P, air, out)
+    else:
+        derivative(x, c, P, out)
+
+
+@njit(cache=True)
+def _rk4(x: np.ndarray, c: np.ndarray, P: np.ndarray, air: np.ndarray, in_air: bool,
+         dt: float, out: np.ndarray) -> None:
     k1 = np.empty(13)
     k2 = np.empty(13)
     k3 = np.empty(13)
     k4 = np.empty(13)
     xt = np.empty(13)
-    derivative(x, c, P, k1)
+    _stage(x, c, P, air, in_air, k1)
     for i in range(13):
         xt[i] = x[i] + 0.5 * dt * k1[i]
-    derivative(xt, c, P, k2)
+    _stage(xt, c, P, air, in_air, k2)
     for i in range(13):
         xt[i] = x[i] + 0.5 * dt * k2[i]
-    derivative(xt, c, P, k3)
+    _stage(xt, c, P, air, in_air, k3)
     for i in range(13):
         xt[i] = x[i] + dt * k3[i]
-    derivative(xt, c, P, k4)
+    _stage(xt, c, P, air, in_air, k4)
     for i in range(13):
         out[i] = x[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
     norm = math.sqrt(out[6] * out[6] + out[7] * out[7] + out[8] * out[8] + out[9] * out[9])
@@ -216,11 +294,16 @@ def forces_and_moments(state: np.ndarray, controls: np.ndarray,
 
 
 def state_derivative(state: np.ndarray, controls: np.ndarray,
-                     params: DriftParams = DRIFT) -> np.ndarray:
-    """dx/dt (13,) of the 13-state under the 4 controls (convenience wrapper of `derivative`)."""
+                     params: DriftParams = DRIFT, air: np.ndarray | None = None) -> np.ndarray:
+    """dx/dt (13,) of the 13-state under the 4 controls (convenience wrapper of `derivative`);
+    still air unless `air`, a row (9,) of `mi_fdm.air.Air`, is given."""
     out = np.empty(13)
-    derivative(np.asarray(state, np.float64), np.asarray(controls, np.float64),
-               params_array(params), out)
+    x = np.asarray(state, np.float64)
+    c = np.asarray(controls, np.float64)
+    if air is None:
+        derivative(x, c, params_array(params), out)
+    else:
+        derivative_air(x, c, params_array(params), np.asarray(air, np.float64).reshape(9), out)
     return out
 
 

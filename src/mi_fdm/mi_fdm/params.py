@@ -20,6 +20,10 @@ import hashlib
 import json
 from dataclasses import dataclass
 
+import numpy as np
+
+from mi_fdm.errors import FdmError
+
 
 @dataclass(frozen=True)
 class DriftParams:
@@ -99,3 +103,54 @@ def params_hash(params: DriftParams) -> str:
     """Stable sha256 hex digest of all field names and values (stored with generated libraries)."""
     fields = {f.name: repr(float(getattr(params, f.name))) for f in dataclasses.fields(params)}
     return hashlib.sha256(json.dumps(fields, sort_keys=True).encode()).hexdigest()
+
+
+# --- model mismatch (issue 14 point 3) ---
+
+AERO_FIELDS = (
+    'CL0', 'CL_alpha', 'CL_q', 'CL_de', 'CD0',
+    'Cm0', 'Cm_alpha', 'Cm_q', 'Cm_de',
+    'CY_beta', 'CY_p', 'CY_r', 'CY_da', 'CY_dr',
+    'Cl_beta', 'Cl_p', 'Cl_r', 'Cl_da', 'Cl_dr',
+    'Cn_beta', 'Cn_p', 'Cn_r', 'Cn_da', 'Cn_dr',
+)  # the aerodynamic derivatives a mismatch scales (not the stall shape or the flat plate)
+INERTIA_FIELDS = ('Ixx', 'Iyy', 'Izz', 'Ixz')
+
+
+class ParamsError(FdmError):
+    """A parameter perturbation out of range."""
+
+
+def perturbed_params(params: DriftParams, rng: np.random.Generator, aero: float = 0.15,
+                     mass: float = 0.10, inertia: float = 0.10,
+                     thrust: float = 0.10) -> DriftParams:
+    """A seeded model mismatch: `params` with each factor drawn uniformly from [1 - f, 1 + f].
+
+    aero: every coefficient of `AERO_FIELDS` scaled by its own factor (signs kept; zeros stay
+    zero); mass: the mass; inertia: Ixx, Iyy, Izz and Ixz each by their own factor, redrawn
+    (all four) until the principal moments satisfy the triangle inequalities of a rigid body
+    (Ixx + Iyy >= Izz etc.) and Ixx Izz > Ixz^2; thrust: the static thrust T = T/W m g0 (so
+    thrust_to_weight becomes T/W f_thrust / f_mass, the thrust independent of the mass draw).
+    Geometry, stall shape, actuators and ground stay. Draw order (fixed, so a seed gives one
+    aircraft): 24 aero, 1 mass, 4 inertia (per attempt), 1 thrust. The result's params_hash
+    differs, so a library built for `params` refuses it as it refuses any other parameters.
+    """
+    for name, value in (('aero', aero), ('mass', mass), ('inertia', inertia),
+                        ('thrust', thrust)):
+        if not 0.0 <= value < 1.0:
+            raise ParamsError(f'{name} perturbation must be in [0, 1), got {value}')
+    changes = {name: getattr(params, name) * factor for name, factor in zip(
+        AERO_FIELDS, rng.uniform(1.0 - aero, 1.0 + aero, len(AERO_FIELDS)), strict=True)}
+    mass_factor = float(rng.uniform(1.0 - mass, 1.0 + mass))
+    changes['mass'] = params.mass * mass_factor
+    for _ in range(1000):
+        jx, jy, jz, jxz = (getattr(params, name) * factor for name, factor in zip(
+            INERTIA_FIELDS, rng.uniform(1.0 - inertia, 1.0 + inertia, 4), strict=True))
+        if jx + jy >= jz and jy + jz >= jx and jz + jx >= jy and jx * jz > jxz * jxz:
+            break
+    else:
+        raise ParamsError(f'no physical inertia within +-{inertia:.0%} in 1000 draws')
+    changes.update(Ixx=jx, Iyy=jy, Izz=jz, Ixz=jxz)
+    changes['thrust_to_weight'] = (params.thrust_to_weight
+                                   * float(rng.uniform(1.0 - thrust, 1.0 + thrust)) / mass_factor)
+    return dataclasses.replace(params, **{k: float(v) for k, v in changes.items()})

@@ -5,16 +5,23 @@ and throttle limits, the actual surface positions move towards it at most rate_l
 the rigid body is integrated one RK4 step with the actual positions held (zero-order hold). A
 non-finite result or ground contact raises and leaves state and controls at their last good
 values. The whole step is one numba call; `fly` runs a whole open-loop sequence inside numba.
+
+Wind: with an `mi_fdm.air.Air` stream that is not calm, step k flies in its row k (steady wind,
+gust velocity and rates, held over the step; `mi_fdm.model` `*_air` kernels) and observations
+report the air-relative alpha, beta, airspeed and u beside the ground velocity. Without one, or
+with a calm one, the still-air kernels run: the results are those of the model before wind was
+added, bit for bit.
 """
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from enum import IntEnum
 
 import numpy as np
 from numba import njit
 
 from mi_common.frames import quat_to_euler
+from mi_fdm.air import ROW, Air
 from mi_fdm.errors import DivergedError, GroundContactError, InvalidCommandError
 from mi_fdm.model import (
     DA_LIM,
@@ -23,11 +30,15 @@ from mi_fdm.model import (
     DT_MAX,
     DT_MIN,
     GROUND,
+    STILL_AIR,
     SURF_RATE,
     THR_RATE,
     air_data,
+    air_data_of,
     params_array,
+    relative_motion,
     rk4_step,
+    rk4_step_air,
 )
 from mi_fdm.params import DRIFT, DriftParams
 
@@ -50,6 +61,21 @@ def _clip(value: float, lo: float, hi: float) -> float:
 def _step(x: np.ndarray, actual: np.ndarray, command: np.ndarray, P: np.ndarray, dt: float,
           x_out: np.ndarray, actual_out: np.ndarray) -> tuple[int, bool]:
     """Actuators then RK4 from (x, actual) into (x_out, actual_out); returns (status, clamped)."""
+    return _step_in(x, actual, command, P, STILL_AIR, False, dt, x_out, actual_out)
+
+
+@njit(cache=True)
+def _step_air(x: np.ndarray, actual: np.ndarray, command: np.ndarray, P: np.ndarray,
+              air: np.ndarray, dt: float, x_out: np.ndarray,
+              actual_out: np.ndarray) -> tuple[int, bool]:
+    """`_step` in the air row `air` (9,)."""
+    return _step_in(x, actual, command, P, air, True, dt, x_out, actual_out)
+
+
+@njit(cache=True)
+def _step_in(x: np.ndarray, actual: np.ndarray, command: np.ndarray, P: np.ndarray,
+             air: np.ndarray, in_air: bool, dt: float, x_out: np.ndarray,
+             actual_out: np.ndarray) -> tuple[int, bool]:
     for i in range(4):
         if not math.isfinite(command[i]):
             return 1, False
@@ -61,7 +87,10 @@ def _step(x: np.ndarray, actual: np.ndarray, command: np.ndarray, P: np.ndarray,
         clamped = clamped or target != command[i]
         rate = P[THR_RATE] if i == 3 else P[SURF_RATE]
         actual_out[i] = actual[i] + _clip(target - actual[i], -rate * dt, rate * dt)
-    rk4_step(x, actual_out, P, dt, x_out)
+    if in_air:
+        rk4_step_air(x, actual_out, P, air, dt, x_out)
+    else:
+        rk4_step(x, actual_out, P, dt, x_out)
     for i in range(13):
         if not math.isfinite(x_out[i]):
             return 2, clamped
@@ -71,14 +100,19 @@ def _step(x: np.ndarray, actual: np.ndarray, command: np.ndarray, P: np.ndarray,
 
 
 @njit(cache=True)
-def _fly(x0: np.ndarray, c0: np.ndarray, commands: np.ndarray, P: np.ndarray, dt: float,
-         states: np.ndarray, controls: np.ndarray) -> tuple[int, int]:
-    """Open-loop run; rows 0..n of states/controls filled; returns (steps done, status)."""
+def _fly(x0: np.ndarray, c0: np.ndarray, commands: np.ndarray, P: np.ndarray, air: np.ndarray,
+         in_air: bool, dt: float, states: np.ndarray, controls: np.ndarray) -> tuple[int, int]:
+    """Open-loop run; rows 0..n of states/controls filled; returns (steps done, status).
+    In air, step k flies in air[k]; in still air `air` is not read."""
     states[0] = x0
     controls[0] = c0
     for k in range(commands.shape[0]):
-        status, _ = _step(states[k], controls[k], commands[k], P, dt, states[k + 1],
-                          controls[k + 1])
+        if in_air:
+            status, _ = _step_air(states[k], controls[k], commands[k], P, air[k], dt,
+                                  states[k + 1], controls[k + 1])
+        else:
+            status, _ = _step(states[k], controls[k], commands[k], P, dt, states[k + 1],
+                              controls[k + 1])
         if status != 0:
             return k, status
     return commands.shape[0], 0
@@ -93,7 +127,12 @@ _ERRORS = {
 
 @dataclass(frozen=True)
 class Observation:
-    """Outputs of the model at one instant (angles [rad], rates [rad/s], speeds [m/s], NED [m])."""
+    """Outputs of the model at one instant (angles [rad], rates [rad/s], speeds [m/s], NED [m]).
+
+    alpha, beta, airspeed and u are relative to the air; p, q, r are the inertial body rates
+    (what gyros measure); velocity_ned is the ground (inertial) velocity, wind_ned the local
+    air velocity (steady wind plus gust, NED), so the air-relative velocity is their difference.
+    """
 
     time: float  # [s]
     alpha: float  # angle of attack
@@ -107,7 +146,18 @@ class Observation:
     r: float
     u: float  # FRD forward body velocity relative to the air
     position_ned: np.ndarray  # (3,) [pn pe pd]
-    velocity_ned: np.ndarray  # (3,) inertial velocity in NED
+    velocity_ned: np.ndarray  # (3,) ground (inertial) velocity in NED
+    wind_ned: np.ndarray = field(default_factory=lambda: np.zeros(3))  # (3,) air velocity, NED
+
+    @property
+    def air_velocity_ned(self) -> np.ndarray:
+        """(3,) velocity relative to the air, NED [m/s]: velocity_ned - wind_ned."""
+        return self.velocity_ned - self.wind_ned
+
+    @property
+    def ground_speed(self) -> float:
+        """Speed over the ground [m/s] (norm of velocity_ned)."""
+        return float(np.linalg.norm(self.velocity_ned))
 
     @property
     def eq1_state(self) -> np.ndarray:
@@ -116,14 +166,24 @@ class Observation:
                          self.p, self.q, self.r])
 
 
-def observe_state(state: np.ndarray, time: float = 0.0) -> Observation:
-    """Observation of a 13-state (still air)."""
+def observe_state(state: np.ndarray, time: float = 0.0,
+                  air: np.ndarray | None = None) -> Observation:
+    """Observation of a 13-state in still air, or in the air row `air` (9,) of mi_fdm.air."""
     x = np.asarray(state, dtype=np.float64)
-    airspeed, alpha, beta = air_data(x)
     phi, theta, psi = quat_to_euler(x[6:10])
+    rotation = body_to_ned(x)
+    if air is None:
+        airspeed, alpha, beta = air_data(x)
+        u, wind = float(x[3]), np.zeros(3)
+    else:
+        row = np.asarray(air, dtype=np.float64)
+        u, v, w, _, _, _ = relative_motion(x, row)
+        airspeed, alpha, beta = air_data_of(u, v, w)
+        wind = row[0:3] + rotation @ row[3:6]
     return Observation(time=time, alpha=alpha, beta=beta, airspeed=airspeed, phi=phi, theta=theta,
-                       psi=psi, p=float(x[10]), q=float(x[11]), r=float(x[12]), u=float(x[3]),
-                       position_ned=x[0:3].copy(), velocity_ned=body_to_ned(x) @ x[3:6])
+                       psi=psi, p=float(x[10]), q=float(x[11]), r=float(x[12]), u=float(u),
+                       position_ned=x[0:3].copy(), velocity_ned=rotation @ x[3:6],
+                       wind_ned=wind)
 
 
 def body_to_ned(state: np.ndarray) -> np.ndarray:
@@ -141,13 +201,20 @@ class Simulator:
 
     `step(command)` advances one dt [s]; command (4,) = [elevator aileron rudder throttle]
     [rad rad rad -]. `controls` are the actual (rate- and deflection-limited) positions.
+    `air`: the stream of wind, turbulence and gusts (mi_fdm.air.Air at the same dt) step k
+    flies in; None or calm: still air (module docstring).
     """
 
-    def __init__(self, params: DriftParams = DRIFT, dt: float = 0.01) -> None:
+    def __init__(self, params: DriftParams = DRIFT, dt: float = 0.01,
+                 air: Air | None = None) -> None:
         if not dt > 0.0:
             raise ValueError(f'dt must be positive, got {dt}')
+        if air is not None and air.dt != float(dt):
+            raise ValueError(f'the air stream is at dt {air.dt} s, the simulator at {dt} s')
         self.params = params
         self.dt = float(dt)
+        self.air = air
+        self._air = None if air is None or air.calm else air
         self._P = params_array(params)
         self._x = np.zeros(13)
         self._x[6] = 1.0
@@ -196,8 +263,13 @@ class Simulator:
             else np.asarray(command, dtype=np.float64)
         if cmd.shape != (4,):
             raise InvalidCommandError(f'command must have shape (4,), got {cmd.shape}')
-        status, clamped = _step(self._x, self._c, cmd, self._P, self.dt, self._x_next,
-                                self._c_next)
+        if self._air is None:
+            status, clamped = _step(self._x, self._c, cmd, self._P, self.dt, self._x_next,
+                                    self._c_next)
+        else:
+            status, clamped = _step_air(self._x, self._c, cmd, self._P,
+                                        self._air.sample(self._step_index), self.dt,
+                                        self._x_next, self._c_next)
         if status:
             error, text = _ERRORS[StepStatus(status)]
             raise error(text.format(command=cmd.tolist(), time=self.time + self.dt))
@@ -231,9 +303,17 @@ class Simulator:
         """Steps since reset whose command was clamped to a deflection or throttle limit."""
         return self._clamped_count
 
+    def air_row(self) -> np.ndarray:
+        """Air row (9,) the next step flies in (mi_fdm.air; zeros in still air), a copy."""
+        if self._air is None:
+            return np.zeros(ROW)
+        return self._air.sample(self._step_index).copy()
+
     def observe(self) -> Observation:
-        """Observation of the current state."""
-        return observe_state(self._x, self.time)
+        """Observation of the current state (in the air of the current step)."""
+        if self._air is None:
+            return observe_state(self._x, self.time)
+        return observe_state(self._x, self.time, self._air.sample(self._step_index))
 
 
 @dataclass(frozen=True)
@@ -246,11 +326,12 @@ class Flight:
 
 
 def fly(state: np.ndarray, controls: np.ndarray, commands: np.ndarray,
-        params: DriftParams = DRIFT, dt: float = 0.01) -> Flight:
+        params: DriftParams = DRIFT, dt: float = 0.01, air: Air | None = None) -> Flight:
     """Fly an open-loop command sequence (N, 4) from (state, actual controls), all in numba.
 
     Stops early (status not OK, histories truncated) at a non-finite command, divergence or
-    ground contact instead of raising, so library generation can keep going.
+    ground contact instead of raising, so library generation can keep going. `air`: step k
+    flies in row k of the stream (None or calm: still air).
     """
     cmds = np.ascontiguousarray(commands, dtype=np.float64)
     if cmds.ndim != 2 or cmds.shape[1] != 4:
@@ -260,7 +341,11 @@ def fly(state: np.ndarray, controls: np.ndarray, commands: np.ndarray,
     actual = np.empty((n + 1, 4))
     x0 = np.array(state, dtype=np.float64).reshape(13)
     x0[6:10] /= np.linalg.norm(x0[6:10])
+    in_air = air is not None and not air.calm
+    if in_air and air.dt != float(dt):
+        raise ValueError(f'the air stream is at dt {air.dt} s, the flight at {dt} s')
+    rows = air.rows(0, n) if in_air else np.zeros((1, ROW))
     done, status = _fly(x0, np.array(controls, dtype=np.float64).reshape(4), cmds,
-                        params_array(params), float(dt), states, actual)
+                        params_array(params), rows, in_air, float(dt), states, actual)
     return Flight(states=states[:done + 1], controls=actual[:done + 1],
                   status=StepStatus(status))
