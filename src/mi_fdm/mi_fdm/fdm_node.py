@@ -1,5 +1,9 @@
 """The Drift flight-model node: integrates the FDM and publishes its state, odometry and /clock.
 
+The flight itself (simulator, command clamping, stamp and step checks, failsafe, counters,
+checkpoint contents) is a ROS-free mi_fdm.session.FlightSession; this node wires it to
+parameters, topics and timers, converts the messages and reports on /fdm/status and ~/health.
+
 Pacing `realtime`: a wall timer steps at `rate_hz` with the latest command. Pacing `lockstep`:
 step k+1 is integrated as soon as the ControlSurfaces answering state k (its `step` field) has
 arrived and every node named in `lockstep_acks` has answered state k on `lockstep/ack`
@@ -36,20 +40,17 @@ again, the sensor and planner acknowledge it); states stamped before it are drop
 truncated or corrupt, stops the start with one line of error.
 """
 
-import math
 import sys
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from pathlib import Path
 
-import numpy as np
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 
 from mi_common import conversions as codec
 from mi_common.errors import InvalidMessageError, MiError
-from mi_common.frames import euler_to_quat
 from mi_common.ros_runtime import (
     LATCHED,
     STREAM_DEPTH,
@@ -58,22 +59,13 @@ from mi_common.ros_runtime import (
     settings_from_parameters,
 )
 from mi_fdm import conversions
-from mi_fdm.checkpoint import (
-    COUNTERS,
-    FdmCheckpoint,
-    load_checkpoint,
-    pending_path,
-    save_checkpoint,
-)
+from mi_fdm.checkpoint import load_checkpoint, pending_path, save_checkpoint
 from mi_fdm.errors import FdmError, GroundContactError
-from mi_fdm.failsafe import FailsafePhase, FailsafeSettings, failsafe_phase, safe_trim_controls
+from mi_fdm.failsafe import FailsafePhase
 from mi_fdm.flightgear import FlightGearError, FlightGearSender, FlightGearSettings
 from mi_fdm.params import DRIFT, DriftParams, params_hash
-from mi_fdm.simulator import Simulator
-from mi_fdm.trim import trim
+from mi_fdm.session import FlightSession, PhaseChange, SessionSettings, Watch
 from mi_interfaces.msg import AircraftState, ControlSurfaces, FdmStatus, LockstepAck
-
-PACINGS = ('realtime', 'lockstep')
 
 
 @dataclass(frozen=True)
@@ -112,16 +104,14 @@ IDENTITY_FIELDS = ('rate_hz', 'initial_airspeed', 'initial_altitude', 'initial_n
                    'initial_east', 'initial_heading', 'command_timeout', 'failsafe_hold')
 
 
+def session_settings(settings: FdmNodeSettings) -> SessionSettings:
+    """The flight session's settings among the node's; raises FdmError naming a bad one."""
+    return SessionSettings(**{f.name: getattr(settings, f.name) for f in fields(SessionSettings)})
+
+
 def validate(settings: FdmNodeSettings) -> None:
     """Raise FdmError naming the first bad parameter."""
-    if not (math.isfinite(settings.rate_hz) and settings.rate_hz > 0):
-        raise FdmError(f'rate_hz must be positive, got {settings.rate_hz}')
-    if settings.pacing not in PACINGS:
-        raise FdmError(f'pacing must be one of {PACINGS}, got {settings.pacing!r}')
-    if not settings.lockstep_timeout > 0:
-        raise FdmError(f'lockstep_timeout must be positive, got {settings.lockstep_timeout}')
-    if settings.max_steps < 0:
-        raise FdmError(f'max_steps must be >= 0, got {settings.max_steps}')
+    session_settings(settings)
     if settings.clock_period < 1:
         raise FdmError(f'clock_period must be >= 1, got {settings.clock_period}')
     if settings.checkpoint_period < 1:
@@ -136,41 +126,16 @@ def flight_identity(settings: FdmNodeSettings, params: DriftParams = DRIFT) -> d
 
 
 class FdmNode(Node):
-    """Adapter between the Simulator and the topics /controls, /aircraft/state, /clock."""
+    """Adapter between a FlightSession and the topics /controls, /aircraft/state, /clock."""
 
     def __init__(self) -> None:
         super().__init__('mi_fdm')
         self.settings = settings_from_parameters(self, FdmNodeSettings())
         validate(self.settings)
         s = self.settings
-        self.dt_ns = round(1e9 / s.rate_hz)
-        self.sim = Simulator(dt=self.dt_ns * 1e-9)
-        start = trim(s.initial_airspeed, altitude=s.initial_altitude)
-        state = start.state.copy()
-        state[0:3] = [s.initial_north, s.initial_east, -s.initial_altitude]
-        phi, theta = start.phi, start.theta
-        state[6:10] = euler_to_quat(phi, theta, s.initial_heading)
-        self.sim.reset(state, start.controls)
-        self.trim = start
-        self.failsafe = FailsafeSettings(command_timeout=s.command_timeout, hold=s.failsafe_hold)
-        self.phase = FailsafePhase.COMMANDED
-        self.status = FdmStatus.RUNNING
-        self.command = start.controls.copy()
-        self.last_command_step = 0   # step at which the latest command was accepted
-        self.last_command_ns = -1    # realtime: stamp of the latest accepted command
-        self.running = True
-        self.commands_received = 0
-        self.commands_rejected = 0
-        self.commands_clamped = 0
-        self.lockstep_timeouts = 0
-        self.any_command = False
-        self.commanded_step = -1     # lockstep: step the latest accepted command answers
-        self.acks: dict[int, set[str]] = {}  # lockstep: step -> nodes that answered it
-        self.last_publish_wall = time.monotonic()
-        self.offered_to_all = False  # lockstep: the first state was published with every
-        self.first_step = 0          # subscriber in; first_step: 0, or the resumed step
+        self.session = FlightSession(session_settings(s), wall_clock=time.monotonic)
         self.checkpoint_path = Path(s.checkpoint) if s.checkpoint else None
-        self.identity = flight_identity(s, self.sim.params)
+        self.identity = flight_identity(s, self.session.sim.params)
         resumed = self.resume_or_start()
         self.health = InputHealth(self, s.warn_period)
 
@@ -199,16 +164,22 @@ class FdmNode(Node):
         self.publish_state()
         if resumed:
             text = (f'resumed from checkpoint {self.checkpoint_path} at step '
-                    f'{self.sim.step_index} (t = {self.sim.time:.2f} s)')
+                    f'{self.session.step_index} (t = {self.session.sim.time:.2f} s)')
             self.publish_status(self.status, text)
             self.get_logger().info(text)
-            if s.max_steps and self.sim.step_index >= s.max_steps:
+            if self.session.reached_max_steps:
                 self.stop(FdmStatus.RUNNING, f'reached max_steps {s.max_steps}')
         else:
             self.publish_status(FdmStatus.RUNNING, 'running')
         self.get_logger().info(
             f'Drift FDM at {s.rate_hz:g} Hz, pacing {s.pacing}, level trim '
             f'{s.initial_airspeed:g} m/s at {s.initial_altitude:g} m')
+
+    @property
+    def status(self) -> int:
+        """FdmStatus RUNNING, or FAILSAFE while the failsafe flies."""
+        return (FdmStatus.RUNNING if self.session.phase is FailsafePhase.COMMANDED
+                else FdmStatus.FAILSAFE)
 
     # --- checkpoints ---
 
@@ -231,156 +202,75 @@ class FdmNode(Node):
             except OSError as error:
                 raise FdmError(f'checkpoint {path} cannot be written: {error}') from None
             return False
-        c = load_checkpoint(path, self.identity)
-        self.sim.restore(c.state, c.controls, c.step, c.clamped_count)
-        self.command = c.command.copy()
-        self.any_command = c.any_command
-        self.last_command_step = c.last_command_step
-        self.last_command_ns = c.last_command_ns
-        self.commanded_step = c.commanded_step
-        self.phase = FailsafePhase(c.phase)
-        self.status = (FdmStatus.RUNNING if self.phase is FailsafePhase.COMMANDED
-                       else FdmStatus.FAILSAFE)
-        for name, count in c.counters.items():
-            setattr(self, name, count)
-        self.first_step = c.step
+        self.session.restore(load_checkpoint(path, self.identity))
         return True
 
-    def checkpoint(self) -> FdmCheckpoint:
-        """The node as it is about to publish the current state."""
-        return FdmCheckpoint(
-            identity=self.identity, step=self.sim.step_index, state=self.sim.state,
-            controls=self.sim.controls, clamped_count=self.sim.clamped_count,
-            command=self.command, any_command=self.any_command,
-            last_command_step=self.last_command_step, last_command_ns=self.last_command_ns,
-            commanded_step=self.commanded_step, phase=self.phase.value,
-            counters={name: getattr(self, name) for name in COUNTERS})
-
     def write_checkpoint(self, overwrite: bool = True) -> None:
-        save_checkpoint(self.checkpoint_path, self.checkpoint(), overwrite=overwrite)
+        save_checkpoint(self.checkpoint_path, self.session.checkpoint(self.identity),
+                        overwrite=overwrite)
 
     # --- callbacks ---
 
     def controls_callback(self, msg: ControlSurfaces) -> None:
-        self.commands_received += 1
         self.health.count_received('controls')
         try:
             command = codec.controls_from_msg(msg)
         except InvalidMessageError as error:
-            self.commands_rejected += 1
+            self.session.receive_invalid()
             self.health.drop(f'controls.{error.field}', str(error))
             return
-        limits = np.array([self.sim.params.elevator_limit, self.sim.params.aileron_limit,
-                           self.sim.params.rudder_limit])
-        clamped = np.concatenate([np.clip(command[:3], -limits, limits),
-                                  [min(max(command[3], 0.0), 1.0)]])
-        if not np.array_equal(clamped, command):
-            self.commands_clamped += 1
-            self.warn('clamped', f'command out of range, clamped: {command.tolist()}')
-        if self.settings.pacing == 'lockstep':
-            if msg.step != self.sim.step_index:
-                # normal after a lockstep timeout or a re-offered state 0: counted, not warned
-                self.health.drop('controls.step', f'answers step {msg.step}, the state is '
-                                                  f'step {self.sim.step_index}', warn=False)
-                return
-            self.accept(clamped)
-            self.commanded_step = msg.step
-            self.advance_when_answered()
-        else:
-            stamp_ns = codec.nanoseconds(msg.header.stamp)
-            if stamp_ns < self.last_command_ns:
-                self.health.drop('controls.header.stamp',
-                                 f'stamp {stamp_ns} ns before the last command\'s '
-                                 f'{self.last_command_ns} ns')
-                return
-            self.last_command_ns = stamp_ns
-            self.accept(clamped)
-
-    def accept(self, command: np.ndarray) -> None:
-        self.command = command
-        self.any_command = True
-        self.last_command_step = self.sim.step_index
+        outcome = self.session.receive(command, msg.step, codec.nanoseconds(msg.header.stamp))
+        if outcome.clamped is not None:
+            self.warn('clamped', f'command out of range, clamped: {outcome.clamped.tolist()}')
+        if outcome.drop is not None:
+            drop = outcome.drop
+            self.health.drop(f'controls.{drop.field}', drop.reason, warn=drop.warn)
+        elif outcome.answered:
+            self.advance()
 
     def ack_callback(self, msg: LockstepAck) -> None:
         self.health.count_received('lockstep/ack')
-        if msg.node not in self.settings.lockstep_acks:
-            self.health.drop('lockstep/ack.node', f'{msg.node!r} is not awaited')
-            return
-        if msg.step > self.sim.step_index:
-            self.health.drop('lockstep/ack.step', f'step {msg.step} is not published yet '
-                                                  f'(state is step {self.sim.step_index})')
-            return
-        if msg.step == self.sim.step_index:
-            self.acks.setdefault(msg.step, set()).add(msg.node)
-            self.advance_when_answered()
+        outcome = self.session.receive_ack(msg.node, msg.step)
+        if outcome.drop is not None:
+            self.health.drop(f'lockstep/ack.{outcome.drop.field}', outcome.drop.reason)
+        elif outcome.answered:
+            self.advance()
 
     def subscribers_ready(self) -> bool:
         """Lockstep: enough subscribers (e.g. a bag recorder) see the state before it moves."""
         return self.state_pub.get_subscription_count() >= self.settings.wait_for_subscribers
 
-    def advance_when_answered(self) -> None:
-        """Lockstep: integrate once the command and every awaited ack of this step are in."""
-        k = self.sim.step_index
-        if k == self.first_step and not self.offered_to_all:
-            return
-        if self.commanded_step == k and set(self.settings.lockstep_acks) <= self.acks.get(k,
-                                                                                        set()):
-            self.acks.pop(k, None)
-            self.advance()
-
     def realtime_callback(self) -> None:
         self.advance()
 
     def lockstep_watchdog_callback(self) -> None:
-        if not self.running:
-            return
-        waited = time.monotonic() - self.last_publish_wall
-        if waited < self.settings.lockstep_timeout:
-            return
-        if not self.any_command or not self.offered_to_all:
+        watch = self.session.watchdog()
+        if watch.action is Watch.REOFFER:
             self.publish_state()  # nobody is answering yet: re-offer the first state
+        elif watch.action is Watch.STEP:
+            self.warn('timeout', f'step {watch.step}: no answer from {", ".join(watch.missing)} '
+                                 f'within {self.settings.lockstep_timeout:g} s: stepping on the '
+                                 'last command')
+            self.advance()
+
+    # --- flight ---
+
+    def report_phase(self, change: PhaseChange) -> None:
+        """Log and publish a failsafe phase change (module docstring)."""
+        if change.phase is FailsafePhase.COMMANDED:
+            self.get_logger().info(f'step {change.step}: commands resumed')
+            self.publish_status(FdmStatus.RUNNING, 'commands resumed')
             return
-        self.lockstep_timeouts += 1
-        k = self.sim.step_index
-        missing = sorted(set(self.settings.lockstep_acks) - self.acks.pop(k, set()))
-        if self.commanded_step != k:
-            missing.insert(0, 'controls')
-        self.warn('timeout', f'step {k}: no answer from {", ".join(missing)} within '
-                             f'{self.settings.lockstep_timeout:g} s: stepping on the last command')
-        self.advance()
-
-    # --- core ---
-
-    def applied_command(self) -> np.ndarray:
-        """The command, or the failsafe's controls after a command timeout (module docstring)."""
-        if not self.any_command:
-            return self.command
-        silence = (self.sim.step_index - self.last_command_step) * self.dt_ns * 1e-9
-        phase = failsafe_phase(self.failsafe, silence)
-        if phase is not self.phase:
-            self.phase = phase
-            if phase is FailsafePhase.COMMANDED:
-                self.status = FdmStatus.RUNNING
-                self.get_logger().info(f'step {self.sim.step_index}: commands resumed')
-                self.publish_status(FdmStatus.RUNNING, 'commands resumed')
-            else:
-                self.status = FdmStatus.FAILSAFE
-                text = (f'step {self.sim.step_index}: no command for {silence:.2f} s: ' + (
-                    'holding the last command' if phase is FailsafePhase.HOLD
-                    else f'safe trim, wings level at {self.settings.initial_airspeed:g} m/s'))
-                self.get_logger().warning(text)
-                self.publish_status(FdmStatus.FAILSAFE, f'failsafe {phase.value}: {text}')
-        if phase is FailsafePhase.SAFE_TRIM:
-            o = self.sim.observe()
-            return safe_trim_controls(self.failsafe, self.trim.controls, self.trim.theta,
-                                      o.phi, o.theta, o.p, o.q)
-        return self.command
+        text = (f'step {change.step}: no command for {change.silence:.2f} s: ' + (
+            'holding the last command' if change.phase is FailsafePhase.HOLD
+            else f'safe trim, wings level at {self.settings.initial_airspeed:g} m/s'))
+        self.get_logger().warning(text)
+        self.publish_status(FdmStatus.FAILSAFE, f'failsafe {change.phase.value}: {text}')
 
     def advance(self) -> None:
-        if not self.running:
-            return
         try:
-            self.sim.step(self.applied_command())
+            if not self.session.step(self.report_phase):
+                return
         except GroundContactError as error:
             self.stop(FdmStatus.GROUND_CONTACT, str(error))
             return
@@ -388,29 +278,31 @@ class FdmNode(Node):
             self.stop(FdmStatus.DIVERGED, str(error))
             return
         if self.checkpoint_path is not None and \
-                self.sim.step_index % self.settings.checkpoint_period == 0:
+                self.session.step_index % self.settings.checkpoint_period == 0:
             try:
                 self.write_checkpoint()
             except (OSError, MiError) as error:
                 self.warn('checkpoint', f'checkpoint not written: {error}')
         self.publish_state()
-        if self.settings.max_steps and self.sim.step_index >= self.settings.max_steps:
+        if self.session.reached_max_steps:
             self.stop(FdmStatus.RUNNING, f'reached max_steps {self.settings.max_steps}')
 
     def stop(self, status: int, message: str) -> None:
-        self.running = False
+        self.session.stop()
         self.timer.cancel()
         self.publish_status(status, message)
         log = self.get_logger().info if status == FdmStatus.RUNNING else self.get_logger().error
-        log(f'integration stopped at step {self.sim.step_index}: {message}')
+        log(f'integration stopped at step {self.session.step_index}: {message}')
 
     def publish_state(self) -> None:
-        stamp_ns = self.sim.step_index * self.dt_ns
-        state = self.sim.state
+        sim = self.session.sim
+        k = sim.step_index
+        stamp_ns = self.session.stamp_ns
+        state = sim.state
         msg = codec.aircraft_state_msg(
-            state, self.sim.observe(), self.sim.controls, self.sim.step_index, stamp_ns,
+            state, sim.observe(), sim.controls, k, stamp_ns,
             self.settings.frame_id, self.settings.child_frame_id, out=self.state_msg)
-        if self.clock_pub is not None and self.sim.step_index % self.settings.clock_period == 0:
+        if self.clock_pub is not None and k % self.settings.clock_period == 0:
             self.clock_pub.publish(conversions.clock_msg(stamp_ns))
             self.health.count_published('/clock')
         self.state_pub.publish(msg)
@@ -420,20 +312,19 @@ class FdmNode(Node):
             self.health.count_published('aircraft/odom')
         if self.flightgear is not None:
             try:
-                self.flightgear.update(stamp_ns * 1e-9, state, self.sim.controls)
+                self.flightgear.update(stamp_ns * 1e-9, state, sim.controls)
             except FlightGearError as error:
                 self.warn('flightgear', str(error))
-        self.last_publish_wall = time.monotonic()
-        if self.sim.step_index == self.first_step:
-            self.offered_to_all = self.subscribers_ready()
+        self.session.state_published(self.subscribers_ready)
 
     def publish_status(self, status: int, message: str) -> None:
-        msg = FdmStatus(status=status, message=message, step=self.sim.step_index,
-                        commands_received=self.commands_received,
-                        commands_rejected=self.commands_rejected,
-                        commands_clamped=self.commands_clamped,
-                        lockstep_timeouts=self.lockstep_timeouts)
-        msg.header.stamp = codec.time_msg(self.sim.step_index * self.dt_ns)
+        session = self.session
+        msg = FdmStatus(status=status, message=message, step=session.step_index,
+                        commands_received=session.commands_received,
+                        commands_rejected=session.commands_rejected,
+                        commands_clamped=session.commands_clamped,
+                        lockstep_timeouts=session.lockstep_timeouts)
+        msg.header.stamp = codec.time_msg(session.stamp_ns)
         self.status_pub.publish(msg)
         self.health.count_published('fdm/status')
         self.health.publish()
