@@ -32,7 +32,7 @@ TARGET_MINUTES = 30.0
 
 
 def warm(files: LibraryFiles, settings: MonteCarloSettings) -> None:
-    worker_planner(files, settings.planner.search)
+    worker_planner(files, settings.profile.search)
 
 
 def cpu_seconds(client) -> float:

@@ -4,17 +4,15 @@ import pytest
 from geometry_msgs.msg import Point
 from numpy.testing import assert_allclose
 
-from mi_common.conversions import aircraft_state_msg
-from mi_common.errors import InvalidMessageError, MiError
+from mi_common.conversions import aircraft_state_msg, flight_state_from_msg
+from mi_common.errors import InvalidMessageError, InvalidStateError, MiError
 from mi_common.frames import ned_to_enu
 from mi_controller.controller import DEFAULT_SETTINGS, outer_loop
 from mi_controller.conversions import (
     MAX_PLAN_SAMPLES,
-    flight_state_from_msg,
     reference_from_msg,
     tracking_error_msg,
 )
-from mi_controller.errors import ControllerError
 from mi_controller.scenarios import build_scenario, flight_state
 from mi_controller.settling import offset_state
 from mi_fdm.simulator import observe_state
@@ -72,7 +70,7 @@ def test_aircraft_state_gives_the_same_flight_state_as_the_fdm():
     for name in ('position', 'velocity', 'state'):
         assert_allclose(getattr(got, name), getattr(want, name), atol=1e-12)
     msg.alpha = float('nan')
-    with pytest.raises(ControllerError, match='non-finite'):
+    with pytest.raises(InvalidStateError, match='non-finite'):
         flight_state_from_msg(msg)
 
 

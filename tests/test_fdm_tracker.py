@@ -10,7 +10,6 @@ import numpy as np
 import pytest
 
 from mi_fdm.params import DRIFT
-from mi_lab.experiments import REPORTED_REPLANNER
 from mi_lab.fdm_tracker import (
     FAILURE_PREFIX,
     FINISH_TIME,
@@ -24,6 +23,7 @@ from mi_planner.connections import load_connections
 from mi_planner.interruption import DecisionKind, ReplannerSettings
 from mi_planner.library import DEFAULT_CONNECTIONS, DEFAULT_LIBRARY, load_library
 from mi_planner.plan import sample_plan
+from mi_planner.profile import REPORTED
 from mi_sensor.field import Field, field_from_seed
 from mi_sensor.geometry import Circle, Segment
 
@@ -144,7 +144,7 @@ def test_plan_reaching_the_goal_is_flown_until_the_fdm_crosses(library, connecti
     # seed 11: the last plan ends just past the goal line while the FDM is a few decimetres
     # behind its reference, so the bare harness stops with the plan run out short of 750 m
     field = field_from_seed(11)
-    settings = REPORTED_REPLANNER
+    settings = REPORTED.replanner
     tracker = FdmTracker.at_field_start(field, library)
     bare = fly(field, library, connections, settings, tracker=tracker,
                clock=CountingClock(TICK))

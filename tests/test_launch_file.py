@@ -18,8 +18,11 @@ from mi_bringup.launcher import node_parameters
 from mi_common.fileio import package_path
 from mi_fdm.fdm_node import FdmNodeSettings
 from mi_planner.library import DEFAULT_LIBRARY
+from mi_planner.planner_node import PlannerNodeSettings
+from mi_planner.profile import REPORTED
 from mi_sensor.field import FieldSettings
 from mi_sensor.sensor import SensorSettings
+from mi_sensor.sensor_node import SensorNodeSettings
 
 BRINGUP = Path(__file__).resolve().parents[1] / 'src' / 'mi_bringup'
 LAUNCH_FILE = BRINGUP / 'launch' / 'graph.launch.py'
@@ -80,14 +83,29 @@ def test_graph_yaml_holds_the_settings_defaults():
         assert fdm[name] == value and type(fdm[name]) is type(value), name
     sensor = _yaml_section('sensor')
     assert sensor.pop('use_sim_time') is True
-    for settings in (SensorSettings(), FieldSettings()):
-        for name, value in _defaults(settings).items():
-            assert sensor[name] == value and type(sensor[name]) is type(value), name
+    defaults = {}
+    for settings in (SensorNodeSettings(), SensorSettings(), FieldSettings()):
+        defaults.update(_defaults(settings))
+    assert set(sensor) == set(defaults), f'graph.yaml lacks {set(defaults) - set(sensor)}, ' \
+                                         f'has extra {set(sensor) - set(defaults)}'
+    for name, value in defaults.items():
+        assert sensor[name] == value and type(sensor[name]) is type(value), name
+    # the planner flies the reported profile; wall-clock budgets unless a run sets a tick
+    planner = _yaml_section('planner')
+    assert planner.pop('use_sim_time') is True
+    assert planner.pop('clock_tick') == 0.0
+    expected = {**_defaults(PlannerNodeSettings()), **_defaults(REPORTED.replanner),
+                **_defaults(REPORTED.search), 'step_period': REPORTED.decision_period}
+    expected.pop('clock_tick')
+    expected['library_file'] = 'package://mi_planner/data/library.npz'
+    assert set(planner) == set(expected), f'graph.yaml lacks {set(expected) - set(planner)}, ' \
+                                          f'has extra {set(planner) - set(expected)}'
+    for name, value in expected.items():
+        assert planner[name] == value and type(planner[name]) is type(value), name
     # the controller checks plans against the library the planner flies (the committed one)
-    for key in ('planner', 'controller'):
-        section = _yaml_section(key)
-        assert section.pop('use_sim_time') is True
-        assert section == {'library_file': 'package://mi_planner/data/library.npz'}, key
+    section = _yaml_section('controller')
+    assert section.pop('use_sim_time') is True
+    assert section == {'library_file': planner['library_file']}
     assert package_path(section['library_file']) == DEFAULT_LIBRARY
 
 

@@ -13,7 +13,6 @@ from mi_lab.montecarlo import (
     LibraryFiles,
     MonteCarloError,
     MonteCarloSettings,
-    PlannerSettings,
     fly_counted,
     is_replanning_decision,
     load_tally,
@@ -28,6 +27,7 @@ from mi_planner.clock import CountingClock
 from mi_planner.connections import load_connections, save_connections
 from mi_planner.interruption import DecisionKind
 from mi_planner.library import save_library
+from mi_planner.profile import MONTECARLO
 from mi_sensor.field import field_from_seed
 
 SETTINGS = MonteCarloSettings(decisions=36, chunk_decisions=12)
@@ -80,7 +80,7 @@ def test_chunks_count_their_quota_and_tally_interruptions(reference):
 
 
 def test_interrupted_decision_names_its_connection_row(library, connections):
-    outcome = fly_counted(field_from_seed(SEED), library, connections, PlannerSettings())
+    outcome = fly_counted(field_from_seed(SEED), library, connections, MONTECARLO)
     switched = [d for d in outcome.decisions if d.kind is DecisionKind.INTERRUPTED]
     assert switched
     for d in switched:
@@ -234,7 +234,7 @@ def test_experiment_writes_pass_rates(files, scheduler, tmp_path):
     library, connections = synthetic_library(), load_connections(files.connections)
     for f in full:
         outcome = fly_counted(field_from_seed(int(f['field_seed'])), library, connections,
-                              PlannerSettings())
+                              MONTECARLO)
         assert int(f['passed']) == outcome.success
     assert (out / 'pass_rate.png').stat().st_size > 10_000
     assert (out / 'montecarlo_flight.png').stat().st_size > 10_000  # Fig. 6, left

@@ -46,6 +46,7 @@ mi_sensor_node:
     marker_period: 0.5            # [s] least interval of marker updates without news
     show_unknown: true            # also draw the obstacles not seen yet (faded)
     lockstep_ack: false           # answer each state on /lockstep/ack (FDM lockstep pacing)
+    warn_period: 5.0              # [s] wall, least spacing of repeated warnings
     sensing_range: 100.0          # [m] horizontal detection radius (paper Sec. IV.A.2)
     wall_growth_step: 1.0         # [m] least growth of a partly seen wall that counts as news
     # Generated field (used when field_file is ''); the paper's counts and sizes.
@@ -61,12 +62,44 @@ mi_sensor_node:
     start_clearance: 100.0        # [m] least distance from the start to any obstacle
     max_draws: 1000               # draws per obstacle before giving up
 
-# The planner's and controller's other parameters join here with their nodes. The controller
-# refuses plans of another primitive library than its library_file: keep the two the same.
+# The planner flies the `reported` flight profile (mi_planner.profile: the settings of the
+# Sec. IV.D tables); `mi run --profile NAME` sets another. The controller refuses plans of
+# another primitive library than its library_file: keep the two the same.
 mi_planner:
   ros__parameters:
     use_sim_time: true
     library_file: package://mi_planner/data/library.npz  # a path, or a file of a package
+    connections_file: ''          # connection library; '' = the full one `make setup` builds
+    start_trim: level_v22         # trim of the first plan
+    frame_id: map                 # frame of /plan, /plan/path, /plan/markers, /interruptions
+    warn_period: 2.0              # [s] wall, least spacing of repeated warnings
+    lockstep_ack: false           # answer each state on /lockstep/ack (FDM lockstep pacing)
+    clock_tick: 0.0               # [s] per call: budgets on a counting clock (0 = wall clock)
+    step_period: 0.1              # [s] sim time between Algorithm 1 steps (decision period)
+    field_length: 750.0           # [m] goal line at x north = field_length
+    field_width: 400.0            # [m] corridor |y east| <= field_width / 2
+    # Algorithm 1 (ReplannerSettings)
+    interruption: true            # false: the baseline Maneuver Automaton
+    t_h: 1.0                      # [s] least time between switches
+    bumper: 10.0                  # [m] obstacle inflation for tracking errors
+    priority: earliest            # connection order: 'earliest' switch or least 't_ab'
+    horizon: 250.0                # [m] plan to x + horizon
+    replan_distance: 150.0        # [m] extend when the plan ends closer than this ahead
+    max_connections: 400          # connections popped per decision at most
+    decision_budget: 0.08         # [s] wall time of one decision's searches
+    retry_interval: 0.5           # [s] wait before retrying a failed re-plan, same obstacles
+    altitude_min: 20.0            # [m] above the ground
+    altitude_max: 150.0           # [m] above the ground
+    # Hybrid A* (SearchSettings)
+    cell_xy: 5.0                  # [m] grid cell in x and y
+    cell_z: 10.0                  # [m] grid cell in z
+    heading_bins: 24              # 15 deg bins
+    coast_times: [1.0, 2.0, 4.0]  # [s] trim-hold edges
+    heuristic_weight: 2.0         # > 1: weighted A* (cost at most this times optimal)
+    centreline_weight: 0.5        # extra cost per second at the corridor edge
+    maneuver_penalty: 0.2         # [s] per maneuver edge
+    max_expansions: 3000
+    time_budget: 0.05             # [s] wall time of one search
 
 mi_controller:
   ros__parameters:

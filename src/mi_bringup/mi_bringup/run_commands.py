@@ -14,6 +14,8 @@ and the planner acknowledged it, and holds state 0 until every subscriber (the r
 command's monitor included) is matched, so the bag starts at step 0 and has every step. The
 planner's time budgets then run on a counting clock, so a seed flies the same way every time.
 Real-time pacing runs on wall time (wall budgets; the first states may precede the recorder).
+The planner flies a flight profile (mi_planner.profile, `--profile`, default `reported`: the
+settings of the Sec. IV.D tables); summary.json records the profile and every planner parameter.
 
 `mi replay-planner BAG` replays a bag's states and obstacle maps into a fresh planner and checks
 that its plans and InterruptionEvents are the recorded ones (mi_bringup.replay_node).
@@ -22,6 +24,7 @@ that its plans and InterruptionEvents are the recorded ones (mi_bringup.replay_n
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import datetime
 import json
 import math
@@ -34,7 +37,6 @@ from mi_common.errors import MiError
 
 DEFAULT_SEED = 3          # a field that needs an interruption (tests/test_graph_flight.py)
 DEFAULT_MAX_TIME = 90.0   # [s] sim time
-CLOCK_TICK = 3e-5         # [s] per planner clock call in lockstep (as mi_lab.montecarlo)
 RATE_HZ = 100.0           # [Hz] FDM rate (graph.yaml default)
 LOCKSTEP_TIMEOUT = 5.0    # [s] wall: a slow planner decision is waited for, never skipped
 LOCKSTEP_ACKS = ('mi_sensor_node', 'mi_planner')
@@ -51,7 +53,8 @@ class RunError(MiError):
 @dataclass(frozen=True)
 class RunOptions:
     """What `mi run` flies. field_file '' = the generated field of field_seed; max_time [s]
-    sim time; bags_dir: parent of the run directory; name: appended to its name."""
+    sim time; bags_dir: parent of the run directory; name: appended to its name; profile: the
+    flight profile of the planner (mi_planner.profile)."""
 
     field_seed: int = DEFAULT_SEED
     field_file: str = ''
@@ -60,6 +63,7 @@ class RunOptions:
     bags_dir: str = 'bags'
     max_time: float = DEFAULT_MAX_TIME
     name: str = ''
+    profile: str = 'reported'
 
     def __post_init__(self) -> None:
         if self.pacing not in ('lockstep', 'realtime'):
@@ -68,6 +72,14 @@ class RunOptions:
             raise RunError(f'--max-time must be > 0 s, got {self.max_time}')
         if self.name and not all(c.isalnum() or c in '-_.' for c in self.name):
             raise RunError(f'--name {self.name!r}: use letters, digits, - _ . only')
+        if self.field_seed < 0:
+            raise RunError(f'--field-seed must be >= 0, got {self.field_seed}')
+        self.flight_profile()  # an unknown name is a usage error before anything starts
+
+    def flight_profile(self):
+        from mi_planner.profile import profile_named
+
+        return profile_named(self.profile)
 
     @property
     def max_steps(self) -> int:
@@ -78,8 +90,7 @@ class RunOptions:
         return {'field': self.field_file or f'seed {self.field_seed}',
                 'interruption': self.interruption, 'pacing': self.pacing,
                 'max_time': self.max_time, 'rate_hz': RATE_HZ,
-                'planner_clock_tick': CLOCK_TICK if self.pacing == 'lockstep' else 0.0,
-                'name': self.name}
+                'profile': self.profile, 'name': self.name}
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -106,6 +117,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     run.add_argument('--max-time', type=float, default=DEFAULT_MAX_TIME, metavar='S',
                      help=f'sim-time limit [s] (default {DEFAULT_MAX_TIME:g})')
     run.add_argument('--name', default='', help='appended to the run directory name')
+    run.add_argument('--profile', default='reported', metavar='NAME',
+                     help='flight profile of the planner (mi_planner.profile: reported, '
+                          'montecarlo; default reported)')
     run.set_defaults(handler=_run)
 
     replay = subparsers.add_parser(
@@ -126,7 +140,7 @@ def _load_field(options: RunOptions):
     from mi_sensor.field import field_from_seed, load_field
 
     return load_field(options.field_file) if options.field_file else field_from_seed(
-        options.field_seed)
+        options.field_seed, options.flight_profile().field)
 
 
 def new_run_dir(options: RunOptions, now: datetime.datetime | None = None) -> Path:
@@ -169,18 +183,21 @@ def ros_parameter(name: str, value: object) -> str:
 def node_parameters(options: RunOptions, field) -> dict[str, dict]:
     """The run's parameters per node key, set after graph.yaml's."""
     lockstep = options.pacing == 'lockstep'
+    profile = options.flight_profile()
     sensor = {'lockstep_ack': lockstep}
-    sensor.update({'field_file': str(Path(options.field_file).resolve())}
-                  if options.field_file else {'field_seed': options.field_seed})
+    sensor.update({'field_file': str(Path(options.field_file).resolve())} if options.field_file
+                  else {'field_seed': options.field_seed, **dataclasses.asdict(profile.field)})
+    planner = dict(profile.planner_parameters(), lockstep_ack=lockstep,
+                   interruption=options.interruption, field_length=float(field.length),
+                   field_width=float(field.width),
+                   clock_tick=profile.clock_tick if lockstep else 0.0)
     return {
         'fdm': {'pacing': options.pacing, 'initial_altitude': float(field.start_altitude),
                 'max_steps': options.max_steps, 'lockstep_timeout': LOCKSTEP_TIMEOUT,
                 'lockstep_acks': list(LOCKSTEP_ACKS) if lockstep else [],
                 'wait_for_subscribers': STATE_SUBSCRIBERS if lockstep else 0},
         'sensor': sensor,
-        'planner': {'lockstep_ack': lockstep, 'interruption': options.interruption,
-                    'field_length': float(field.length), 'field_width': float(field.width),
-                    'clock_tick': CLOCK_TICK if lockstep else 0.0},
+        'planner': planner,
         'controller': {},
     }
 
@@ -295,7 +312,8 @@ def _run(args: argparse.Namespace) -> int:
 
     options = RunOptions(field_seed=args.field_seed, field_file=args.field,
                          interruption=not args.no_interruption, pacing=args.pacing,
-                         bags_dir=args.bags_dir, max_time=args.max_time, name=args.name)
+                         bags_dir=args.bags_dir, max_time=args.max_time, name=args.name,
+                         profile=args.profile)
     field = _load_field(options)
     run_dir = new_run_dir(options)
     what = options.field_file or f'seed {options.field_seed}'

@@ -63,7 +63,8 @@ def ros_session(args: Sequence[str] | None = None) -> Iterator[tuple[Context, th
 
 
 def settings_from_parameters(node: Node, defaults: SettingsT) -> SettingsT:
-    """Declare one ROS parameter per field of a settings dataclass (tuples as string arrays).
+    """Declare one ROS parameter per field of a settings dataclass (a tuple of floats as a
+    double array, any other tuple as a string array).
 
     Raises MiError naming the parameter when a given value has the wrong type, or when the
     settings dataclass rejects the values.
@@ -73,7 +74,9 @@ def settings_from_parameters(node: Node, defaults: SettingsT) -> SettingsT:
         default = getattr(defaults, field.name)
         try:
             if isinstance(default, tuple):  # an empty list would be typed as a byte array
-                value = node.declare_parameter(field.name, Parameter.Type.STRING_ARRAY).value
+                floats = bool(default) and all(isinstance(v, float) for v in default)
+                kind = Parameter.Type.DOUBLE_ARRAY if floats else Parameter.Type.STRING_ARRAY
+                value = node.declare_parameter(field.name, kind).value
                 values[field.name] = default if value is None else tuple(value)
             else:
                 values[field.name] = node.declare_parameter(field.name, default).value

@@ -32,7 +32,12 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from mi_common.catalogue import read_catalogue
-from mi_common.conversions import check_state_msg, controls_msg, nanoseconds
+from mi_common.conversions import (
+    check_state_msg,
+    controls_msg,
+    flight_state_from_msg,
+    nanoseconds,
+)
 from mi_common.errors import InvalidMessageError, MiError
 from mi_common.fileio import package_path
 from mi_common.ros_runtime import (
@@ -139,7 +144,7 @@ class ControllerNode(Node):
             self.plan_id, self.plan_stamp_ns, self.reference = self.pending_plan
             self.pending_plan = None
         try:
-            aircraft = conversions.flight_state_from_msg(msg)
+            aircraft = flight_state_from_msg(msg)
             if self.reference is None:
                 self.reference = level_hold_reference(
                     aircraft.position, aircraft.state[4], self.settings.hold_airspeed)

@@ -1,8 +1,9 @@
-"""Controller values <-> ROS messages (MotionPlan, AircraftState in; TrackingError out).
+"""Controller values <-> ROS messages (MotionPlan in; TrackingError out).
 
 Positions and velocities go between ENU and NED through mi_common.frames; the named aerospace
 angles and rates of the messages (roll, pitch, heading, alpha, beta, *_rate) already have the
-NED/FRD meaning the core uses. ControlSurfaces and time stamps come from mi_fdm.conversions.
+NED/FRD meaning the core uses. AircraftState, ControlSurfaces and time stamps are the codec's,
+mi_common.conversions.
 """
 
 import numpy as np
@@ -11,11 +12,10 @@ from geometry_msgs.msg import Vector3
 from mi_common.catalogue import KIND_FIGHTER, PrimitiveCatalogue
 from mi_common.conversions import first_nonfinite, time_msg
 from mi_common.errors import InvalidMessageError
-from mi_common.flight_state import FlightState
 from mi_common.frames import enu_to_ned, ned_to_enu
 from mi_controller.controller import TrackingError
 from mi_controller.reference import Reference
-from mi_interfaces.msg import AircraftState, MotionPlan, PrimitiveSegment
+from mi_interfaces.msg import MotionPlan, PrimitiveSegment
 from mi_interfaces.msg import TrackingError as TrackingErrorMsg
 
 MAX_PLAN_SAMPLES = 200_000  # 2000 s of reference at the library's 10 ms: larger is refused
@@ -128,15 +128,6 @@ def reference_from_msg(msg: MotionPlan) -> Reference:
                        s.pitch_rate, s.yaw_rate] for s in samples])
     controls = np.array([[s.elevator, s.aileron, s.rudder, s.throttle] for s in samples])
     return Reference(time=time, position=position, state=state, controls=controls)
-
-
-def flight_state_from_msg(msg: AircraftState) -> FlightState:
-    """The controller's input from an AircraftState (raises ControllerError if non-finite)."""
-    return FlightState(
-        position=enu_to_ned(np.array([msg.position.x, msg.position.y, msg.position.z])),
-        velocity=enu_to_ned(np.array([msg.velocity.x, msg.velocity.y, msg.velocity.z])),
-        state=np.array([msg.alpha, msg.beta, msg.roll, msg.pitch, msg.heading, msg.u,
-                        msg.roll_rate, msg.pitch_rate, msg.yaw_rate]))
 
 
 def tracking_error_msg(tracking: TrackingError, plan_id: int, stamp_ns: int,

@@ -109,14 +109,15 @@ def _worker_fly(job: tuple):
 
 
 def _field_settings(args: argparse.Namespace):
-    from mi_lab.experiments import FieldSettings
+    from mi_lab.experiments import FieldFlightSettings
+    from mi_planner.profile import REPORTED
 
-    base = FieldSettings()
     changes = {name: value for name, value in (('t_h', args.t_h),
                                                ('max_connections', args.max_connections),
                                                ('bumper', args.bumper)) if value is not None}
-    return FieldSettings(replanner=dataclasses.replace(base.replanner, **changes),
-                         fdm=not args.kinematic)
+    profile = dataclasses.replace(REPORTED, replanner=dataclasses.replace(REPORTED.replanner,
+                                                                          **changes))
+    return FieldFlightSettings(profile=profile, fdm=not args.kinematic)
 
 
 def _fields(args: argparse.Namespace) -> int:
@@ -198,7 +199,7 @@ def _summary_markdown(summaries, seeds: range, wall: float, settings, command: s
     )
 
     with_mi, without = summaries
-    r, s = settings.replanner, settings.search
+    r, s = settings.profile.replanner, settings.profile.search
     overlap = ('overlapping' if seeds[0] <= DEVELOPMENT_SEEDS[1]
                and seeds[-1] >= DEVELOPMENT_SEEDS[0] else 'disjoint from')
     lines = [
@@ -214,7 +215,7 @@ def _summary_markdown(summaries, seeds: range, wall: float, settings, command: s
         f'{r.max_connections} connections per decision, priority {r.priority!r}, '
         f'{r.decision_budget * 1e3:.0f} ms per decision; Hybrid A* defaults '
         f'({s.max_expansions} expansions, {s.time_budget * 1e3:.0f} ms); the budgets run on a '
-        f'counting clock of {settings.clock_tick * 1e6:.0f} us per call, so the numbers '
+        f'counting clock of {settings.profile.clock_tick * 1e6:.0f} us per call, so the numbers '
         f'reproduce exactly. Command: `{command}` ({wall / 60:.1f} min wall).',
         '',
         '| | ours, with interruption | paper, with | ours, without | paper, without |',

@@ -4,7 +4,7 @@ Sec. IV.D (`run_field`, `summarize`): random paper-like fields (mi_sensor.field,
 circles, 4 walls; 100 m sensor) flown by the Drift FDM under the primitive tracker, with and
 without maneuver interruption; per flight the success, the distance reached along the field, and
 the mean distance between the FDM and the plan (`FdmTracker`). The planners' wall-time budgets
-run on a counting clock (`CountingClock(CLOCK_TICK)`), so a field's result depends on its seed
+run on a counting clock (the profile's `clock_tick`), so a field's result depends on its seed
 only, never on the machine's load or the number of worker processes.
 
 Sec. IV.E (`fighter_connection`, `fighter_plan`, `fly_reference`): maneuver interruption between
@@ -40,8 +40,7 @@ from mi_lab.harness import HarnessSettings, Outcome, fly
 from mi_planner.clock import CountingClock
 from mi_planner.connections import ConnectionLibrary, ConnectionSettings
 from mi_planner.errors import PlanningError
-from mi_planner.hybrid_astar import SearchSettings
-from mi_planner.interruption import DecisionKind, ReplannerSettings
+from mi_planner.interruption import DecisionKind
 from mi_planner.library import KIND_FIGHTER, Library, rotate_z
 from mi_planner.plan import (
     Plan,
@@ -51,12 +50,9 @@ from mi_planner.plan import (
     segment_end_pose,
     trim_segment,
 )
+from mi_planner.profile import REPORTED, FlightProfile
 from mi_planner.weights import ConnectionWeights
 from mi_sensor.field import field_from_seed
-
-# [s] per clock call of the planners' budgets: about the wall time per call measured on this
-# 2-core machine (mean planning time / clock calls over kinematic flights of seeds 0-4).
-CLOCK_TICK = 50e-6
 
 # The paper's Sec. IV.D numbers: success [%], mean distance [m], mean position error [m].
 PAPER_WITH = (53.8, 588.0, 9.6)
@@ -66,24 +62,14 @@ TARGET_SUCCESS = 80.0
 TARGET_ERROR = 4.0
 
 
-# Algorithm 1 settings of the reported runs, chosen on the development seeds 0-99 only (see
-# docs/results/fields/tuning.md): t_h 1 s instead of 2 s lets the planner interrupt again
-# sooner when the next obstacle appears, and 400 instead of 200 connections per decision reach
-# further down the queue within the same 80 ms budget. The bumper stays 10 m (the FDM's
-# largest tracking error on those seeds is about half of it).
-REPORTED_REPLANNER = ReplannerSettings(t_h=1.0, max_connections=400)
-
-
 @dataclass(frozen=True)
-class FieldSettings:
-    """Settings of one field flight: planner, search, harness and controller; fdm False flies
-    the kinematic (perfect tracking) loop instead, for comparison."""
+class FieldFlightSettings:
+    """One Sec. IV.D field flight: the flight profile (mi_planner.profile; default `reported`)
+    and the controller; fdm False flies the kinematic (perfect tracking) loop instead, for
+    comparison."""
 
-    replanner: ReplannerSettings = REPORTED_REPLANNER
-    search: SearchSettings = SearchSettings()
-    harness: HarnessSettings = HarnessSettings()
+    profile: FlightProfile = REPORTED
     controller: ControllerSettings = DEFAULT_SETTINGS
-    clock_tick: float = CLOCK_TICK
     fdm: bool = True
 
 
@@ -111,20 +97,22 @@ class FieldResult:
 
 def run_field(seed: int, interruption: bool, library: Library,
               connections: ConnectionLibrary | None,
-              settings: FieldSettings = FieldSettings()):
+              settings: FieldFlightSettings = FieldFlightSettings()):
     """Fly the paper-like field of `seed` with the FDM in the loop (or kinematically when
     settings.fdm is False); (FieldResult, FdmFlight)."""
-    replanner = dataclasses.replace(settings.replanner, interruption=interruption)
-    field = field_from_seed(seed)
+    profile = settings.profile
+    replanner = dataclasses.replace(profile.replanner, interruption=interruption)
+    field = field_from_seed(seed, profile.field)
     connections = connections if interruption else None
-    clock = CountingClock(settings.clock_tick)
+    clock = CountingClock(profile.clock_tick)
+    harness = HarnessSettings.of(profile)
     if settings.fdm:
-        flight = fly_fdm(field, library, connections, replanner, settings.search,
-                         harness=settings.harness, controller=settings.controller, clock=clock)
+        flight = fly_fdm(field, library, connections, replanner, profile.search,
+                         harness=harness, controller=settings.controller, clock=clock)
     else:
-        outcome = fly(field, library, connections, replanner, settings.search,
-                      harness=settings.harness, clock=clock)
-        flight = FdmFlight(outcome=outcome, time=settings.harness.dt * np.arange(
+        outcome = fly(field, library, connections, replanner, profile.search,
+                      harness=harness, clock=clock)
+        flight = FdmFlight(outcome=outcome, time=harness.dt * np.arange(
             len(outcome.path)), path=outcome.path, position_error=np.zeros(len(outcome.path)),
             mean_position_error=0.0, failure=None)
     o = flight.outcome

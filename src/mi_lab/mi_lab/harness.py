@@ -36,6 +36,7 @@ from mi_planner.interruption import (
 )
 from mi_planner.library import Library
 from mi_planner.plan import AircraftPose, Plan, Trajectory, reference_pose
+from mi_planner.profile import FlightProfile
 from mi_sensor.field import Field
 from mi_sensor.sensor import RangeSensor, SensorSettings
 
@@ -62,6 +63,11 @@ class HarnessSettings:
 
     dt: float = 0.1
     max_time: float = 150.0
+
+    @classmethod
+    def of(cls, profile: FlightProfile) -> 'HarnessSettings':
+        """The harness of a flight profile: its decision period and time limit."""
+        return cls(dt=profile.decision_period, max_time=profile.max_time)
 
 
 @dataclass(frozen=True)

@@ -31,7 +31,6 @@ import dataclasses
 import functools
 import hashlib
 import json
-import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -45,12 +44,13 @@ from mi_planner.clock import CountingClock
 from mi_planner.connections import ConnectionLibrary, load_connections
 from mi_planner.errors import LibraryError, PlanningError
 from mi_planner.hybrid_astar import HybridAStar, SearchSettings
-from mi_planner.interruption import Decision, DecisionKind, ReplannerSettings
+from mi_planner.interruption import Decision, DecisionKind
 from mi_planner.library import Library, load_library
-from mi_sensor.field import Field, FieldSettings, generate_field
+from mi_planner.profile import MONTECARLO, FlightProfile
+from mi_sensor.field import Field, generate_field
 
 TALLY_FORMAT = 'mi-montecarlo-tally'
-TALLY_VERSION = 2
+TALLY_VERSION = 3  # 3: settings hold the flight profile (mi_planner.profile)
 
 
 class MonteCarloError(PlanningError):
@@ -58,34 +58,15 @@ class MonteCarloError(PlanningError):
 
 
 @dataclass(frozen=True)
-class PlannerSettings:
-    """How every Monte Carlo and evaluation flight is planned and flown.
-
-    clock_tick [s] per clock call: 30 us, about what one call costs in the search on this
-    machine (measured 35 us per call under load), so the 50 ms search budget is ~1,700 calls
-    (~800 expansions, below max_expansions 3,000) and the 80 ms decision budget ~2,700 calls.
-    """
-
-    replanner: ReplannerSettings = dataclasses.field(default_factory=ReplannerSettings)
-    search: SearchSettings = dataclasses.field(default_factory=SearchSettings)
-    harness: HarnessSettings = dataclasses.field(default_factory=HarnessSettings)
-    clock_tick: float = 3e-5
-
-    def __post_init__(self) -> None:
-        if not (math.isfinite(self.clock_tick) and self.clock_tick > 0):
-            raise MonteCarloError(f'clock_tick {self.clock_tick} s must be finite and > 0')
-
-
-@dataclass(frozen=True)
 class MonteCarloSettings:
     """The Monte Carlo of the module docstring: `decisions` in total (the paper's 400,000),
-    `chunk_decisions` per chunk, fields drawn with `field`, flights planned with `planner`;
-    a chunk flying `max_flights_per_chunk` fields without reaching its quota is an error."""
+    `chunk_decisions` per chunk, fields drawn and flights planned with the flight `profile`
+    (mi_planner.profile, default `montecarlo`); a chunk flying `max_flights_per_chunk` fields
+    without reaching its quota is an error."""
 
     decisions: int = 400_000
     chunk_decisions: int = 250
-    field: FieldSettings = dataclasses.field(default_factory=FieldSettings)
-    planner: PlannerSettings = dataclasses.field(default_factory=PlannerSettings)
+    profile: FlightProfile = MONTECARLO
     max_flights_per_chunk: int = 10_000
 
     def __post_init__(self) -> None:
@@ -93,7 +74,7 @@ class MonteCarloSettings:
             value = getattr(self, name)
             if int(value) != value or value < 1:
                 raise MonteCarloError(f'{name} must be an integer >= 1, got {value}')
-        if not self.planner.replanner.interruption:
+        if not self.profile.replanner.interruption:
             raise MonteCarloError('the Monte Carlo tallies connections: interruption must be on')
 
     @property
@@ -254,11 +235,12 @@ def is_replanning_decision(decision: Decision) -> bool:
 
 
 def fly_counted(field_: Field, library: Library, connections: ConnectionLibrary | None,
-                settings: PlannerSettings, planner: HybridAStar | None = None) -> Outcome:
-    """`harness.fly` with perfect tracking and a fresh CountingClock (deterministic)."""
-    replanner = dataclasses.replace(settings.replanner, interruption=connections is not None)
-    return fly(field_, library, connections, replanner, settings.search,
-               harness=settings.harness, clock=CountingClock(settings.clock_tick),
+                profile: FlightProfile, planner: HybridAStar | None = None) -> Outcome:
+    """`harness.fly` of the profile with perfect tracking and a fresh CountingClock
+    (deterministic)."""
+    replanner = dataclasses.replace(profile.replanner, interruption=connections is not None)
+    return fly(field_, library, connections, replanner, profile.search,
+               harness=HarnessSettings.of(profile), clock=CountingClock(profile.clock_tick),
                planner=planner)
 
 
@@ -280,8 +262,8 @@ def run_chunk(library: Library, connections: ConnectionLibrary, settings: MonteC
         if flights >= settings.max_flights_per_chunk:
             raise MonteCarloError(f'chunk {chunk}: {flights} fields gave only {counted} of '
                                   f'{quota} re-planning decisions (fields too sparse?)')
-        outcome = fly_counted(generate_field(rng, settings.field), library, connections,
-                              settings.planner, planner)
+        outcome = fly_counted(generate_field(rng, settings.profile.field), library,
+                              connections, settings.profile, planner)
         flights += 1
         crossed += outcome.success
         for decision in outcome.decisions[1:]:
@@ -300,14 +282,13 @@ def run_chunk(library: Library, connections: ConnectionLibrary, settings: MonteC
 
 
 def example_flight(library: Library, connections: ConnectionLibrary, seed: int,
-                   field_settings: FieldSettings, planner: PlannerSettings,
-                   max_flights: int = 50) -> tuple[Field, Outcome]:
+                   profile: FlightProfile, max_flights: int = 50) -> tuple[Field, Outcome]:
     """The first flight of chunk 0 of a run from `seed` that interrupted a maneuver (the picture
     of paper Fig. 6, left); the last one tried if none of `max_flights` did."""
     rng = chunk_rng(seed, 0)
     for _ in range(max_flights):
-        field_ = generate_field(rng, field_settings)
-        outcome = fly_counted(field_, library, connections, planner)
+        field_ = generate_field(rng, profile.field)
+        outcome = fly_counted(field_, library, connections, profile)
         if outcome.interruptions:
             break
     return field_, outcome
@@ -331,7 +312,7 @@ def chunk_task(files: LibraryFiles, settings: MonteCarloSettings, seed: int,
     """`run_chunk` as a Dask task: loads the libraries through the worker cache."""
     library, connections = worker_libraries(files)
     return run_chunk(library, connections, settings, seed, chunk,
-                     worker_planner(files, settings.planner.search))
+                     worker_planner(files, settings.profile.search))
 
 
 def open_tally(settings: MonteCarloSettings, seed: int, library: Library,

@@ -347,19 +347,17 @@ def _plot_example_flight(path: Path, tally, settings, args: argparse.Namespace) 
     from mi_lab.experiments import plan_paths, switch_points
     from mi_lab.montecarlo import example_flight, is_replanning_decision, worker_libraries
     from mi_planner.interruption import DecisionKind
-    from mi_sensor.field import FieldSettings
     from mi_sensor.plotting import draw_flight
     from mi_sensor.sensor import SensorSettings
 
     library, connections = worker_libraries(_files(args))
-    field, outcome = example_flight(library, connections, tally.seed,
-                                    FieldSettings(**tally.settings['field']), settings.planner)
+    field, outcome = example_flight(library, connections, tally.seed, settings.profile)
     figure, axes = plt.subplots(figsize=(6, 8))
     draw_flight(axes, field, plan_paths(outcome, library), outcome.path,
                 switch_points(outcome, library), flown_label='flown (perfect tracking)',
                 margin=30.0)
     sensing = SensorSettings().sensing_range
-    dt = settings.planner.harness.dt
+    dt = settings.profile.decision_period
     forced = [d for d in outcome.decisions[1:] if is_replanning_decision(d)]
     for k, decision in enumerate(forced):
         x, y = outcome.path[min(round(decision.time / dt), len(outcome.path) - 1), :2]
@@ -401,7 +399,7 @@ def _summary(rows, settings, tally, elapsed, workers) -> str:
         '',
         f'- Evaluation: {settings.fields} paper-like 750 m fields, `field_from_seed(s)` for s in '
         f'{settings.first_seed}..{settings.first_seed + settings.fields - 1}; perfect tracking, '
-        f'100 m sensor, bumper {settings.planner.replanner.bumper:g} m; a field passes when '
+        f'100 m sensor, bumper {settings.profile.replanner.bumper:g} m; a field passes when '
         'crossed without collision.',
         f'- Library sizes: {settings.sizes} fractions log-spaced from '
         f'{100 * settings.fraction_min:.2f} % to {100 * settings.fraction_max:.2f} % of the full '
@@ -411,7 +409,7 @@ def _summary(rows, settings, tally, elapsed, workers) -> str:
         f'({c["interrupted"]} interrupted, {c["from_trim"]} from trims, {c["failed"]} failed; '
         f'{c["flights"]} fields), {int(np.count_nonzero(tally.utility))} connections with '
         'utility > 0. Ties in utility go to the smaller t_ab.',
-        f'- Planner: deterministic counting clock ({settings.planner.clock_tick * 1e6:g} us '
+        f'- Planner: deterministic counting clock ({settings.profile.clock_tick * 1e6:g} us '
         'per call) in place of the wall-time budgets, so every number here is reproducible.',
         f'- {len(rows) * settings.fields} flights in {elapsed:.0f} s on {workers} Dask workers.',
         '',

@@ -2,7 +2,8 @@
 
 Every library variant flies the same evaluation fields (`field_from_seed(s)` for s in
 first_seed .. first_seed + fields - 1, 750 m, paper-like) with perfect tracking and the
-deterministic planner of `montecarlo.PlannerSettings`; a field passes when it is crossed
+deterministic planner of a flight profile (mi_planner.profile, default `montecarlo`: the
+Monte Carlo's own); a field passes when it is crossed
 without a collision. Variants: the full library, no connections (the baseline Maneuver
 Automaton), and at each of `sizes` library fractions (log-spaced from fraction_min to
 fraction_max, the paper's 0.83 % to 14 %) the Monte-Carlo-pruned library (`prune_top` of the
@@ -15,7 +16,7 @@ pruned variant once (a worker-side cache) from the full library and the tally fi
 
 import functools
 from collections.abc import Callable, Iterable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -23,7 +24,6 @@ import numpy as np
 from mi_lab.montecarlo import (
     LibraryFiles,
     MonteCarloError,
-    PlannerSettings,
     fly_counted,
     load_tally,
     prune_random,
@@ -33,6 +33,7 @@ from mi_lab.montecarlo import (
     worker_planner,
 )
 from mi_planner.connections import ConnectionLibrary
+from mi_planner.profile import MONTECARLO, FlightProfile
 from mi_sensor.field import field_from_seed
 
 FULL = 'full'
@@ -52,7 +53,7 @@ class PruningExperimentSettings:
     fraction_max: float = 0.14
     random_seed: int = 1
     fields_per_task: int = 10
-    planner: PlannerSettings = field(default_factory=PlannerSettings)
+    profile: FlightProfile = MONTECARLO
 
     def __post_init__(self) -> None:
         if min(self.fields, self.sizes, self.fields_per_task) < 1:
@@ -122,14 +123,15 @@ def variant_connections(files: LibraryFiles, tally_path: str | None,
 
 
 def evaluate_task(files: LibraryFiles, tally_path: str | None, variant: Variant,
-                  seeds: list[int], planner: PlannerSettings) -> list[FlightRecord]:
+                  seeds: list[int], profile: FlightProfile) -> list[FlightRecord]:
     """Fly `variant` on the fields of `seeds` (a Dask task)."""
     library, _ = worker_libraries(files)
     connections = variant_connections(files, tally_path, variant)
-    search = worker_planner(files, planner.search)
+    search = worker_planner(files, profile.search)
     records = []
     for seed in seeds:
-        outcome = fly_counted(field_from_seed(seed), library, connections, planner, search)
+        outcome = fly_counted(field_from_seed(seed, profile.field), library, connections,
+                              profile, search)
         records.append(FlightRecord(seed, outcome.success, outcome.reason, outcome.distance,
                                     outcome.interruptions))
     return records
@@ -147,7 +149,7 @@ def run_experiment(client, files: LibraryFiles, tally_path: Path | None,
     blocks = list(chunked(settings.seeds(), settings.fields_per_task))
     # variant-major order: a worker mostly builds each pruned variant once
     jobs = [(v, b) for v in variants(settings) for b in blocks]
-    futures = [client.submit(evaluate_task, files, tally, v, b, settings.planner, pure=False)
+    futures = [client.submit(evaluate_task, files, tally, v, b, settings.profile, pure=False)
                for v, b in jobs]
     owner = {f.key: v for f, (v, _) in zip(futures, jobs, strict=True)}
     results: dict[Variant, list[FlightRecord]] = {v: [] for v in variants(settings)}

@@ -2,47 +2,36 @@
 
 Holds the primitive and connection libraries; subscribes `aircraft/state` (AircraftState) and
 `obstacles` (ObstacleArray, LATCHED); every `step_period` of sim time runs one Algorithm 1 step
-(mi_planner.interruption.Replanner) and publishes, when the plan changes, `plan` (MotionPlan,
-reliable + transient local), `plan/path` (nav_msgs/Path) and `plan/markers`; and
-`interruptions` (InterruptionEvent) whenever connections were tried. The first plan starts from
-the first state received: in the start trim when that state is step 0 (a fresh flight), else
-(a planner restarted mid-flight) in the library trim nearest to the aircraft's current airspeed,
-flight-path angle and turn rate (mi_planner.recovery), at the current pose, once the LATCHED
-obstacle map has arrived: it holds that first state unanswered until then, at most MAP_WAIT wall
-seconds (mi_common.ros_runtime.LatchedWait); without a map by then it plans on what it has, and
-replans when the map comes.
+(mi_planner.interruption.Replanner, with the node's start, failsafe and obstacle-merge policy
+in mi_planner.planner_session.PlannerSession) and publishes, when the plan changes, `plan`
+(MotionPlan, reliable + transient local), `plan/path` (nav_msgs/Path) and `plan/markers`; and
+`interruptions` (InterruptionEvent) whenever connections were tried. A planner started
+mid-flight holds its first state unanswered until the LATCHED obstacle map has arrived, at most
+MAP_WAIT wall seconds (mi_common.ros_runtime.LatchedWait); without a map by then it plans on
+what it has, and replans when the map comes. `fdm/status` says when the FDM flies its failsafe.
 
-While the FDM flies its failsafe (`fdm/status` FAILSAFE: the controller is silent), the plan's
-reference no longer says where the aircraft is, so every step that finds the aircraft more than
-half the bumper off the reference re-plans from the aircraft's pose, in the trim nearest its
-motion; when commands resume, the controller finds a plan that starts where the aircraft is.
-
-Obstacle maps are merged by obstacle id: obstacles stay known once received, so a restarted
-sensor (which starts over from an empty map) takes nothing away; a map of a restarted planner
-arrives at once (LATCHED). Bad input is dropped and counted on `~/health`
-(mi_common.ros_runtime.InputHealth): states with a non-finite field (`aircraft/state.<field>`) or a
-stamp before the last state used (`aircraft/state.header.stamp`), which are then not
-acknowledged; maps with an invalid obstacle (`obstacles.obstacles.<field>`) or more than
-MAX_OBSTACLES obstacles (`obstacles.obstacles`).
+A map of a restarted planner arrives at once (LATCHED). Bad input is dropped and counted on
+`~/health` (mi_common.ros_runtime.InputHealth): states with a non-finite field
+(`aircraft/state.<field>`) or a stamp before the last state used
+(`aircraft/state.header.stamp`), which are then not acknowledged; maps with an invalid
+obstacle (`obstacles.obstacles.<field>`) or more than MAX_OBSTACLES obstacles
+(`obstacles.obstacles`).
 """
 
-import math
 import re
 import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path as FilePath
 
-import numpy as np
 from nav_msgs.msg import Path
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from visualization_msgs.msg import MarkerArray
 
-from mi_common.conversions import check_state_msg, nanoseconds
+from mi_common.conversions import check_state_msg, flight_state_from_msg, nanoseconds
 from mi_common.errors import InvalidMessageError, MiError
 from mi_common.fileio import package_path
-from mi_common.frames import enu_to_ned
 from mi_common.ros_runtime import (
     LATCHED,
     STREAM_DEPTH,
@@ -64,12 +53,11 @@ from mi_planner import conversions
 from mi_planner.clock import CountingClock
 from mi_planner.connections import load_connections
 from mi_planner.errors import PlanningError
-from mi_planner.interruption import Corridor, DecisionKind, Replanner, ReplannerSettings
+from mi_planner.interruption import Corridor, DecisionKind, Replanner
 from mi_planner.library import DEFAULT_CONNECTIONS, DEFAULT_LIBRARY, load_library
-from mi_planner.plan import reference_pose
-from mi_planner.recovery import nearest_trim, turn_rate_of
+from mi_planner.planner_session import Measured, PlannerSession
+from mi_planner.profile import REPORTED
 from mi_sensor.conversions import obstacles_from_msg
-from mi_sensor.geometry import Obstacle, ObstacleSet
 
 MAX_OBSTACLES = 10_000  # an obstacle map with more is refused as malformed
 MAP_WAIT = 3.0  # [s] wall a planner started mid-flight waits for the LATCHED map before planning
@@ -77,14 +65,16 @@ MAP_WAIT = 3.0  # [s] wall a planner started mid-flight waits for the LATCHED ma
 
 @dataclass(frozen=True)
 class PlannerNodeSettings:
-    """ROS parameters of the node itself (Algorithm 1's are those of ReplannerSettings)."""
+    """ROS parameters of the node itself; Algorithm 1's are those of ReplannerSettings, the
+    search's those of SearchSettings, all defaulting to the `reported` flight profile
+    (mi_planner.profile), as graph.yaml writes them."""
 
     library_file: str = ''        # primitive library (a path or package://...); '' = committed
     connections_file: str = ''    # connection library; '' = the full one `make setup` builds
     start_trim: str = 'level_v22'  # trim of the first plan
-    field_length: float = 750.0   # [m] goal line at x north = field_length
-    field_width: float = 400.0    # [m] corridor |y east| <= width / 2 around the start
-    step_period: float = 0.1      # [s] sim time between Algorithm 1 steps
+    field_length: float = REPORTED.field.length  # [m] goal line at x north = field_length
+    field_width: float = REPORTED.field.width    # [m] corridor |y east| <= width / 2
+    step_period: float = REPORTED.decision_period  # [s] sim time between Algorithm 1 steps
     frame_id: str = 'map'
     warn_period: float = 2.0      # [s] wall, minimum spacing of repeated warnings
     lockstep_ack: bool = False    # answer every state on lockstep/ack (FDM lockstep pacing)
@@ -98,7 +88,8 @@ class PlannerNode(Node):
     def __init__(self) -> None:
         super().__init__('mi_planner')
         self.settings = settings_from_parameters(self, PlannerNodeSettings())
-        replanner_settings = settings_from_parameters(self, ReplannerSettings())
+        replanner_settings = settings_from_parameters(self, REPORTED.replanner)
+        search_settings = settings_from_parameters(self, REPORTED.search)
         s = self.settings
         library = load_library(package_path(s.library_file) if s.library_file
                                else DEFAULT_LIBRARY, fdm_hash=params_hash(DRIFT))
@@ -110,20 +101,15 @@ class PlannerNode(Node):
         if s.start_trim not in names:
             raise PlanningError(f'start_trim {s.start_trim!r} is not a trim of the library '
                                 f'({", ".join(names)})')
-        self.start_trim = names[s.start_trim]
         corridor = Corridor(goal_x=s.field_length, x_min=0.0, y_min=-s.field_width / 2,
                             y_max=s.field_width / 2)
         clock = CountingClock(s.clock_tick) if s.clock_tick > 0 else time.perf_counter
-        self.replanner = Replanner(library, connections, corridor, replanner_settings,
-                                   clock=clock)
+        replanner = Replanner(library, connections, corridor, replanner_settings,
+                              search_settings, clock=clock)
+        self.session = PlannerSession(replanner, names[s.start_trim], s.step_period)
         self.library = library
-        self.known: dict[int, Obstacle] = {}
         self.map_wait = LatchedWait(self, MAP_WAIT, self.answer)
-        self.fdm_failsafe = False      # fdm/status says FAILSAFE (module docstring)
-        self.obstacles = ObstacleSet()
-        self.revision = 0              # counts the changes of the merged map
         self.last_state_ns = -1
-        self.next_step_time = -math.inf
         self.published_plan_id = 0
         self.counters = {'interruptions': 0, 'replans': 0, 'failed_decisions': 0}
         self.health = InputHealth(self, s.warn_period)
@@ -161,20 +147,14 @@ class PlannerNode(Node):
             field = re.sub(r'\[\d+\]', '', str(error).split(':', 1)[0])
             self.health.drop(f'obstacles.{field}', str(error))
             return
-        changed = [o for o in obstacles if self.known.get(o.id) != o]
-        if changed:
-            self.known.update((o.id, o) for o in changed)
-            self.obstacles = ObstacleSet(self.known.values())
-            self.revision += 1
+        self.session.merge_obstacles(obstacles)
         self.map_wait.release()
 
     def status_callback(self, msg: FdmStatus) -> None:
         self.health.count_received('fdm/status')
-        failsafe = msg.status == FdmStatus.FAILSAFE
-        if failsafe and not self.fdm_failsafe:
+        if self.session.set_failsafe(msg.status == FdmStatus.FAILSAFE):
             self.get_logger().info(f'FDM failsafe at step {msg.step}: planning from the '
                                    'aircraft\'s pose while it lasts')
-        self.fdm_failsafe = failsafe
 
     def state_callback(self, msg: AircraftState) -> None:
         self.health.count_received('aircraft/state')
@@ -183,7 +163,7 @@ class PlannerNode(Node):
         except InvalidMessageError as error:
             self.health.drop(f'aircraft/state.{error.field}', str(error))
             return  # not acknowledged
-        if self.replanner.plan is None and msg.step > 0 and not self.map_wait.done:
+        if not self.session.planning and msg.step > 0 and not self.map_wait.done:
             self.map_wait.hold(msg)  # started mid-flight: the LATCHED map is on its way
             return
         self.answer(msg)
@@ -199,47 +179,17 @@ class PlannerNode(Node):
     def process_state(self, msg: AircraftState) -> None:
         """One Algorithm 1 step when due, from a checked state."""
         self.last_state_ns = nanoseconds(msg.header.stamp)
-        now = self.last_state_ns * 1e-9
-        if now < self.next_step_time:
+        state = Measured(step=msg.step, time=self.last_state_ns * 1e-9,
+                         flight=flight_state_from_msg(msg), airspeed=msg.airspeed)
+        first = not self.session.planning
+        decision = self.session.step(state)
+        if decision is None:
             return
-        self.next_step_time = now + self.settings.step_period
-        if self.replanner.plan is None:
-            decision = self.replanner.start(now, self.first_trim(msg), self.position_of(msg),
-                                            msg.heading, self.obstacles)
-        elif self.fdm_failsafe and self.off_plan(now, position := self.position_of(msg)):
-            decision = self.replanner.start(now, self.trim_of_motion(msg), position,
-                                            msg.heading, self.obstacles,
-                                            'FDM failsafe: re-planned from the aircraft')
-        else:
-            decision = self.replanner.step(now, self.obstacles, self.revision)
+        if first and msg.step > 0:
+            self.get_logger().info(f'started mid-flight (step {msg.step}): planning from trim '
+                                   f'{self.library.trims[self.session.first_trim].name} at '
+                                   'the current pose')
         self.publish(decision)
-
-    @staticmethod
-    def position_of(msg: AircraftState) -> np.ndarray:
-        """The aircraft's position (3,) NED [m]."""
-        return enu_to_ned(np.array([msg.position.x, msg.position.y, msg.position.z]))
-
-    def off_plan(self, now: float, position: np.ndarray) -> bool:
-        """The aircraft at position (3,) NED [m] is more than half the bumper off the plan."""
-        plan = self.replanner.plan
-        reference = reference_pose(self.replanner.trajectory, now - plan.start_time).position
-        return float(np.linalg.norm(position - reference)) > 0.5 * self.replanner.settings.bumper
-
-    def trim_of_motion(self, msg: AircraftState) -> int:
-        """The library trim nearest the aircraft's airspeed, flight-path angle, turn rate."""
-        v = msg.velocity  # ENU
-        return nearest_trim(self.library.trims, msg.airspeed,
-                            math.atan2(v.z, math.hypot(v.x, v.y)),
-                            turn_rate_of(msg.roll, msg.pitch, msg.pitch_rate, msg.yaw_rate))
-
-    def first_trim(self, msg: AircraftState) -> int:
-        """The start trim on a fresh flight (step 0), else the trim nearest the motion."""
-        if msg.step == 0:
-            return self.start_trim
-        trim = self.trim_of_motion(msg)
-        self.get_logger().info(f'started mid-flight (step {msg.step}): planning from trim '
-                               f'{self.library.trims[trim].name} at the current pose')
-        return trim
 
     def publish(self, decision) -> None:
         kind = decision.kind
@@ -254,7 +204,8 @@ class PlannerNode(Node):
         if decision.connections_tried > 0:
             self.event_pub.publish(conversions.interruption_msg(decision, self.settings.frame_id))
             self.health.count_published('interruptions')
-        plan, trajectory = self.replanner.plan, self.replanner.trajectory
+        replanner = self.session.replanner
+        plan, trajectory = replanner.plan, replanner.trajectory
         if plan is None or plan.plan_id == self.published_plan_id:
             return
         frame = self.settings.frame_id

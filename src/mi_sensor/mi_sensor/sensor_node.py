@@ -1,7 +1,8 @@
 """mi_sensor_node: the 100 m range sensor on the graph.
 
 Loads a field (`field_file`, or generated from `field_seed` and the field settings), subscribes
-mi_interfaces/AircraftState on /aircraft/state (sensor-data QoS: best effort, keep last 5) and
+mi_interfaces/AircraftState on aircraft/state (topic names are relative: /aircraft/state in the
+root namespace; sensor-data QoS: best effort, keep last 5) and
 publishes what has been seen as mi_interfaces/ObstacleArray on /obstacles (reliable,
 transient-local, depth 1: once at start, the empty map, then only when something new was seen)
 and a visualization_msgs/MarkerArray on /obstacles/markers (same QoS; on news and every
@@ -10,8 +11,8 @@ and a visualization_msgs/MarkerArray on /obstacles/markers (same QoS; on news an
 With `lockstep_ack` it answers every state on /lockstep/ack (LockstepAck) once it has published
 what that state revealed, for the FDM's lockstep pacing.
 
-Parameters: field_file, field_seed, frame_id, marker_period, show_unknown, lockstep_ack, one per
-field of SensorSettings (sensing_range, wall_growth_step) and of FieldSettings (length, ...).
+Parameters: one per field of SensorNodeSettings (field_file, field_seed, frame_id, ...), of
+SensorSettings (sensing_range, wall_growth_step) and of FieldSettings (length, ...).
 They are read at start; a bad value or field file logs one clear error and the node exits with
 status 1. A state with a non-finite field (`aircraft/state.<field>`) or a stamp before the last
 state used (`aircraft/state.header.stamp`) is dropped, not acknowledged, counted on `~/health`
@@ -21,8 +22,9 @@ A restarted sensor starts from an empty map again and re-publishes what it sees;
 keeps the obstacles it already knew (it merges maps by obstacle id).
 """
 
-import dataclasses
+import math
 import sys
+from dataclasses import dataclass
 
 import numpy as np
 from rcl_interfaces.msg import SetParametersResult
@@ -31,17 +33,40 @@ from rclpy.node import Node
 from rclpy.qos import qos_profile_sensor_data
 from visualization_msgs.msg import MarkerArray
 
-from mi_common.conversions import check_state_msg
+from mi_common.conversions import check_state_msg, flight_state_from_msg
 from mi_common.errors import InvalidMessageError
-from mi_common.frames import enu_to_ned
-from mi_common.ros_runtime import LATCHED, STREAM_DEPTH, InputHealth, run_node
+from mi_common.ros_runtime import (
+    LATCHED,
+    STREAM_DEPTH,
+    InputHealth,
+    run_node,
+    settings_from_parameters,
+)
 from mi_interfaces.msg import AircraftState, LockstepAck, ObstacleArray
 from mi_sensor.conversions import field_markers, obstacles_to_msg
-from mi_sensor.errors import InvalidPositionError
+from mi_sensor.errors import FieldError, InvalidPositionError
 from mi_sensor.field import FieldSettings, field_from_seed, load_field
 from mi_sensor.sensor import RangeSensor, SensorSettings
 
-WARN_PERIOD = 5.0  # [s] least interval between two warnings about bad input
+
+@dataclass(frozen=True)
+class SensorNodeSettings:
+    """ROS parameters of the node itself (the sensor's are SensorSettings', the generated
+    field's FieldSettings')."""
+
+    field_file: str = ''          # obstacle field YAML (mi sensor field ...); '' = generate
+    field_seed: int = 0           # seed of the generated field when field_file is ''
+    frame_id: str = 'map'         # frame of obstacles and obstacles/markers (ENU)
+    marker_period: float = 0.5    # [s] least interval of marker updates without news
+    show_unknown: bool = True     # also draw the obstacles not seen yet (faded)
+    lockstep_ack: bool = False    # answer each state on lockstep/ack (FDM lockstep pacing)
+    warn_period: float = 5.0      # [s] wall, least spacing of repeated warnings
+
+    def __post_init__(self) -> None:
+        if self.field_seed < 0:
+            raise FieldError(f'field_seed must be >= 0, got {self.field_seed}')
+        if not (math.isfinite(self.marker_period) and self.marker_period >= 0):
+            raise FieldError(f'marker_period must be >= 0 s, got {self.marker_period}')
 
 
 class SensorNode(Node):
@@ -50,32 +75,29 @@ class SensorNode(Node):
     def __init__(self) -> None:
         super().__init__('mi_sensor_node')
         inherited = set(self.list_parameters([], 0).names)  # use_sim_time and the like
-        field_file = self.declare_parameter('field_file', '').value
-        field_seed = self.declare_parameter('field_seed', 0).value
-        self.frame_id = self.declare_parameter('frame_id', 'map').value
-        self.marker_period = Duration(
-            seconds=self.declare_parameter('marker_period', 0.5).value)
-        self.show_unknown = self.declare_parameter('show_unknown', True).value
-        lockstep_ack = self.declare_parameter('lockstep_ack', False).value
-        sensor_settings = self._settings(SensorSettings)
-        field_settings = self._settings(FieldSettings)
-        if field_file:
-            self.field = load_field(field_file)
-            source = field_file
+        self.settings = s = settings_from_parameters(self, SensorNodeSettings())
+        sensor_settings = settings_from_parameters(self, SensorSettings())
+        field_settings = settings_from_parameters(self, FieldSettings())
+        if s.field_file:
+            self.field = load_field(s.field_file)
+            source = s.field_file
         else:
-            self.field = field_from_seed(field_seed, field_settings)
-            source = f'seed {field_seed}'
+            self.field = field_from_seed(s.field_seed, field_settings)
+            source = f'seed {s.field_seed}'
+        self.frame_id = s.frame_id
+        self.marker_period = Duration(seconds=s.marker_period)
+        self.show_unknown = s.show_unknown
         self.sensor = RangeSensor(self.field, sensor_settings)
         self.last_state_ns = -1
-        self.health = InputHealth(self, WARN_PERIOD)
+        self.health = InputHealth(self, s.warn_period)
         self.own_parameters = set(self.list_parameters([], 0).names) - inherited
         self.add_on_set_parameters_callback(self._parameters_callback)
 
-        self.obstacles_pub = self.create_publisher(ObstacleArray, '/obstacles', LATCHED)
-        self.markers_pub = self.create_publisher(MarkerArray, '/obstacles/markers', LATCHED)
-        self.ack_pub = (self.create_publisher(LockstepAck, '/lockstep/ack', STREAM_DEPTH)
-                        if lockstep_ack else None)
-        self.create_subscription(AircraftState, '/aircraft/state', self._state_callback,
+        self.obstacles_pub = self.create_publisher(ObstacleArray, 'obstacles', LATCHED)
+        self.markers_pub = self.create_publisher(MarkerArray, 'obstacles/markers', LATCHED)
+        self.ack_pub = (self.create_publisher(LockstepAck, 'lockstep/ack', STREAM_DEPTH)
+                        if s.lockstep_ack else None)
+        self.create_subscription(AircraftState, 'aircraft/state', self._state_callback,
                                  qos_profile_sensor_data)
         now = self.get_clock().now()
         self._publish(now.to_msg(), None)
@@ -84,12 +106,6 @@ class SensorNode(Node):
             f'field from {source}: {len(self.field.obstacles)} obstacles, '
             f'{self.field.length:g} m x {self.field.width:g} m; '
             f'sensing range {sensor_settings.sensing_range:g} m')
-
-    def _settings(self, cls: type) -> object:
-        """A settings dataclass with one declared parameter per field, same name and type."""
-        values = {f.name: self.declare_parameter(f.name, f.default).value
-                  for f in dataclasses.fields(cls)}
-        return cls(**values)
 
     def _parameters_callback(self, parameters: list) -> SetParametersResult:
         """Refuse run-time changes of this node's own parameters: they are read at start."""
@@ -128,8 +144,7 @@ class SensorNode(Node):
         except InvalidMessageError as error:
             self.health.drop(f'aircraft/state.{error.field}', str(error))
             return False
-        p = msg.position
-        position = enu_to_ned(np.array([p.x, p.y, p.z]))
+        position = flight_state_from_msg(msg).position
         try:
             news = self.sensor.update(position)
         except InvalidPositionError as error:

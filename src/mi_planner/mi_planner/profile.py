@@ -1,0 +1,76 @@
+"""The flight-setup profile: how a flight is planned, in one object that every entry point reads.
+
+A `FlightProfile` holds Algorithm 1's settings (`ReplannerSettings`: t_h, bumper, connections
+per decision, budgets), Hybrid A*'s (`SearchSettings`), the field (`mi_sensor.field`
+`FieldSettings`), the decision period [s of sim time] between Algorithm 1 steps (the harness's
+dt, the planner node's `step_period`), the clock tick [s per call] on which the planner's
+wall-time budgets run in deterministic flights (`mi_planner.clock.CountingClock`) and the
+flight's time limit [s of sim time].
+
+Named profiles:
+- `reported`: the Sec. IV.D tables (docs/results/fields) and the default of `mi run` and of the
+  planner node's parameters (graph.yaml): t_h 1 s and 400 connections per decision, chosen on
+  the development seeds 0-99 only (docs/results/fields/tuning.md): t_h 1 s instead of 2 s lets
+  the planner interrupt again sooner when the next obstacle appears, 400 instead of 200
+  connections reach further down the queue within the same 80 ms budget; the bumper stays 10 m
+  (the FDM's largest tracking error on those seeds is about half of it); 50 us per clock call,
+  about the wall time per call on this 2-core machine (mean planning time / clock calls over
+  kinematic flights of seeds 0-4).
+- `montecarlo`: the Monte Carlo tally and the Fig. 6 pruning experiment (docs/results/pruning),
+  which were run with the Replanner's defaults (t_h 2 s, 200 connections) and 30 us per call
+  (35 us per call measured under load: the 50 ms search budget is ~1,700 calls, ~800
+  expansions, below max_expansions 3,000).
+"""
+
+import dataclasses
+import math
+from dataclasses import dataclass
+
+from mi_planner.errors import PlanningError
+from mi_planner.hybrid_astar import SearchSettings
+from mi_planner.interruption import ReplannerSettings
+from mi_sensor.field import FieldSettings
+
+
+@dataclass(frozen=True)
+class FlightProfile:
+    """How a flight is planned; decision_period and max_time [s] sim time, clock_tick [s] per
+    clock call."""
+
+    name: str = 'custom'
+    replanner: ReplannerSettings = ReplannerSettings()
+    search: SearchSettings = SearchSettings()
+    field: FieldSettings = FieldSettings()
+    decision_period: float = 0.1
+    clock_tick: float = 3e-5
+    max_time: float = 150.0
+
+    def __post_init__(self) -> None:
+        for name in ('decision_period', 'clock_tick', 'max_time'):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                raise PlanningError(f'profile {self.name}: {name} must be finite and > 0 s, '
+                                    f'got {value}')
+
+    def planner_parameters(self) -> dict:
+        """The planner node's ROS parameters of this profile (graph.yaml's `mi_planner`
+        section and `mi run` set them): the Replanner's and the search's fields by name, plus
+        step_period, clock_tick, field_length, field_width."""
+        values = {**dataclasses.asdict(self.replanner), **dataclasses.asdict(self.search)}
+        values.update(step_period=self.decision_period, clock_tick=self.clock_tick,
+                      field_length=self.field.length, field_width=self.field.width)
+        return values
+
+
+REPORTED = FlightProfile(name='reported',
+                         replanner=ReplannerSettings(t_h=1.0, max_connections=400),
+                         clock_tick=50e-6)
+MONTECARLO = FlightProfile(name='montecarlo', clock_tick=30e-6)
+PROFILES = {p.name: p for p in (REPORTED, MONTECARLO)}
+
+
+def profile_named(name: str) -> FlightProfile:
+    """The named profile; PlanningError naming the known ones otherwise."""
+    if name not in PROFILES:
+        raise PlanningError(f'unknown flight profile {name!r} (known: {", ".join(PROFILES)})')
+    return PROFILES[name]
