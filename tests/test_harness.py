@@ -111,3 +111,50 @@ def test_plan_fly_command(library, connections, tmp_path, capsys):
     err = capsys.readouterr().err.strip()
     assert err.count('\n') == 0 and 'no primitive library' in err
     assert not (tmp_path / 'x.png').exists()
+
+
+class DriftTracker:
+    """A tracker that leaves the reference: its east position is pulled from the reference's
+    to the line y = `drift_to` [m] over the first `ramp` [s] of flight and held there."""
+
+    def __init__(self, drift_to: float, ramp: float = 6.0) -> None:
+        self.drift_to, self.ramp, self.time = drift_to, ramp, 0.0
+
+    def step(self, trajectory, plan_time, dt):
+        self.time += dt
+        pose = reference_pose(trajectory, plan_time + dt)
+        pull = min(self.time / self.ramp, 1.0)
+        position = pose.position.copy()
+        position[1] += pull * (self.drift_to - position[1])
+        return AircraftPose(position, pose.heading)
+
+
+@pytest.mark.parametrize('obstacle, contact_x', [
+    (Circle(7, 301.0, 60.0, 25.0), 276.0),      # met at its west side, x = cx - r
+    (Segment(8, 300.0, 40.0, 300.0, 80.0), 300.0),  # no thickness: only the swept check sees it
+])
+def test_a_path_that_leaves_a_clear_plan_hits_the_true_field(library, connections, obstacle,
+                                                               contact_x):
+    """The plans keep the bumper from the obstacle; the aircraft drifts onto y = 60 m and
+    flies into it. Without the harness's collision check it would cross to the goal line."""
+    from mi_planner.plan import sample_plan
+
+    field = Field(750.0, 400.0, 50.0, (obstacle,))
+    outcome = run(field, library, connections, tracker=DriftTracker(60.0))
+    assert (outcome.success, outcome.reason) == (False, 'collision')
+    assert outcome.collided_with == (obstacle.id,)
+    # the flight ends on the step that reaches the obstacle: the last clear sample lies within
+    # one step (22 m/s x 0.1 s) before the contact, on the drift line
+    last = outcome.path[-1]
+    assert contact_x - 2.3 <= last[0] < contact_x
+    assert last[1] == pytest.approx(60.0)
+    assert outcome.distance == pytest.approx(last[0])
+    assert field.obstacle_set().first_collision(outcome.path) is None
+    # every plan in force was clear of the obstacle by the bumper: the plan did not hit it
+    truth = field.obstacle_set()
+    assert outcome.plans
+    for plan in outcome.plans:
+        position = sample_plan(plan, library).position
+        assert not truth.collides(position, 10.0).any()
+        assert not truth.swept_collides(position, 10.0).any()
+    assert outcome.mean_position_error > 10.0

@@ -111,13 +111,17 @@ def test_timeout_and_cancel_are_typed_errors(library):
 
 @pytest.mark.parametrize('seed', [0, 1, 2, 3, 4, 5])
 def test_every_sample_clear_on_random_fields(library, planner, seed):
+    """These six paper-like fields are solved whole from the start: today each takes at most
+    141 of the 3000 expansions (seeds 2 and 4; the others < 30). A clock that stands still
+    leaves the expansion budget as the only limit, so the outcome does not depend on the
+    machine's load, and a failure is a failure of the search, not skipped."""
     field = field_from_seed(seed)
     space = workspace(field.obstacles)
-    try:
-        result = planner.search(TrimStart(STRAIGHT, START, 0.0), space, field.length)
-    except (NoPathError, SearchTimeoutError):
-        pytest.skip('field not solved within the budget')
+    result = planner.search(TrimStart(STRAIGHT, START, 0.0), space, field.length,
+                            clock=lambda: 0.0)
+    assert result.end_position[0] >= field.length
     trajectory = sample_plan(as_plan(library, result), library)
+    assert trajectory.position[-1, 0] >= field.length
     assert brute_force_clear(space.obstacles, trajectory.position, BUMPER)
     assert np.all(np.abs(trajectory.position[:, 1]) <= 200.0)
     assert np.all((trajectory.position[:, 2] >= -150.0) & (trajectory.position[:, 2] <= -20.0))

@@ -9,7 +9,14 @@ from mi_common.fileio import FileExistsRefusedError
 from mi_fdm.params import DRIFT, params_hash
 from mi_lab import library_builder as builder
 from mi_planner.errors import LibraryError
-from mi_planner.library import DEFAULT_LIBRARY, KIND_FIGHTER, Library, load_library, save_library
+from mi_planner.library import (
+    DEFAULT_LIBRARY,
+    KIND_FIGHTER,
+    KIND_MANEUVER,
+    Library,
+    load_library,
+    save_library,
+)
 
 
 @pytest.fixture(scope='module')
@@ -29,6 +36,51 @@ def test_every_ordered_trim_pair_has_a_maneuver(library):
     pairs = {(m.start_trim, m.end_trim) for m in library.maneuvers}
     n = len(library.trims)
     assert {(a, b) for a in range(n) for b in range(n) if a != b} <= pairs
+
+
+def reachable_trims(library: Library, start: int) -> set[int]:
+    """Trims reachable from `start` by chaining searched maneuvers (breadth first over
+    `maneuvers_from`, what Hybrid A* expands; fighter maneuvers are not searched)."""
+    seen, frontier = {start}, [start]
+    while frontier:
+        trim = frontier.pop()
+        for m in library.maneuvers_from(trim):
+            assert m.kind == KIND_MANEUVER and m.start_trim == trim
+            if m.end_trim not in seen:
+                seen.add(m.end_trim)
+                frontier.append(m.end_trim)
+    return seen
+
+
+def test_every_trim_is_reachable_from_every_other_through_searched_maneuvers(library):
+    every = set(range(len(library.trims)))
+    assert [t.id for t in library.trims] == sorted(every)
+    for trim in library.trims:
+        assert library.maneuvers_from(trim.id), f'no maneuver out of {trim.name}'
+        assert any(m.end_trim == trim.id for m in library.maneuvers
+                   if m.kind == KIND_MANEUVER and m.start_trim != trim.id), \
+            f'no maneuver into {trim.name}'
+        missing = every - reachable_trims(library, trim.id)
+        assert not missing, (f'from {trim.name} no chain of maneuvers reaches '
+                             f'{[library.trims[i].name for i in sorted(missing)]}')
+
+
+def test_the_three_basic_fighter_maneuvers_start_and_end_in_existing_level_trims(library):
+    fighters = [m for m in library.maneuvers if m.kind == KIND_FIGHTER]
+    assert sorted(m.name for m in fighters) == ['barrel_roll', 'immelmann', 'loop']
+    every = set(range(len(library.trims)))
+    for m in fighters:
+        assert m.start_trim in every and m.end_trim in every, m.name
+        for end in (library.trims[m.start_trim], library.trims[m.end_trim]):
+            # wings level, neither climbing nor turning: the 22 m/s cruise trim today
+            assert abs(end.turn_rate) < 1e-6 and abs(end.flight_path_angle) < 1e-6, \
+                (m.name, end.name)
+            assert end.airspeed == pytest.approx(22.0, abs=0.5), (m.name, end.name)
+        # the planner can bring the aircraft into the BFM's start trim from any trim and
+        # take it from the BFM's end trim to any trim
+        assert all(m.start_trim in reachable_trims(library, t) for t in every), m.name
+        assert reachable_trims(library, m.end_trim) == every, m.name
+        assert m.duration > 3.0 and m.samples == round(m.duration / library.sample_period) + 1
 
 
 def test_maneuvers_start_in_their_start_trim_and_end_in_their_end_trim(library):
