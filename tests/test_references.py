@@ -5,7 +5,15 @@ import math
 import numpy as np
 import pytest
 
-from mi_fdm import nesc
+from mi_common.errors import MiError
+from mi_common.frames import euler_to_quat
+from mi_fdm import fdm_check, nesc
+from mi_fdm.errors import FdmError, GroundContactError
+from mi_fdm.jsbsim_backend import JsbsimLoadError, JsbsimSimulator
+from mi_fdm.jsbsim_export import PLANET_FILE, export
+from mi_fdm.model import state_derivative
+from mi_fdm.simulator import Simulator
+from mi_fdm.trim import trim
 
 # --- NASA NESC check cases (NASA/TM-2015-218675) --------------------------------------------
 
@@ -55,3 +63,113 @@ def test_undamped_brick_matches_the_agreeing_tools_to_the_earth_rate():
         assert np.max(np.abs(rates)) < math.degrees(nesc.EARTH_RATE) + nesc.FLOOR
         phi = nesc._wrap(result.reference.values['phi_deg'][i] - ours['phi_deg'])
         assert phi[-1] == pytest.approx(-math.degrees(nesc.EARTH_RATE * 30.0), abs=0.002)
+
+
+# --- JSBSim flying the exported Drift -------------------------------------------------------
+
+@pytest.fixture(scope='module')
+def js():
+    return JsbsimSimulator()
+
+
+def test_exported_drift_loads_and_jsbsim_derivative_is_ours(js):
+    assert js.model_name == 'mi_drift'
+    rng = np.random.default_rng(17)
+    for _ in range(5):
+        x = np.zeros(13)
+        x[2] = -100.0
+        x[3:6] = 21.0, rng.normal(0, 2), rng.normal(0, 3)  # incl. the stall region's edge
+        x[6:10] = euler_to_quat(*rng.normal(0, 0.5, 3))
+        x[10:13] = rng.normal(0, 1, 3)
+        c = np.array([*rng.normal(0, 0.1, 3), rng.uniform(0, 1)])
+        ours = state_derivative(x, c)[[3, 4, 5, 10, 11, 12, 2]]
+        theirs = js.derivative(x, c)
+        # unit conversions of the file (kg, m -> slug, ft) agree to about 1e-5 of g
+        np.testing.assert_allclose(theirs, ours, rtol=2e-4, atol=2e-4)
+
+
+def test_export_writes_aircraft_and_planet(tmp_path):
+    path = export(tmp_path)
+    assert path == tmp_path / 'aircraft' / 'mi_drift' / 'mi_drift.xml'
+    assert (path.parent / PLANET_FILE).is_file()
+    assert 'DriftParams' in path.read_text()
+    with pytest.raises(MiError, match='exists'):  # refused, not replaced
+        export(tmp_path)
+
+
+def test_trims_agree_with_jsbsim(js):
+    rows = fdm_check.compare_trims(js)
+    assert [r.case.label for r in rows] == ['level 16 m/s', 'level 22 m/s', 'level 28 m/s',
+                                            '45 deg turn 22 m/s']
+    assert rows[3].phi[0] == pytest.approx(math.radians(45.0), abs=1e-8)
+    for row in rows:
+        assert all(row.within()), row
+
+
+def test_doublets_agree_with_jsbsim_within_2_percent(js):
+    rows = fdm_check.compare_doublets(js)
+    judged = 0
+    for row in rows:
+        for signal in fdm_check.SIGNALS:
+            value = row.rms_percent(signal)
+            if value is not None:
+                judged += 1
+                assert value <= fdm_check.RMS_TOLERANCE, (row.name, signal, value)
+    assert judged == 15  # the elevator doublet moves alpha, q, theta only
+
+
+# --- the JSBSim backend ---------------------------------------------------------------------
+
+def test_backend_has_the_simulator_interface():
+    public = {n for n in dir(Simulator) if not n.startswith('_')}
+    assert public <= {n for n in dir(JsbsimSimulator) if not n.startswith('_')}
+
+
+def test_backend_flies_the_trim_steadily(js):
+    t = trim(22.0)
+    state, controls = fdm_check.trim_jsbsim(js, 22.0, 0.0, t)
+    js.reset(state, controls)
+    start = js.observe()
+    for _ in range(300):  # 3 s
+        js.step(controls)
+    end = js.observe()
+    assert js.step_index == 300 and js.time == pytest.approx(3.0)
+    assert js.clamped_count == 0
+    np.testing.assert_array_equal(js.controls, controls)
+    assert abs(end.alpha - start.alpha) < math.radians(0.001)
+    assert abs(end.airspeed - start.airspeed) < 1e-3
+    assert abs(end.theta - start.theta) < math.radians(0.005)  # local vertical turns 1e-5 rad
+    assert abs(end.position_ned[2] - start.position_ned[2]) < 0.01
+    assert end.position_ned[0] == pytest.approx(66.0, abs=0.01)
+
+
+def test_backend_limits_like_the_simulator_and_stops_at_the_ground(js):
+    t = trim(22.0, altitude=3.0)
+    js.reset(t.state, t.controls)
+    js.step(t.controls + np.array([1.0, 0.0, 0.0, 0.0]))  # far beyond the elevator limit
+    assert js.clamped_count == 1
+    assert js.controls[0] == pytest.approx(t.controls[0] + 8.7 * 0.01)  # surface rate limit
+    dive = t.controls.copy()
+    dive[0] = 0.4  # nose down
+    with pytest.raises(GroundContactError):
+        for _ in range(500):
+            js.step(dive)
+    last = js.state
+    assert -last[2] > 0.0
+
+
+@pytest.mark.parametrize('text', ['not xml at all', '<?xml version="1.0"?>\n<fdm_config>',
+                                  '<?xml version="1.0"?>\n<planet name="x"/>\n'])
+def test_backend_refuses_a_file_jsbsim_cannot_load_in_one_line(tmp_path, text):
+    bad = tmp_path / 'broken.xml'
+    bad.write_text(text)
+    with pytest.raises(JsbsimLoadError) as error:
+        JsbsimSimulator(aircraft=bad)
+    message = str(error.value)
+    assert isinstance(error.value, FdmError)
+    assert message.startswith(f'{bad}: JSBSim cannot load') and '\n' not in message
+
+
+def test_backend_names_a_missing_file(tmp_path):
+    with pytest.raises(JsbsimLoadError, match='no such JSBSim aircraft file'):
+        JsbsimSimulator(aircraft=tmp_path / 'none.xml')

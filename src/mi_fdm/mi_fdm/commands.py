@@ -1,4 +1,5 @@
-"""`mi fdm ...`: trim the Drift, print its envelope, linearize it beside the paper's eq. 3-4."""
+"""`mi fdm ...`: trim the Drift, print its envelope, linearize it beside the paper's eq. 3-4,
+export it to JSBSim, check it against NASA's NESC cases and JSBSim (`check-references`)."""
 
 from __future__ import annotations
 
@@ -9,7 +10,8 @@ import numpy as np
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
-    fdm = subparsers.add_parser('fdm', help='Drift flight model: trim, envelope, linearization')
+    fdm = subparsers.add_parser(
+        'fdm', help='Drift flight model: trim, envelope, linearization, references')
     commands = fdm.add_subparsers(dest='fdm_command', metavar='SUBCOMMAND', required=True)
 
     trim = commands.add_parser('trim', help='trim state and controls of a steady flight')
@@ -31,6 +33,24 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         'linearize', help="A/B matrices at a level trim beside the paper's eq. 3 and eq. 4")
     linearize.add_argument('--airspeed', type=float, default=22.0, metavar='V', help='[m/s]')
     linearize.set_defaults(handler=_linearize)
+
+    export = commands.add_parser(
+        'export-jsbsim', help='write a JSBSim aircraft file of the Drift from DriftParams')
+    export.add_argument('directory', metavar='DIR',
+                        help='JSBSim root to write aircraft/mi_drift/mi_drift.xml (and the '
+                             'planet file beside it) into')
+    export.add_argument('--overwrite', action='store_true', help='replace existing files')
+    export.set_defaults(handler=_export_jsbsim)
+
+    references = commands.add_parser(
+        'check-references',
+        help="NASA's NESC check cases 1-3 and JSBSim flying the exported Drift (issue 17)")
+    references.add_argument('--output', metavar='DIR', default=None,
+                            help='also write summary.md, fdm_check.csv and the overlay PNGs '
+                                 'there (e.g. docs/results/fdm_check)')
+    references.add_argument('--overwrite', action='store_true',
+                            help='replace existing files in --output')
+    references.set_defaults(handler=_check_references)
 
 
 def _trim(args: argparse.Namespace) -> int:
@@ -120,3 +140,26 @@ def _linearize(args: argparse.Namespace) -> int:
         print(f'{check.name:6} {check.ours:10.3f} {check.paper:10.3f} {check.ratio:7.3f}  '
               f'{"ok " if check.sign_ok else "BAD"}   {"PASS" if check.passed else "FAIL"}')
     return 0
+
+
+def _export_jsbsim(args: argparse.Namespace) -> int:
+    import jsbsim
+
+    from mi_fdm.jsbsim_backend import load_fdm
+    from mi_fdm.jsbsim_export import PLANET_FILE, export
+
+    path = export(args.directory, overwrite=args.overwrite)
+    fdm = load_fdm(path, path.parent / PLANET_FILE, 0.001)  # JsbsimLoadError if it does not
+    print(f'wrote {path} (JSBSim {jsbsim.__version__} loads it as {fdm.get_model_name()!r}) and '
+          f'{path.parent / PLANET_FILE}')
+    return 0
+
+
+def _check_references(args: argparse.Namespace) -> int:
+    from mi_fdm.fdm_check import print_references, run_references, write_references
+
+    refs = run_references()
+    if args.output is not None:
+        write_references(refs, args.output, args.overwrite)
+    print_references(refs)  # its last line: references: N of M within tolerance
+    return 0 if all(c.passed for c in refs.checks) else 1
