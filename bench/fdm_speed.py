@@ -1,4 +1,5 @@
-"""FDM speed: steps/s and real-time factor at 100 Hz, ours in-process beside JSBSim's c172x.
+"""FDM speed: steps/s and real-time factor at 100 Hz, ours in-process beside JSBSim (c172x and
+the Drift exported from DriftParams, issue 17).
 
 Run: .venv/bin/python bench/fdm_speed.py [--seconds S]
 Targets (issue 3 point 8): in-process >= 500x real time at 100 Hz and at least JSBSim's steps/s;
@@ -109,6 +110,41 @@ def jsbsim_c172x(seconds: float) -> float:
     return steps / (time.perf_counter() - start)
 
 
+def jsbsim_drift(seconds: float, substeps: int | None = None) -> float:
+    """Steps/s of the Drift exported from DriftParams (`mi fdm export-jsbsim`) in JSBSim at its
+    22 m/s trim. substeps None: FGFDMExec.run() at dt 1/100 s with JSBSim's default integrators,
+    as the c172x row; else mi_fdm.jsbsim_backend.JsbsimSimulator.step() (our actuators, then
+    `substeps` JSBSim steps of dt / substeps, Adams-Bashforth 3), what the backend flies."""
+    from mi_fdm.fdm_check import trim_jsbsim
+    from mi_fdm.jsbsim_backend import JsbsimSimulator
+
+    sim = JsbsimSimulator(dt=DT, substeps=10 if substeps is None else substeps)
+    state, controls = trim_jsbsim(sim, 22.0)
+    sim.reset(state, controls)
+    if substeps is None:
+        fdm = sim._fdm  # the bare engine: same aircraft, state and controls
+        fdm.set_dt(DT)
+        for name in ('rate/rotational', 'rate/translational', 'position/rotational',
+                     'position/translational'):  # JSBSim's defaults, as for c172x
+            fdm[f'simulation/integrator/{name}'] = {'rate/translational': 3,
+                                                     'position/translational': 4}.get(name, 1)
+        advance = fdm.run
+    else:
+        def advance() -> None:
+            sim.step(controls)
+    for _ in range(500):  # warm-up: 5 simulated seconds
+        advance()
+    steps, chunk = 0, 1000
+    start = time.perf_counter()
+    while time.perf_counter() - start < seconds:
+        if substeps is not None:
+            sim.reset(state, controls)
+        for _ in range(chunk):
+            advance()
+        steps += chunk
+    return steps / (time.perf_counter() - start)
+
+
 def dds_lockstep(steps: int, checkpoint: bool = False) -> float:
     """Steps/s of the FDM node and the controller node in lockstep over DDS (two processes).
 
@@ -160,6 +196,8 @@ def main() -> None:
         'mi_fdm Simulator.step() from Python': simulator_step(args.seconds),
         'mi_fdm fly() batch (numba)': batch(args.seconds),
         'JSBSim c172x FGFDMExec.run()': jsbsim_c172x(args.seconds),
+        'JSBSim mi_drift FGFDMExec.run()': jsbsim_drift(args.seconds),
+        'JsbsimSimulator.step() (10 x 1 ms)': jsbsim_drift(args.seconds, substeps=10),
     }
     reference = results['JSBSim c172x FGFDMExec.run()']
     print(f'FDM speed at {RATE:g} Hz (dt {DT:g} s), {args.seconds:g} s timing window per case')
