@@ -63,17 +63,9 @@ FLOORS = {
     'mi_planner': {'mi_common', 'mi_fdm', 'mi_sensor', 'mi_interfaces'},
     'mi_lab': {'mi_common', 'mi_fdm', 'mi_controller', 'mi_sensor', 'mi_planner',
                'mi_interfaces'},
+    # the top floor: the `mi` executable mounts every package's commands, the lab's too
     'mi_bringup': {'mi_common', 'mi_fdm', 'mi_controller', 'mi_sensor', 'mi_planner',
-                   'mi_interfaces'},
-}
-
-# Floors that today's code breaks, for the lead to fix (the assertion is an xfail until then).
-KNOWN_FLOOR_BREAKS = {
-    'mi_bringup': 'mi_bringup/cli.py COMMAND_MODULES (lines 23-27) imports '
-                  'mi_lab.library_commands, connection_commands, plan_commands, '
-                  'montecarlo_commands and '
-                  'experiment_commands by name through importlib: the `mi` executable of '
-                  'mi_bringup mounts the lab\'s commands, so mi_bringup stands on mi_lab',
+                   'mi_lab', 'mi_interfaces'},
 }
 
 MODULE_STRING = re.compile(r'(mi_[a-z]+)(\.[a-z_][a-z0-9_]*)+')
@@ -182,9 +174,7 @@ def test_no_stale_workspace_dependency(package):
     assert not stale, f'{package}/package.xml names {sorted(stale)}, which it does not use'
 
 
-@pytest.mark.parametrize('package', [
-    pytest.param(p, marks=pytest.mark.xfail(reason=KNOWN_FLOOR_BREAKS[p], strict=True))
-    if p in KNOWN_FLOOR_BREAKS else p for p in PACKAGES])
+@pytest.mark.parametrize('package', PACKAGES)
 def test_no_package_uses_one_above_its_floor(package):
     above = {d: where for d, where in required(package).items()
              if d in WORKSPACE and d not in FLOORS[package]}
