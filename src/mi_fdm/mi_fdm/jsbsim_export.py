@@ -3,9 +3,10 @@ JSBSim <function>s, so an engine we did not write flies the same aircraft (issue
 
 What the file holds, and how it maps onto `mi_fdm.model._forces_moments`:
 
-- mass and inertia (JSBSim enters a positive ixz as the product -Ixz of the inertia matrix, the
-  convention of Beard & McLain's Jxz, so our Ixz goes in unchanged); CG, aerodynamic reference
-  point and visual reference point all at the structural origin, so no moment transfer;
+- mass and inertia; JSBSim reads <ixz> with the opposite sign of Beard & McLain's Jxz (its
+  default negated cross products), so the file holds -Ixz, which makes JSBSim's pdot and rdot
+  ours (tests/test_references.py); CG, aerodynamic reference point and visual reference point
+  all at the structural origin, so no moment transfer;
 - the lift and drag of eq. 4.6-4.10 with the stall sigmoid blend towards the flat plate, the
   drag polar and the flat-plate drag, in stability axes (alpha only), written as body forces X
   and Z; side force and the three moments in body axes; rate terms with JSBSim's b/2V
