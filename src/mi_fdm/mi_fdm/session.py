@@ -123,8 +123,7 @@ class PhaseChange:
     silence: float
 
 
-def _wait() -> WatchdogOutcome:
-    return WatchdogOutcome(Watch.WAIT)
+WAITING = WatchdogOutcome(Watch.WAIT)
 
 
 class FlightSession:
@@ -294,10 +293,10 @@ class FlightSession:
     def watchdog(self) -> WatchdogOutcome:
         """Lockstep: what to do when the answers of a step are late (Watch)."""
         if not self.running:
-            return _wait()
+            return WAITING
         waited = self._wall_clock() - self.last_publish_wall
         if waited < self.settings.lockstep_timeout:
-            return _wait()
+            return WAITING
         if not self.any_command or not self.offered_to_all:
             return WatchdogOutcome(Watch.REOFFER)
         self.lockstep_timeouts += 1
