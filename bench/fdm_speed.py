@@ -3,6 +3,7 @@ the Drift exported from DriftParams, issue 17).
 
 Run: .venv/bin/python bench/fdm_speed.py [--seconds S]
 Targets (issue 3 point 8): in-process >= 500x real time at 100 Hz and at least JSBSim's steps/s;
+with moderate Dryden turbulence and a 6 m/s crosswind (mi_fdm.air) >= 300x (issue 14 point 9);
 the FDM node + controller node lockstep loop over DDS >= 5x real time. Also the cost of the FDM
 node's checkpoints (`checkpoint`, every state): in-process per write, and the lockstep loop with
 them on beside the same loop without (two runs of each, in turn).
@@ -15,6 +16,7 @@ import time
 
 import numpy as np
 
+from mi_fdm.air import Air, AirSettings
 from mi_fdm.simulator import Simulator, fly
 from mi_fdm.trim import trim
 
@@ -22,15 +24,21 @@ RATE = 100.0  # [Hz]
 DT = 1.0 / RATE
 
 
-def simulator_step(seconds: float) -> float:
-    """Steps/s of Simulator.step() called from Python with fixed controls at the 22 m/s trim."""
+MODERATE_AIR = AirSettings(turbulence='moderate', wind_ned=(0.0, 6.0, 0.0), altitude=100.0)
+
+
+def simulator_step(seconds: float, air: AirSettings | None = None) -> float:
+    """Steps/s of Simulator.step() called from Python with fixed controls at the 22 m/s trim;
+    `air`: in that air (seed 0), the turbulence stream generated as the steps go."""
     t = trim(22.0)
-    sim = Simulator(dt=DT)
+    sim = Simulator(dt=DT, air=None if air is None else Air.from_seed(air, DT, 0))
     sim.reset(t.state, t.controls)
     command = t.controls.copy()
     for _ in range(500):  # warm-up: 5 simulated seconds
         sim.step(command)
-    steps, chunk = 0, 10_000
+    # open loop in turbulence the trim wanders off: restart every 20 simulated seconds (each
+    # restart re-reads the stream from step 0, regenerating its first block)
+    steps, chunk = 0, 10_000 if air is None else 2_000
     start = time.perf_counter()
     while time.perf_counter() - start < seconds:
         sim.reset(t.state, t.controls)
@@ -194,6 +202,7 @@ def main() -> None:
     args = parser.parse_args()
     results = {
         'mi_fdm Simulator.step() from Python': simulator_step(args.seconds),
+        '  the same, moderate turbulence + wind': simulator_step(args.seconds, MODERATE_AIR),
         'mi_fdm fly() batch (numba)': batch(args.seconds),
         'JSBSim c172x FGFDMExec.run()': jsbsim_c172x(args.seconds),
         'JSBSim mi_drift FGFDMExec.run()': jsbsim_drift(args.seconds),
@@ -220,7 +229,9 @@ def main() -> None:
           f'{loop_checkpointed / loop:.0%} of the loop without (pairs: '
           + ', '.join(f'{a:.0f}/{b:.0f}' for a, b in pairs) + ' steps/s)')
     step = results['mi_fdm Simulator.step() from Python']
+    turbulent = results['  the same, moderate turbulence + wind']
     print(f'targets: in-process >= 500x real time: {"met" if step / RATE >= 500 else "NOT met"}; '
+          f'in moderate turbulence >= 300x: {"met" if turbulent / RATE >= 300 else "NOT met"}; '
           f'>= JSBSim: {"met" if step >= reference else "NOT met"}; two-node lockstep >= 5x '
           f'real time: {"met" if loop / RATE >= 5 else "NOT met"}')
 
