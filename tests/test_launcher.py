@@ -20,6 +20,9 @@ from mi_bringup.launcher import (
     NodeExitedError,
     ProcessSpec,
     graph_processes,
+    parameter_arguments,
+    ros_parameter,
+    with_parameters,
 )
 from mi_interfaces.msg import AircraftState
 
@@ -73,6 +76,19 @@ def test_graph_argv_has_the_yaml_the_node_name_and_typed_overrides():
     assert _argv('fdm.lockstep_acks=[mi_sensor_node, mi_planner]', nodes=('fdm',))['fdm'][6:] \
         == ('-p', "lockstep_acks:=['mi_sensor_node', 'mi_planner']")
     assert list(_argv(nodes=('sensor', 'fdm'))) == ['fdm', 'sensor']  # the table's start order
+
+
+def test_run_parameters_become_typed_ros_arguments():
+    # one home for `-p name:=value` (mi run, mi replay-planner): a float stays a float
+    assert ros_parameter('rate_hz', 100.0) == 'rate_hz:=100.0'
+    assert ros_parameter('max_steps', 9000) == 'max_steps:=9000'
+    assert ros_parameter('resume', True) == 'resume:=true'
+    assert ros_parameter('output', "it's") == "output:='it''s'"
+    assert ros_parameter('acks', ('a', 'b')) == "acks:=['a', 'b']"
+    assert ros_parameter('coast_times', [1.0, 2.0]) == 'coast_times:=[1.0, 2.0]'
+    assert parameter_arguments({'a': 1, 'b': 0.5}) == ['-p', 'a:=1', '-p', 'b:=0.5']
+    spec = with_parameters(ProcessSpec('x', ('exe', '--ros-args')), {'t_h': 2.0})
+    assert spec == ProcessSpec('x', ('exe', '--ros-args', '-p', 't_h:=2.0'))
 
 
 @pytest.mark.parametrize(('overrides', 'nodes', 'message'), [

@@ -25,6 +25,7 @@ No rclpy here: the launcher only manages processes.
 from __future__ import annotations
 
 import ctypes
+import dataclasses
 import math
 import os
 import signal
@@ -312,9 +313,29 @@ def _yaml_scalar(value: object) -> str:
         return repr(value) if math.isfinite(value) else ('.inf' if value > 0 else '-.inf')
     if isinstance(value, str):
         return "'" + value.replace("'", "''") + "'"
-    if isinstance(value, list):
+    if isinstance(value, list | tuple):
         return '[' + ', '.join(_yaml_scalar(v) for v in value) + ']'
     return str(value)
+
+
+def ros_parameter(name: str, value: object) -> str:
+    """`name:=value` for `--ros-args -p`, the value in the YAML ROS parses back to its type
+    (a float stays a float: ROS rejects an int for a parameter declared as a double)."""
+    return f'{name}:={_yaml_scalar(value)}'
+
+
+def parameter_arguments(parameters: Mapping[str, object]) -> list[str]:
+    """`-p name:=value` for each item of `parameters`, in order (appended after
+    `--ros-args`; a later `-p` of the same name wins)."""
+    argv: list[str] = []
+    for name, value in parameters.items():
+        argv += ['-p', ros_parameter(name, value)]
+    return argv
+
+
+def with_parameters(spec: ProcessSpec, parameters: Mapping[str, object]) -> ProcessSpec:
+    """`spec` with `-p name:=value` of `parameters` appended to its argv."""
+    return dataclasses.replace(spec, argv=spec.argv + tuple(parameter_arguments(parameters)))
 
 
 def _typed_override(node_key: str, name: str, text: str, current: object) -> str:

@@ -149,17 +149,13 @@ def _spin_until(executor, condition, timeout: float, what: str, planner) -> None
 
 def replay_planner(bag: Path, planner_parameters: dict, log_dir: Path) -> ReplayReport:
     """Drive a fresh planner process through the bag's states (module docstring)."""
-    from mi_bringup.launcher import GraphLaunch, Launcher, ProcessSpec, graph_processes
-    from mi_bringup.run_commands import ros_parameter
+    from mi_bringup.launcher import GraphLaunch, Launcher, graph_processes, with_parameters
 
     record = load_flight(bag)
     states, maps = _inputs(bag)
-    spec = graph_processes(GraphLaunch(nodes=('planner',)))[0]
-    argv = list(spec.argv)
-    for name, value in dict(planner_parameters, lockstep_ack=True).items():
-        argv += ['-p', ros_parameter(name, value)]
-    with ros_session([]) as (context, _), \
-            Launcher([ProcessSpec('planner', tuple(argv))], log_dir) as planner:
+    spec = with_parameters(graph_processes(GraphLaunch(nodes=('planner',)))[0],
+                           dict(planner_parameters, lockstep_ack=True))
+    with ros_session([]) as (context, _), Launcher([spec], log_dir) as planner:
         driver = ReplayDriver(context=context)
         executor = SingleThreadedExecutor(context=context)
         executor.add_node(driver)

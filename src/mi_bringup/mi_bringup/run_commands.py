@@ -167,19 +167,6 @@ def new_run_dir(options: RunOptions, now: datetime.datetime | None = None) -> Pa
     raise RunError(f'no free run directory name beside {base}')
 
 
-def ros_parameter(name: str, value: object) -> str:
-    """`name:=value` for `--ros-args -p`, the value in the YAML ROS parses back to its type."""
-    if isinstance(value, bool):
-        text = 'true' if value else 'false'
-    elif isinstance(value, (list, tuple)):
-        text = '[' + ','.join(map(str, value)) + ']'
-    elif isinstance(value, str):
-        text = "'" + value.replace("'", "''") + "'"
-    else:
-        text = repr(value)
-    return f'{name}:={text}'
-
-
 def node_parameters(options: RunOptions, field) -> dict[str, dict]:
     """The run's parameters per node key, set after graph.yaml's."""
     lockstep = options.pacing == 'lockstep'
@@ -205,19 +192,14 @@ def node_parameters(options: RunOptions, field) -> dict[str, dict]:
 def graph_specs(options: RunOptions, field, bag: Path) -> tuple[list, list]:
     """(processes of the sensor, planner, controller and recorder; the FDM's)."""
     from mi_bringup.graph_nodes import GraphNode, find_executable
-    from mi_bringup.launcher import GraphLaunch, ProcessSpec, graph_processes
+    from mi_bringup.launcher import GraphLaunch, ProcessSpec, graph_processes, with_parameters
 
     extra = node_parameters(options, field)
-    specs = []
-    for spec in graph_processes(GraphLaunch()):
-        argv = list(spec.argv)
-        for name, value in extra[spec.name].items():
-            argv += ['-p', ros_parameter(name, value)]
-        specs.append(ProcessSpec(spec.name, tuple(argv)))
+    specs = [with_parameters(spec, extra[spec.name]) for spec in graph_processes(GraphLaunch())]
     recorder = find_executable(GraphNode('recorder', 'mi_bag_recorder', 'mi_bringup',
                                          'mi_bag_recorder'))
-    specs.append(ProcessSpec('recorder', (str(recorder), '--ros-args', '-p',
-                                          ros_parameter('output', str(bag)))))
+    specs.append(with_parameters(ProcessSpec('recorder', (str(recorder), '--ros-args')),
+                                 {'output': str(bag)}))
     fdm = [s for s in specs if s.name == 'fdm']
     return [s for s in specs if s.name != 'fdm'], fdm
 
