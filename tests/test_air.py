@@ -263,3 +263,22 @@ def test_library_refuses_the_perturbed_model():
     with pytest.raises(LibraryError, match='built for other FDM parameters'):
         load_library(DEFAULT_LIBRARY, fdm_hash=params_hash(
             perturbed_params(DRIFT, np.random.default_rng(1))))
+
+
+def test_restore_continues_the_air_stream_bit_for_bit():
+    """A checkpoint restore at step k (mi_fdm.checkpoint) picks the stream up at row k (here
+    across a block boundary of the stream)."""
+    t = trim(22.0, altitude=300.0)
+    settings = AirSettings(turbulence='light', wind_ned=(2.0, 0.0, 0.0), altitude=50.0)
+    first = Simulator(air=Air.from_seed(settings, 0.01, 9))
+    first.reset(t.state, t.controls)
+    for k in range(4200):
+        if k == 4000:
+            state, controls = first.state, first.controls
+        first.step(t.controls)
+    second = Simulator(air=Air.from_seed(settings, 0.01, 9))
+    second.restore(state, controls, 4000)
+    for _ in range(200):
+        second.step(t.controls)
+    assert np.array_equal(first.state, second.state)
+    assert np.array_equal(first.air_row(), second.air_row())
