@@ -338,10 +338,11 @@ def with_parameters(spec: ProcessSpec, parameters: Mapping[str, object]) -> Proc
     return dataclasses.replace(spec, argv=spec.argv + tuple(parameter_arguments(parameters)))
 
 
-def _typed_override(node_key: str, name: str, text: str, current: object) -> str:
-    """The value of `-p name:=value`, typed as the YAML types `name` (ROS keeps declared types)."""
+def _typed_override(node_key: str, name: str, text: str, current: object) -> object:
+    """The value of `--set node.name=text`, typed as the YAML types `name` (ROS keeps declared
+    types)."""
     if isinstance(current, str):
-        return _yaml_scalar(text)
+        return text
     try:
         value = yaml.safe_load(text)
     except yaml.YAMLError:
@@ -361,17 +362,18 @@ def _typed_override(node_key: str, name: str, text: str, current: object) -> str
         value = float(value)
     elif isinstance(current, list) and not isinstance(value, list):
         raise LaunchError(f'{where}: expected a YAML list like [a, b]')
-    return _yaml_scalar(value)
+    return value
 
 
-def parse_overrides(overrides: Sequence[str], params: Mapping,
-                    keys: Sequence[str]) -> dict[str, list[str]]:
-    """`node.param=value` items -> `-p` arguments per node key, typed as the YAML's values.
+def override_values(overrides: Sequence[str], params: Mapping,
+                    keys: Sequence[str]) -> dict[str, dict[str, object]]:
+    """`node.param=value` items -> {node key: {param: value}}, typed as the YAML's values
+    (the one parser of `--set`, for `mi launch` and `mi run`).
 
     Only parameters that the parameter file names can be set (a typo is an error, not a
     silently ignored value); the node must be one of `keys`.
     """
-    result: dict[str, list[str]] = {k: [] for k in keys}
+    result: dict[str, dict[str, object]] = {k: {} for k in keys}
     for item in overrides:
         target, sep, text = item.partition('=')
         node_key, dot, name = target.partition('.')
@@ -384,8 +386,23 @@ def parse_overrides(overrides: Sequence[str], params: Mapping,
         if name not in known:
             raise LaunchError(f'--set {item}: the parameter file has no {name!r} for '
                               f'{node.name} (it has: {", ".join(sorted(known)) or "none"})')
-        result[node_key].append(f'{name}:={_typed_override(node_key, name, text, known[name])}')
+        result[node_key][name] = _typed_override(node_key, name, text, known[name])
     return result
+
+
+def load_overrides(overrides: Sequence[str], params_file: str = '',
+                   keys: Sequence[str] | None = None) -> dict[str, dict[str, object]]:
+    """`override_values` against a parameter file ('' = the installed graph.yaml)."""
+    path = Path(params_file) if params_file else default_params_file()
+    return override_values(overrides, _load_params(path),
+                           [n.key for n in GRAPH_NODES] if keys is None else keys)
+
+
+def parse_overrides(overrides: Sequence[str], params: Mapping,
+                    keys: Sequence[str]) -> dict[str, list[str]]:
+    """`node.param=value` items -> `name:=value` arguments of `-p` per node key."""
+    return {key: [ros_parameter(name, value) for name, value in values.items()]
+            for key, values in override_values(overrides, params, keys).items()}
 
 
 def graph_processes(launch: GraphLaunch) -> list[ProcessSpec]:

@@ -54,7 +54,8 @@ class RunError(MiError):
 class RunOptions:
     """What `mi run` flies. field_file '' = the generated field of field_seed; max_time [s]
     sim time; bags_dir: parent of the run directory; name: appended to its name; profile: the
-    flight profile of the planner (mi_planner.profile)."""
+    flight profile of the planner (mi_planner.profile); overrides: `node.param=value` items
+    of `--set` (as `mi launch`'s, set after everything `mi run` sets)."""
 
     field_seed: int = DEFAULT_SEED
     field_file: str = ''
@@ -64,6 +65,7 @@ class RunOptions:
     max_time: float = DEFAULT_MAX_TIME
     name: str = ''
     profile: str = 'reported'
+    overrides: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         if self.pacing not in ('lockstep', 'realtime'):
@@ -75,11 +77,18 @@ class RunOptions:
         if self.field_seed < 0:
             raise RunError(f'--field-seed must be >= 0, got {self.field_seed}')
         self.flight_profile()  # an unknown name is a usage error before anything starts
+        self.override_values()  # so is an unknown node, parameter or a mistyped value
 
     def flight_profile(self):
         from mi_planner.profile import profile_named
 
         return profile_named(self.profile)
+
+    def override_values(self) -> dict[str, dict]:
+        """{node key: {param: value}} of `overrides`, typed as graph.yaml's values."""
+        from mi_bringup.launcher import load_overrides
+
+        return load_overrides(self.overrides)
 
     @property
     def max_steps(self) -> int:
@@ -90,7 +99,7 @@ class RunOptions:
         return {'field': self.field_file or f'seed {self.field_seed}',
                 'interruption': self.interruption, 'pacing': self.pacing,
                 'max_time': self.max_time, 'rate_hz': RATE_HZ,
-                'profile': self.profile, 'name': self.name}
+                'profile': self.profile, 'name': self.name, 'overrides': list(self.overrides)}
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -120,6 +129,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     run.add_argument('--profile', default='reported', metavar='NAME',
                      help='flight profile of the planner (mi_planner.profile: reported, '
                           'montecarlo; default reported)')
+    run.add_argument('--set', dest='overrides', metavar='NODE.PARAM=VALUE', action='append',
+                     default=[], help='set a node parameter for this run (repeatable, as `mi '
+                                      'launch --set`; after what mi run sets), e.g. --set '
+                                      'fdm.clock_period=1')
     run.set_defaults(handler=_run)
 
     replay = subparsers.add_parser(
@@ -168,7 +181,8 @@ def new_run_dir(options: RunOptions, now: datetime.datetime | None = None) -> Pa
 
 
 def node_parameters(options: RunOptions, field) -> dict[str, dict]:
-    """The run's parameters per node key, set after graph.yaml's."""
+    """The run's parameters per node key, set after graph.yaml's (the `--set` overrides
+    last)."""
     lockstep = options.pacing == 'lockstep'
     profile = options.flight_profile()
     sensor = {'lockstep_ack': lockstep}
@@ -178,7 +192,7 @@ def node_parameters(options: RunOptions, field) -> dict[str, dict]:
                    interruption=options.interruption, field_length=float(field.length),
                    field_width=float(field.width),
                    clock_tick=profile.clock_tick if lockstep else 0.0)
-    return {
+    parameters = {
         'fdm': {'pacing': options.pacing, 'initial_altitude': float(field.start_altitude),
                 'max_steps': options.max_steps, 'lockstep_timeout': LOCKSTEP_TIMEOUT,
                 'lockstep_acks': list(LOCKSTEP_ACKS) if lockstep else [],
@@ -187,6 +201,33 @@ def node_parameters(options: RunOptions, field) -> dict[str, dict]:
         'planner': planner,
         'controller': {},
     }
+    for key, values in options.override_values().items():
+        parameters[key].update(values)
+    return parameters
+
+
+def check_start(options: RunOptions, field) -> None:
+    """RunError naming the obstacles whose bumper (the planner's `bumper` of the run's
+    profile, or its `--set`) holds the start (graph.yaml's initial_north / initial_east, or
+    their `--set`): the planner could never make a first plan there."""
+    import numpy as np
+
+    parameters = node_parameters(options, field)
+    bumper = float(parameters['planner']['bumper'])
+    fdm = parameters['fdm']
+    start = np.array([[float(fdm.get('initial_north', 0.0)),
+                       float(fdm.get('initial_east', 0.0))]])
+    obstacles = field.obstacle_set()
+    if not len(obstacles):
+        return
+    clearance = obstacles.clearance(start)[0]
+    inside = [(int(i), float(c)) for i, c in zip(obstacles.ids, clearance, strict=True)
+              if c <= bumper]
+    if inside:
+        named = ', '.join(f'{type(obstacles.get(i)).__name__.lower()} {i} ({c:.1f} m away)'
+                          for i, c in sorted(inside, key=lambda item: item[1]))
+        raise RunError(f'the start ({start[0, 0]:g}, {start[0, 1]:g}) m is within the '
+                       f'{bumper:g} m bumper of {named}: the planner cannot plan from there')
 
 
 def graph_specs(options: RunOptions, field, bag: Path) -> tuple[list, list]:
@@ -295,8 +336,9 @@ def _run(args: argparse.Namespace) -> int:
     options = RunOptions(field_seed=args.field_seed, field_file=args.field,
                          interruption=not args.no_interruption, pacing=args.pacing,
                          bags_dir=args.bags_dir, max_time=args.max_time, name=args.name,
-                         profile=args.profile)
+                         profile=args.profile, overrides=tuple(args.overrides))
     field = _load_field(options)
+    check_start(options, field)
     run_dir = new_run_dir(options)
     what = options.field_file or f'seed {options.field_seed}'
     _say(f'field {what} ({len(field.obstacles)} obstacles, {field.length:g} m), interruption '
