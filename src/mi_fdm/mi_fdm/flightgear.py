@@ -166,11 +166,13 @@ def euler_rates(phi: float, theta: float, p: float, q: float, r: float
 
 def fdm_packet(state: np.ndarray, controls: np.ndarray,
                settings: FlightGearSettings = FlightGearSettings(),
-               params: DriftParams = DRIFT) -> bytes:
-    """The FGNetFDM v24 packet of a 13-state and a control vector [de, da, dr, throttle]."""
+               params: DriftParams = DRIFT, air: np.ndarray | None = None) -> bytes:
+    """The FGNetFDM v24 packet of a 13-state and a control vector [de, da, dr, throttle];
+    `air`: the air row (9,) of mi_fdm.air the state flies in (Simulator.air_row()), so alpha,
+    beta and the airspeed are relative to the air (None: still air)."""
     x = np.asarray(state, dtype=float)
     de, da, dr, throttle = (float(c) for c in controls)
-    obs = observe_state(x)
+    obs = observe_state(x, air=air)
     latitude, longitude, altitude = ned_to_geodetic(x[0:3], settings)
     height = -float(x[2])
     phidot, thetadot, psidot = euler_rates(obs.phi, obs.theta, obs.p, obs.q, obs.r)
@@ -240,15 +242,17 @@ class FlightGearSender:
                                   f'failed: {error.strerror or error}') from None
         self.sent += 1
 
-    def update(self, time: float, state: np.ndarray, controls: np.ndarray) -> bool:
+    def update(self, time: float, state: np.ndarray, controls: np.ndarray,
+               air: np.ndarray | None = None) -> bool:
         """Send the packet of this state if `time` [s] reached the next send time; True if sent.
+        `air`: as for `fdm_packet`.
 
         Times are kept on a grid of 1 / rate_hz (the average rate is exact); after a jump in
         time the grid restarts at the new time.
         """
         if time < self.next_time - 1e-9:
             return False
-        self.send(fdm_packet(state, controls, self.settings, self.params))
+        self.send(fdm_packet(state, controls, self.settings, self.params, air))
         self.next_time = (self.next_time + self.period
                           if math.isfinite(self.next_time) else time + self.period)
         if self.next_time <= time:
