@@ -30,7 +30,8 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 from std_msgs.msg import String
 
-from mi_common.errors import MiError
+from mi_common.conversions import check_state_msg
+from mi_common.errors import InvalidMessageError, MiError
 
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 SettingsT = TypeVar('SettingsT')
@@ -139,6 +140,17 @@ class InputHealth:
 
     def count_received(self, topic: str) -> None:
         self.received[topic] = self.received.get(topic, 0) + 1
+
+    def checked_state(self, msg, last_stamp_ns: int) -> int | None:
+        """Count an AircraftState received on `aircraft/state` and check it
+        (mi_common.conversions.check_state_msg): its stamp [ns], or None when it was dropped
+        (counted as `aircraft/state.<field>`)."""
+        self.count_received('aircraft/state')
+        try:
+            return check_state_msg(msg, last_stamp_ns)
+        except InvalidMessageError as error:
+            self.drop(f'aircraft/state.{error.field}', str(error))
+            return None
 
     def count_published(self, topic: str, count: int = 1) -> None:
         self.published[topic] = self.published.get(topic, 0) + count

@@ -33,7 +33,6 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from mi_common.catalogue import read_catalogue
 from mi_common.conversions import (
-    check_state_msg,
     controls_msg,
     flight_state_from_msg,
     nanoseconds,
@@ -121,11 +120,7 @@ class ControllerNode(Node):
         self.plan_wait.release()
 
     def state_callback(self, msg: AircraftState) -> None:
-        self.health.count_received('aircraft/state')
-        try:
-            check_state_msg(msg, self.last_state_ns)
-        except InvalidMessageError as error:
-            self.health.drop(f'aircraft/state.{error.field}', str(error))
+        if self.health.checked_state(msg, self.last_state_ns) is None:
             return
         if (self.reference is None and self.pending_plan is None and msg.step > 0
                 and not self.plan_wait.done):

@@ -29,8 +29,8 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from visualization_msgs.msg import MarkerArray
 
-from mi_common.conversions import check_state_msg, flight_state_from_msg, nanoseconds
-from mi_common.errors import InvalidMessageError, MiError
+from mi_common.conversions import flight_state_from_msg, nanoseconds
+from mi_common.errors import MiError
 from mi_common.fileio import package_path
 from mi_common.ros_runtime import (
     LATCHED,
@@ -157,11 +157,7 @@ class PlannerNode(Node):
                                    'aircraft\'s pose while it lasts')
 
     def state_callback(self, msg: AircraftState) -> None:
-        self.health.count_received('aircraft/state')
-        try:
-            check_state_msg(msg, self.last_state_ns)
-        except InvalidMessageError as error:
-            self.health.drop(f'aircraft/state.{error.field}', str(error))
+        if self.health.checked_state(msg, self.last_state_ns) is None:
             return  # not acknowledged
         if not self.session.planning and msg.step > 0 and not self.map_wait.done:
             self.map_wait.hold(msg)  # started mid-flight: the LATCHED map is on its way

@@ -33,8 +33,7 @@ from rclpy.node import Node
 from rclpy.qos import qos_profile_sensor_data
 from visualization_msgs.msg import MarkerArray
 
-from mi_common.conversions import check_state_msg, flight_state_from_msg
-from mi_common.errors import InvalidMessageError
+from mi_common.conversions import flight_state_from_msg
 from mi_common.ros_runtime import (
     LATCHED,
     STREAM_DEPTH,
@@ -131,7 +130,6 @@ class SensorNode(Node):
         self.last_markers = self.get_clock().now()
 
     def _state_callback(self, msg: AircraftState) -> None:
-        self.health.count_received('aircraft/state')
         if self._process_state(msg) and self.ack_pub is not None:
             self.ack_pub.publish(LockstepAck(header=msg.header, node=self.get_name(),
                                              step=msg.step))
@@ -139,11 +137,10 @@ class SensorNode(Node):
 
     def _process_state(self, msg: AircraftState) -> bool:
         """Sense from one state; False if it was dropped."""
-        try:
-            self.last_state_ns = check_state_msg(msg, self.last_state_ns)
-        except InvalidMessageError as error:
-            self.health.drop(f'aircraft/state.{error.field}', str(error))
+        stamp_ns = self.health.checked_state(msg, self.last_state_ns)
+        if stamp_ns is None:
             return False
+        self.last_state_ns = stamp_ns
         position = flight_state_from_msg(msg).position
         try:
             news = self.sensor.update(position)
