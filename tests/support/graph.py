@@ -20,7 +20,8 @@ Use the `graph` fixture (exported by tests/conftest.py)::
 - `graph_session(log_dir)`: the same as a context manager, for module-scoped fixtures.
 
 Each graph gets its own ROS_DOMAIN_ID, held through a lock file so parallel pytest runs on one
-machine (other engineers' included) never share a domain. Child processes run in their own
+machine (other engineers' included) never share a domain: `mi_bringup.domains.DomainLease`,
+the lease `mi run` and `mi replay-planner` take too. Child processes run in their own
 session with stdout/stderr in `<tmp_path>/logs/<name>.out|.err` (shown when a test fails), get
 SIGKILL if the test process dies (PR_SET_PDEATHSIG), and are all stopped at teardown. The venv's
 bootstrapper re-execs the interpreter once at start; the pid stays the same.
@@ -29,7 +30,6 @@ bootstrapper re-execs the interpreter once at start; the pid stays the same.
 from __future__ import annotations
 
 import ctypes
-import fcntl
 import os
 import signal
 import subprocess
@@ -42,32 +42,10 @@ from pathlib import Path
 
 import pytest
 
+from mi_bringup.domains import DomainLease
+
 TESTS_DIR = Path(__file__).resolve().parents[1]
-DOMAIN_IDS = range(1, 102)  # 0 stays free for interactive use; 101 is Fast DDS' safe maximum
-_LOCK_DIR = Path(os.environ.get('TMPDIR', '/tmp')) / 'mi-ros-domains'
 _PR_SET_PDEATHSIG = 1
-
-
-class DomainLease:
-    """Exclusive ROS domain id, held by an flock on a file until `release()`."""
-
-    def __init__(self) -> None:
-        _LOCK_DIR.mkdir(exist_ok=True)
-        start = os.getpid() % len(DOMAIN_IDS)
-        for offset in range(len(DOMAIN_IDS)):
-            domain = DOMAIN_IDS[(start + offset) % len(DOMAIN_IDS)]
-            handle = open(_LOCK_DIR / f'{domain}.lock', 'w')  # noqa: SIM115 (held while leased)
-            try:
-                fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
-            except BlockingIOError:
-                handle.close()
-                continue
-            self.domain_id, self._handle = domain, handle
-            return
-        raise RuntimeError('every ROS domain id is leased by another test process')
-
-    def release(self) -> None:
-        self._handle.close()
 
 
 def _child_setup() -> None:

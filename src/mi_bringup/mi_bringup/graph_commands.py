@@ -109,6 +109,8 @@ def _register_topic(subparsers: argparse._SubParsersAction) -> None:
                          help='also print each topic\'s message type')
     listing.add_argument('--spin-time', type=float, default=1.5, metavar='S',
                          help='seconds of discovery before printing (default 1.5)')
+    listing.add_argument('--run', metavar='DIR', default='',
+                         help='attach to the ROS domain of a live `mi run` directory')
     listing.set_defaults(handler=_topic_list)
 
     echo = commands.add_parser('echo', help='print the messages of a topic as YAML')
@@ -123,6 +125,8 @@ def _register_topic(subparsers: argparse._SubParsersAction) -> None:
     echo.add_argument('--qos-depth', type=int, default=10, metavar='N')
     echo.add_argument('--wait', type=float, default=10.0, metavar='S',
                       help='seconds to wait for a publisher of TOPIC (default 10)')
+    echo.add_argument('--run', metavar='DIR', default='',
+                      help='attach to the ROS domain of a live `mi run` directory')
     echo.set_defaults(handler=_topic_echo)
 
     pub = commands.add_parser('pub', help='publish a message given as YAML')
@@ -147,10 +151,21 @@ def _register_topic(subparsers: argparse._SubParsersAction) -> None:
     pub.add_argument('--qos-durability', choices=('transient_local', 'volatile'),
                      default='volatile')
     pub.add_argument('--qos-depth', type=int, default=10, metavar='N')
+    pub.add_argument('--run', metavar='DIR', default='',
+                     help='attach to the ROS domain of a live `mi run` directory')
     pub.set_defaults(handler=_topic_pub)
 
 
+def _attach(args: argparse.Namespace) -> None:
+    """With --run DIR: this process' ROS_DOMAIN_ID becomes the run's (before rclpy starts)."""
+    if args.run:
+        from mi_bringup.domains import attach
+
+        attach(Path(args.run))
+
+
 def _topic_list(args: argparse.Namespace) -> int:
+    _attach(args)
     from mi_bringup.topic_node import list_topics
 
     for name, types in list_topics(args.spin_time):
@@ -159,6 +174,7 @@ def _topic_list(args: argparse.Namespace) -> int:
 
 
 def _topic_echo(args: argparse.Namespace) -> int:
+    _attach(args)
     from mi_bringup.topic_node import EchoSettings, echo
 
     count = 1 if args.once else args.count
@@ -170,6 +186,7 @@ def _topic_echo(args: argparse.Namespace) -> int:
 
 
 def _topic_pub(args: argparse.Namespace) -> int:
+    _attach(args)
     from mi_bringup.topic_node import PubSettings, publish
 
     times = 1 if args.once else args.times

@@ -33,6 +33,7 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+from mi_bringup.domains import run_domain, write_domain_file
 from mi_common.errors import MiError
 
 DEFAULT_SEED = 3          # a field that needs an interruption (tests/test_graph_flight.py)
@@ -66,6 +67,7 @@ class RunOptions:
     name: str = ''
     profile: str = 'reported'
     overrides: tuple[str, ...] = ()
+    discovery: str = 'localhost'
 
     def __post_init__(self) -> None:
         if self.pacing not in ('lockstep', 'realtime'):
@@ -74,6 +76,8 @@ class RunOptions:
             raise RunError(f'--max-time must be > 0 s, got {self.max_time}')
         if self.name and not all(c.isalnum() or c in '-_.' for c in self.name):
             raise RunError(f'--name {self.name!r}: use letters, digits, - _ . only')
+        if self.discovery not in ('localhost', 'subnet'):
+            raise RunError(f'discovery must be localhost or subnet, got {self.discovery!r}')
         if self.field_seed < 0:
             raise RunError(f'--field-seed must be >= 0, got {self.field_seed}')
         self.flight_profile()  # an unknown name is a usage error before anything starts
@@ -99,7 +103,8 @@ class RunOptions:
         return {'field': self.field_file or f'seed {self.field_seed}',
                 'interruption': self.interruption, 'pacing': self.pacing,
                 'max_time': self.max_time, 'rate_hz': RATE_HZ,
-                'profile': self.profile, 'name': self.name, 'overrides': list(self.overrides)}
+                'profile': self.profile, 'name': self.name, 'overrides': list(self.overrides),
+                'discovery': self.discovery}
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -133,6 +138,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                      default=[], help='set a node parameter for this run (repeatable, as `mi '
                                       'launch --set`; after what mi run sets), e.g. --set '
                                       'fdm.clock_period=1')
+    run.add_argument('--discovery', choices=('localhost', 'subnet'), default='localhost',
+                     help='DDS discovery range: this host only (default) or the subnet (nodes '
+                          'on several hosts); the run takes a free ROS_DOMAIN_ID unless '
+                          'ROS_DOMAIN_ID is set')
     run.set_defaults(handler=_run)
 
     replay = subparsers.add_parser(
@@ -142,6 +151,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                     'acknowledged state k-1. Exit status 0 when every plan (ids, primitives, '
                     'stamps) and InterruptionEvent (primitives, switch samples) is reproduced.')
     replay.add_argument('bag', metavar='BAG_DIR')
+    replay.add_argument('--discovery', choices=('localhost', 'subnet'), default='localhost',
+                        help='DDS discovery range (default localhost); a free ROS_DOMAIN_ID is '
+                             'taken unless ROS_DOMAIN_ID is set')
     replay.set_defaults(handler=_replay)
 
 
@@ -336,21 +348,26 @@ def _run(args: argparse.Namespace) -> int:
     options = RunOptions(field_seed=args.field_seed, field_file=args.field,
                          interruption=not args.no_interruption, pacing=args.pacing,
                          bags_dir=args.bags_dir, max_time=args.max_time, name=args.name,
-                         profile=args.profile, overrides=tuple(args.overrides))
+                         profile=args.profile, overrides=tuple(args.overrides),
+                         discovery=args.discovery)
     field = _load_field(options)
     check_start(options, field)
-    run_dir = new_run_dir(options)
-    what = options.field_file or f'seed {options.field_seed}'
-    _say(f'field {what} ({len(field.obstacles)} obstacles, {field.length:g} m), interruption '
-         f'{"on" if options.interruption else "off"}, {options.pacing} pacing, max '
-         f'{options.max_time:g} s; run directory {run_dir}')
-    started = time.monotonic()
-    try:
-        end = fly_graph(options, field, run_dir, wall_timeout=120.0 + 20.0 * options.max_time)
-    except RunError as error:
-        _say(f'failed: {error}')
-        return 1
-    wall = time.monotonic() - started
+    with run_domain(options.discovery) as domain:
+        run_dir = new_run_dir(options)
+        write_domain_file(run_dir, domain.domain_id)  # `mi topic ... --run DIR` attaches
+        what = options.field_file or f'seed {options.field_seed}'
+        _say(f'field {what} ({len(field.obstacles)} obstacles, {field.length:g} m), '
+             f'interruption {"on" if options.interruption else "off"}, {options.pacing} '
+             f'pacing, max {options.max_time:g} s; run directory {run_dir}')
+        _say(domain.describe())
+        started = time.monotonic()
+        try:
+            end = fly_graph(options, field, run_dir,
+                            wall_timeout=120.0 + 20.0 * options.max_time)
+        except RunError as error:
+            _say(f'failed: {error}')
+            return 1
+        wall = time.monotonic() - started
     try:
         record = load_flight(run_dir / 'bag')
     except BagError as error:
@@ -358,7 +375,8 @@ def _run(args: argparse.Namespace) -> int:
         return 1
     outcome = assess(record, field, options.max_time)
     run = dict(options.describe(), name=run_dir.name, wall_time=round(wall, 2),
-               monitor_end=end, bag_counts=record.counts,
+               monitor_end=end, ros_domain_id=domain.domain_id,
+               ros_domain_leased=domain.leased, bag_counts=record.counts,
                planner_parameters=node_parameters(options, field)['planner'])
     write_summary(outcome, run, run_dir / 'summary.json', run_dir / 'summary.md')
     title = (f'{what}, interruption {"on" if options.interruption else "off"}: '
@@ -389,7 +407,9 @@ def _replay(args: argparse.Namespace) -> int:
     parameters = json.loads(summary.read_text())['run']['planner_parameters']
     log_dir = Path(tempfile.mkdtemp(prefix='mi-replay-'))
     print(f'mi replay-planner: planner log in {log_dir}', flush=True)
-    report = replay_planner(bag, parameters, log_dir)
+    with run_domain(args.discovery) as domain:
+        print(f'mi replay-planner: {domain.describe()}', flush=True)
+        report = replay_planner(bag, parameters, log_dir)
     for line in report.lines():
         print(f'mi replay-planner: {line}', flush=True)
     return 0 if report.identical else 1

@@ -1,0 +1,141 @@
+"""Run isolation: a free ROS_DOMAIN_ID held under a lock, discovery kept on this host.
+
+Two graphs in one DDS domain talk to each other: a second `mi run` would record the first's
+states. So `mi run`, `mi replay-planner` and the graph tests (tests/support/graph.py) each take
+a domain id nobody else on this machine holds: an flock on `<TMPDIR>/mi-ros-domains/<id>.lock`,
+held by the process for as long as its graph lives (the kernel drops it when the process dies,
+however it dies; the children do not inherit the descriptor). A user who sets ROS_DOMAIN_ID
+keeps it (no lease: that user chose the domain). Discovery stays on this host by default
+(`ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`; `subnet` for a graph spread over several hosts).
+
+A run directory holds its domain id from the start (`ros_domain_id`), so `mi topic list|echo
+--run DIR` attaches to a live run.
+
+No rclpy here: the ids are set in the environment that the process and its children start
+ROS with.
+"""
+
+from __future__ import annotations
+
+import fcntl
+import os
+from collections.abc import Iterator, MutableMapping
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+
+from mi_common.errors import MiError
+
+DOMAIN_IDS = range(1, 102)  # 0 stays free for interactive use; 101 is Fast DDS' safe maximum
+DISCOVERY_RANGES = {'localhost': 'LOCALHOST', 'subnet': 'SUBNET'}
+DOMAIN_FILE = 'ros_domain_id'  # in a run directory: the domain id, one line
+
+
+class DomainError(MiError):
+    """No free domain id, or a run directory without a readable domain id."""
+
+
+def lock_dir() -> Path:
+    """Where the leases' lock files live (shared by every user of this machine's TMPDIR)."""
+    return Path(os.environ.get('TMPDIR', '/tmp')) / 'mi-ros-domains'
+
+
+class DomainLease:
+    """Exclusive ROS domain id, held by an flock on a file until `release()`."""
+
+    def __init__(self) -> None:
+        directory = lock_dir()
+        directory.mkdir(exist_ok=True)
+        start = os.getpid() % len(DOMAIN_IDS)
+        for offset in range(len(DOMAIN_IDS)):
+            domain = DOMAIN_IDS[(start + offset) % len(DOMAIN_IDS)]
+            handle = open(directory / f'{domain}.lock', 'w')  # noqa: SIM115 (held while leased)
+            try:
+                fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except BlockingIOError:
+                handle.close()
+                continue
+            self.domain_id, self._handle = domain, handle
+            return
+        raise DomainError(f'every ROS domain id {DOMAIN_IDS.start}..{DOMAIN_IDS.stop - 1} is '
+                          f'leased by another process (locks in {directory})')
+
+    def release(self) -> None:
+        self._handle.close()
+
+
+@dataclass(frozen=True)
+class RunDomain:
+    """The domain a graph runs in: its id, whether leased here (False: the user's
+    ROS_DOMAIN_ID) and the discovery range ('localhost' or 'subnet')."""
+
+    domain_id: int
+    leased: bool
+    discovery: str
+
+    def describe(self) -> str:
+        how = 'a free one, leased' if self.leased else 'ROS_DOMAIN_ID of the environment'
+        return f'ROS_DOMAIN_ID {self.domain_id} ({how}), discovery {self.discovery}'
+
+
+@contextmanager
+def run_domain(discovery: str = 'localhost',
+               environ: MutableMapping[str, str] | None = None) -> Iterator[RunDomain]:
+    """Set ROS_DOMAIN_ID (a leased free id unless already set) and
+    ROS_AUTOMATIC_DISCOVERY_RANGE in `environ` (default: this process' environment, which its
+    ROS context and children read) for the block; restore both and release the lease after."""
+    if discovery not in DISCOVERY_RANGES:
+        raise DomainError(f'discovery must be one of {", ".join(DISCOVERY_RANGES)}, '
+                          f'got {discovery!r}')
+    env = os.environ if environ is None else environ
+    saved = {k: env.get(k) for k in ('ROS_DOMAIN_ID', 'ROS_AUTOMATIC_DISCOVERY_RANGE')}
+    given = (saved['ROS_DOMAIN_ID'] or '').strip()
+    lease = None
+    if given:
+        try:
+            domain_id = int(given)
+        except ValueError:
+            raise DomainError(f'ROS_DOMAIN_ID={given!r} is not an integer') from None
+    else:
+        lease = DomainLease()
+        domain_id = lease.domain_id
+    try:
+        env['ROS_DOMAIN_ID'] = str(domain_id)
+        env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = DISCOVERY_RANGES[discovery]
+        yield RunDomain(domain_id, lease is not None, discovery)
+    finally:
+        for key, value in saved.items():
+            if value is None:
+                env.pop(key, None)
+            else:
+                env[key] = value
+        if lease is not None:
+            lease.release()
+
+
+def write_domain_file(run_dir: Path, domain_id: int) -> Path:
+    """`<run_dir>/ros_domain_id`, written when the run starts."""
+    path = Path(run_dir) / DOMAIN_FILE
+    path.write_text(f'{domain_id}\n')
+    return path
+
+
+def read_domain_file(run_dir: Path) -> int:
+    """The domain id of a run directory (or of its bag/ directory)."""
+    run_dir = Path(run_dir)
+    for path in (run_dir / DOMAIN_FILE, run_dir.parent / DOMAIN_FILE):
+        if path.is_file():
+            text = path.read_text().strip()
+            try:
+                return int(text)
+            except ValueError:
+                raise DomainError(f'{path}: not a domain id: {text!r}') from None
+    raise DomainError(f'{run_dir / DOMAIN_FILE} not found: --run takes the directory of a '
+                      f'`mi run` (it writes the file at start)')
+
+
+def attach(run_dir: Path, environ: MutableMapping[str, str] | None = None) -> int:
+    """Set ROS_DOMAIN_ID of `environ` (default this process') to that of a run directory."""
+    domain_id = read_domain_file(run_dir)
+    (os.environ if environ is None else environ)['ROS_DOMAIN_ID'] = str(domain_id)
+    return domain_id

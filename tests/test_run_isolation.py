@@ -1,0 +1,135 @@
+"""Run isolation (issue 16 point 3): two `mi run`s at once on one machine, neither with
+ROS_DOMAIN_ID set, each take a free domain of their own and fly exactly their solo run (same
+outcome, same bag counts); `mi topic echo --run DIR` attaches to a live run's domain.
+
+Short flights: the 300 m field of seed 3 (bags/examples/seed3_300m.yaml) for 5 s of sim time.
+"""
+
+import json
+import os
+import re
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from mi_bringup.domains import (
+    DOMAIN_IDS,
+    DomainLease,
+    attach,
+    read_domain_file,
+    run_domain,
+    write_domain_file,
+)
+
+FIELD = Path(__file__).resolve().parents[1] / 'bags' / 'examples' / 'seed3_300m.yaml'
+MAX_TIME = 5.0  # [s] sim time
+# published once a wall second, so their counts follow the machine's speed, not the flight
+WALL_TIMED = ('/mi_fdm/health', '/mi_sensor_node/health', '/mi_planner/health',
+              '/mi_controller/health', '/rosout', '/parameter_events')
+
+
+def _env() -> dict[str, str]:
+    env = dict(os.environ, PYTHONUNBUFFERED='1')
+    for key in ('ROS_DOMAIN_ID', 'ROS_AUTOMATIC_DISCOVERY_RANGE'):
+        env.pop(key, None)
+    return env
+
+
+def _mi(*args: str) -> list[str]:
+    return [sys.executable, '-m', 'mi_bringup.cli', *args]
+
+
+def _start_run(bags: Path, name: str) -> subprocess.Popen:
+    return subprocess.Popen(_mi('run', '--field', str(FIELD), '--bags-dir', str(bags),
+                                '--max-time', str(MAX_TIME), '--name', name),
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                            env=_env())
+
+
+def _finish(process: subprocess.Popen) -> tuple[str, tuple, dict]:
+    out, _ = process.communicate(timeout=180)
+    assert process.returncode == 0, out
+    match = re.search(r'^mi run: summary: \S+ \((\S+)\)$', out, re.MULTILINE)
+    assert match, out
+    path = Path(match.group(1))
+    return out, _flown(json.loads(path.read_text()), path), json.loads(path.read_text())
+
+
+def _flown(summary: dict, summary_path: Path) -> tuple[dict, dict]:
+    """The outcome and the bag's message counts, a message the lockstep start may send twice
+    (state 0 is offered again until every subscriber listens, and answered again) once."""
+    from mi_bringup.bag_io import project_typestore, read_messages
+
+    counts = {t: n for t, n in summary['run']['bag_counts'].items() if t not in WALL_TIMED}
+    store = project_typestore()
+    keys = {'/aircraft/state': set(), '/aircraft/odom': set(), '/controls': set(),
+            '/tracking_error': set(), '/lockstep/ack': set()}
+    for topic, msgtype, _, data in read_messages(summary_path.parent / 'bag', keys):
+        msg = store.deserialize_cdr(data, msgtype)
+        stamp = msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
+        keys[topic].add((getattr(msg, 'node', ''), stamp))
+    counts.update({topic: len(seen) for topic, seen in keys.items()})
+    return summary['outcome'], counts
+
+
+def test_a_lease_is_exclusive_and_a_user_domain_is_kept(tmp_path):
+    first, second = DomainLease(), DomainLease()
+    try:
+        assert first.domain_id != second.domain_id
+        assert first.domain_id in DOMAIN_IDS and second.domain_id in DOMAIN_IDS
+    finally:
+        first.release()
+        second.release()
+    env = {'ROS_DOMAIN_ID': '42'}
+    with run_domain('subnet', env) as domain:
+        assert (domain.domain_id, domain.leased) == (42, False)
+        assert env == {'ROS_DOMAIN_ID': '42', 'ROS_AUTOMATIC_DISCOVERY_RANGE': 'SUBNET'}
+    assert env == {'ROS_DOMAIN_ID': '42'}
+    env = {}
+    with run_domain('localhost', env) as domain:
+        assert domain.leased and env['ROS_DOMAIN_ID'] == str(domain.domain_id)
+        assert env['ROS_AUTOMATIC_DISCOVERY_RANGE'] == 'LOCALHOST'
+        write_domain_file(tmp_path, domain.domain_id)
+    assert env == {}
+    (tmp_path / 'bag').mkdir()
+    assert read_domain_file(tmp_path / 'bag') == domain.domain_id
+    attached = {}
+    assert attach(tmp_path, attached) == domain.domain_id
+    assert attached == {'ROS_DOMAIN_ID': str(domain.domain_id)}
+
+
+@pytest.mark.graph
+@pytest.mark.slow
+def test_two_runs_at_once_each_fly_their_solo_run(tmp_path):
+    solo_out, solo, _ = _finish(_start_run(tmp_path / 'solo', 'solo'))
+    assert re.search(r'^mi run: ROS_DOMAIN_ID \d+ \(a free one, leased\), discovery localhost$',
+                     solo_out, re.MULTILINE), solo_out
+    runs = [_start_run(tmp_path / name, name) for name in ('a', 'b')]
+    echo = None
+    try:
+        # attach to run a's domain while it flies (the run directory names it from the start)
+        deadline = time.monotonic() + 60
+        while not list((tmp_path / 'a').glob('*/ros_domain_id')):
+            assert time.monotonic() < deadline and runs[0].poll() is None, 'no run directory'
+            time.sleep(0.05)
+        run_dir = next((tmp_path / 'a').glob('*/ros_domain_id')).parent
+        echo = subprocess.Popen(_mi('topic', 'echo', '/obstacles', '--once', '--wait', '60',
+                                    '--run', str(run_dir)), stdout=subprocess.PIPE,
+                                stderr=subprocess.STDOUT, text=True, env=_env())
+        results = [_finish(run) for run in runs]
+        echoed, _ = echo.communicate(timeout=60)
+    finally:
+        for process in [*runs, echo]:
+            if process is not None and process.poll() is None:
+                process.kill()
+    domains = [summary['run']['ros_domain_id'] for _, _, summary in results]
+    assert domains[0] != domains[1]
+    assert int((run_dir / 'ros_domain_id').read_text()) == domains[0]
+    for out, flown, summary in results:
+        assert f'ROS_DOMAIN_ID {summary["run"]["ros_domain_id"]} (a free one' in out
+        assert summary['run']['ros_domain_leased'] is True
+        assert flown == solo
+    assert echo.returncode == 0 and 'obstacles:' in echoed, echoed
