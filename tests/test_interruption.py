@@ -4,15 +4,19 @@ import itertools
 
 import numpy as np
 import pytest
-from support.synthetic_library import STRAIGHT
+from support.synthetic_library import STRAIGHT, WEIGHTS
 
 from mi_planner.errors import PlanningError
 from mi_planner.hybrid_astar import HybridAStar
 from mi_planner.interruption import (
     PRIORITY_EARLIEST,
     PRIORITY_T_AB,
+    REPLAN_FROM_FLOWN,
+    TRIGGER_EXTENDED,
+    TRIGGER_LITERAL,
     Corridor,
     DecisionKind,
+    FlownState,
     Replanner,
     ReplannerSettings,
     connection_queue,
@@ -273,3 +277,132 @@ def test_a_maneuver_cut_short_by_a_switch_is_not_replanned_from_its_end_trim(lib
     assert decision.kind is DecisionKind.FAILED
     assert 'ends at a switch' in decision.reason
     assert ma.plan is cut_plan
+
+
+# --- trigger 'literal' (the paper's reading) beside the default 'extended' ------------------
+
+def test_literal_switches_at_the_current_sample(library, connections, planner):
+    plan, m, column = sidestep_scenario(library)
+    mi = replanner(library, connections, planner, trigger=TRIGGER_LITERAL)
+    mi.set_plan(plan)
+    decision = mi.step(1.0, ObstacleSet([column]), revision=1)  # at sample 10, cut at ~50
+    assert decision.kind is DecisionKind.INTERRUPTED
+    assert (decision.from_maneuver, decision.from_sample) == (m.id, 10)
+    assert decision.switch_time == pytest.approx(1.0)
+    first = mi.plan.segments[0]  # no prefix: the switch is now
+    assert (first.primitive_id, first.first_sample) == (decision.to_maneuver,
+                                                        decision.to_sample)
+    assert clear(ObstacleSet([column]), mi.trajectory.position, 10.0)
+
+
+def test_literal_fires_only_on_a_cut_of_the_current_maneuver(library, connections, planner):
+    # the column stands on the straight after the maneuver: 'extended' interrupts the
+    # maneuver, 'literal' keeps it and re-plans from its end (the Maneuver Automaton's option)
+    plan, m, _ = sidestep_scenario(library)
+    after = sample_plan(plan, library).position[m.samples + 40]
+    known = ObstacleSet([Circle(4, after[0], after[1], 15.0)])
+    kinds = {}
+    for trigger in (TRIGGER_EXTENDED, TRIGGER_LITERAL):
+        r = replanner(library, connections, planner, trigger=trigger)
+        r.set_plan(plan)
+        decision = r.step(1.0, known, revision=1)
+        kinds[trigger] = decision.kind
+        if trigger == TRIGGER_LITERAL:
+            first = r.plan.segments[0]
+            assert (first.primitive_id, first.first_sample, first.last_sample) == (
+                m.id, 10, m.samples - 1)
+            assert decision.connections_tried == 0
+        assert clear(known, r.trajectory.position, 10.0)
+    assert kinds == {TRIGGER_EXTENDED: DecisionKind.INTERRUPTED,
+                     TRIGGER_LITERAL: DecisionKind.REPLANNED_FROM_TRIM}
+
+
+def test_literal_retries_a_failed_switch_at_the_next_sample(library, connections, planner):
+    # a wall across the whole corridor: nothing succeeds; 'extended' waits retry_interval with
+    # the same obstacles, 'literal' tries the next sample's connections at the next step
+    plan, m, _ = sidestep_scenario(library)
+    ahead = sample_plan(plan, library).position[50]
+    wall = ObstacleSet([Circle(5, ahead[0] + 390.0, ahead[1], 400.0)])
+    for trigger, second in ((TRIGGER_EXTENDED, DecisionKind.KEPT),
+                            (TRIGGER_LITERAL, DecisionKind.FAILED)):
+        r = replanner(library, connections, planner, trigger=trigger)
+        r.set_plan(plan)
+        assert r.step(1.0, wall, revision=1).kind is DecisionKind.FAILED
+        decision = r.step(1.0 + 2 * DT, wall, revision=1)  # sources every second sample
+        assert decision.kind is second
+        if trigger == TRIGGER_LITERAL:
+            assert decision.from_sample == 12 and decision.connections_tried >= 1
+
+
+# --- replan_from 'flown' beside the default 'reference' --------------------------------------
+
+def flown_replanner(library, connections, planner, **changes) -> Replanner:
+    return Replanner(library, connections, CORRIDOR,
+                     ReplannerSettings(replan_from=REPLAN_FROM_FLOWN, **changes),
+                     clock=fake_clock(), planner=planner, weights=WEIGHTS)
+
+
+def test_flown_replan_starts_at_the_aircraft_pose(library, connections, planner):
+    straight = trim_segment(library, STRAIGHT, 0.0, 30.0, START, 0.0)
+    plan = Plan((straight,), 0.0, library.library_id, library.sample_period, False, 1)
+    known = ObstacleSet([Circle(3, 120.0, 0.0, 20.0)])
+    # the aircraft is 3 m right of and 1 m above its reference, 0.05 rad off its heading
+    flown = FlownState(np.array([44.0, 3.0, -51.0]), 0.05, library.trims[STRAIGHT].x9.copy())
+    for interruption in (True, False):
+        r = flown_replanner(library, connections if interruption else None, planner,
+                            interruption=interruption)
+        r.set_plan(plan)
+        decision = r.step(2.0, known, revision=1, flown=flown)
+        assert decision.kind is DecisionKind.REPLANNED_FROM_TRIM
+        assert 'flown' in decision.reason
+        np.testing.assert_allclose(r.trajectory.position[0], flown.position, atol=1e-9)
+        assert r.trajectory.heading[0] == pytest.approx(0.05)
+        assert clear(known, r.trajectory.position, 10.0)
+    # the default ignores the flown state: the re-plan starts on the reference
+    r = replanner(library, connections, planner)
+    r.set_plan(plan)
+    r.step(2.0, known, revision=1, flown=flown)
+    np.testing.assert_allclose(r.trajectory.position[0], [44.0, 0.0, -50.0], atol=1e-9)
+
+
+def test_flown_replan_starts_at_the_nearest_library_sample(library, connections, planner):
+    # the aircraft, on a straight reference, is in fact flying sample 30 of the sidestep: the
+    # re-plan (a short horizon, no obstacle) starts in that maneuver at that sample, placed at
+    # the aircraft's pose, and flies its rest before the search's trims
+    m = next(m for m in library.maneuvers if m.name == 'sidestep_right_1.5s')
+    straight = trim_segment(library, STRAIGHT, 0.0, 5.0, START, 0.0)
+    plan = Plan((straight,), 0.0, library.library_id, library.sample_period, False, 1)
+    flown = FlownState(np.array([22.0, 2.0, -50.0]), 0.3, m.state[30].copy())
+    r = flown_replanner(library, connections, planner)
+    r.set_plan(plan)
+    decision = r.step(1.0, ObstacleSet(), revision=0, flown=flown)
+    assert decision.kind is DecisionKind.REPLANNED_FROM_TRIM
+    first = r.plan.segments[0]
+    anchored = library.maneuvers[first.primitive_id]
+    assert not first.is_trim and first.last_sample == anchored.samples - 1
+    keep = np.arange(9) != 4  # psi: the placement aligns it
+    np.testing.assert_allclose(anchored.state[first.first_sample][keep], m.state[30][keep],
+                               atol=1e-12)
+    np.testing.assert_allclose(r.trajectory.position[0], flown.position, atol=1e-9)
+    assert r.trajectory.heading[0] == pytest.approx(0.3)
+    # interruption off: the Maneuver Automaton stays in its trim, at the aircraft's pose
+    r = flown_replanner(library, None, planner, interruption=False)
+    r.set_plan(plan)
+    r.step(1.0, ObstacleSet(), revision=0, flown=flown)
+    first = r.plan.segments[0]
+    assert first.start_trim == STRAIGHT and first.first_sample == 0
+    np.testing.assert_allclose(r.trajectory.position[0], flown.position, atol=1e-9)
+
+
+def test_flown_needs_weights_and_names_are_checked(library, connections, planner):
+    with pytest.raises(PlanningError):
+        ReplannerSettings(trigger='paper')
+    with pytest.raises(PlanningError):
+        ReplannerSettings(replan_from='aircraft')
+    straight = trim_segment(library, STRAIGHT, 0.0, 5.0, START, 0.0)
+    plan = Plan((straight,), 0.0, library.library_id, library.sample_period, False, 1)
+    r = replanner(library, connections, planner, replan_from=REPLAN_FROM_FLOWN)
+    r.set_plan(plan)  # the synthetic connections carry no weights metadata
+    flown = FlownState(np.array([22.0, 0.0, -50.0]), 0.0, library.trims[STRAIGHT].x9.copy())
+    with pytest.raises(PlanningError, match='weights'):
+        r.step(1.0, ObstacleSet(), revision=0, flown=flown)

@@ -90,6 +90,8 @@ mi_planner:
     retry_interval: 0.5           # [s] wait before retrying a failed re-plan, same obstacles
     altitude_min: 20.0            # [m] above the ground
     altitude_max: 150.0           # [m] above the ground
+    trigger: extended             # 'extended' or the paper's 'literal' Algorithm 1 trigger
+    replan_from: reference        # re-plan from the 'reference' or the 'flown' state
     # Hybrid A* (SearchSettings)
     cell_xy: 5.0                  # [m] grid cell in x and y
     cell_z: 10.0                  # [m] grid cell in z

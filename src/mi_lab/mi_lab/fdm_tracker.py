@@ -50,7 +50,7 @@ from mi_planner.collision import PackedObstacles
 from mi_planner.connections import ConnectionLibrary
 from mi_planner.errors import PlanningError
 from mi_planner.hybrid_astar import SearchSettings
-from mi_planner.interruption import DecisionKind, ReplannerSettings
+from mi_planner.interruption import DecisionKind, FlownState, ReplannerSettings
 from mi_planner.library import Library
 from mi_planner.plan import Trajectory
 from mi_sensor.field import Field
@@ -131,6 +131,15 @@ class FdmTracker:
     def _pose(self) -> AircraftPose:
         observation = self._simulator.observe()
         return AircraftPose(observation.position_ned, observation.psi)
+
+    def flown_state(self) -> FlownState | None:
+        """The aircraft's pose and eq. 1 state now (mi_planner.interruption.FlownState), where
+        a `replan_from='flown'` re-plan starts; None after an FDM failure."""
+        if self.failure is not None:
+            return None
+        observation = self._simulator.observe()
+        return FlownState(np.array(observation.position_ned, float), float(observation.psi),
+                          observation.eq1_state())
 
     def step(self, trajectory: Trajectory, plan_time: float, dt: float) -> AircraftPose:
         """Fly dt [s] (whole FDM steps) tracking `trajectory` from plan time `plan_time` [s]."""

@@ -12,7 +12,10 @@ tracker (flight model + controller, by their packages) implements the same `step
 reference trajectory, the plan time at the start of the step and dt, advance its own aircraft
 state by dt and return the actual pose. The Replanner keeps planning on the reference (plan
 time), as the paper's planner does; the sensor and the collision check use the actual pose, and
-the outcome records the position error between the two.
+the outcome records the position error between the two. With `ReplannerSettings.replan_from`
+'flown' the harness hands the Replanner the tracker's flown state at each decision (a tracker
+that has one implements `flown_state() -> FlownState | None`, as `FdmTracker` does; the
+kinematic tracker has none, so its re-plans start from the reference).
 """
 
 import math
@@ -28,6 +31,7 @@ from mi_planner.connections import ConnectionLibrary
 from mi_planner.errors import PlanningError
 from mi_planner.hybrid_astar import HybridAStar, SearchSettings
 from mi_planner.interruption import (
+    REPLAN_FROM_FLOWN,
     Decision,
     DecisionKind,
     Replanner,
@@ -120,7 +124,11 @@ def fly(field: Field, library: Library, connections: ConnectionLibrary | None,
     sensor = RangeSensor(field, sensor_settings or SensorSettings())
     truth = PackedObstacles(field.obstacle_set())
     replanner = Replanner(library, connections if settings.interruption else None,
-                          corridor_of(field), settings, search_settings, clock, planner)
+                          corridor_of(field), settings, search_settings, clock, planner,
+                          weights=None if connections is None or connections.weights is None
+                          else connections.weights.w)
+    flown_state = (getattr(tracker, 'flown_state', None)
+                   if settings.replan_from == REPLAN_FROM_FLOWN else None)
     position = np.array([0.0, 0.0, -field.start_altitude])
     sensor.update(position)
     first = replanner.start(0.0, straight_level_trim(library), position, 0.0, sensor.known)
@@ -151,7 +159,8 @@ def fly(field: Field, library: Library, connections: ConnectionLibrary | None,
             reason, success = 'goal', True
             break
         sensor.update(pose.position)
-        decision = replanner.step(t, sensor.known, sensor.revision)
+        decision = replanner.step(t, sensor.known, sensor.revision,
+                                  None if flown_state is None else flown_state())
         if decision.kind is not DecisionKind.KEPT:
             decisions.append(decision)
             if decision.success:

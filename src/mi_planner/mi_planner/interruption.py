@@ -31,6 +31,28 @@ an obstacle, the more room the new plan has, and every later switch sample only 
 remaining distance; t_ab then picks the smoothest of the switches at that sample. 't_ab' pops the
 smallest eq. 1 distance first (smallest state discontinuity, ties by the earlier sample).
 
+Trigger (`trigger`): 'extended' (default) is the above: any cut of the remaining plan fires,
+and the queue holds switch samples from now to the last clear sample of the current maneuver.
+'literal' is the paper's reading of Algorithm 1 (Sec. III.C: "when the current maneuver is
+projected to hit an obstacle", `currPlan[i].getConnections()`): only a cut within the rest of
+the CURRENT maneuver fires an interruption, and the queue holds the connections at the current
+sample only (a switch now, no switch scheduled at a later sample); the next decision tries the
+then current sample, so in a maneuver a failed literal interruption is retried at every step
+(no `retry_interval` wait). A cut further on, or one met in a trim, takes steps 2, 4 and 5 as in
+'extended'.
+
+Start of a re-plan (`replan_from`): 'reference' (default) starts every re-plan from the
+reference, as above (the paper's planner). 'flown' starts it from the flown state given to
+`step` (`FlownState`: the aircraft's pose and eq. 1 state): the re-plan's current primitive and
+sample become the library sample nearest the flown eq. 1 state, x = [alpha beta phi theta psi u p
+q r] with distance ||w * (x_flown - x_sample)|| (eq. 1, the connection library's weights; psi
+left out, the placement aligns it), placed so that the sample's pose is the aircraft's pose.
+Candidates: the samples of the current segment, then every trim, then every maneuver sample
+(ties go to that order); with interruption off only the current segment's (the Maneuver
+Automaton cannot leave its primitive). Steps 2-5 then run from that anchor (the clear samples
+are those of the anchored maneuver). Without a flown state (kinematic tracking, or a caller that
+has none) the reference is used.
+
 Plans are searched to x_goal = min(goal line, aircraft x + horizon); unknown space is free. Times
 are sim times [s]; a new plan starts (plan time 0) at the decision time. A failed re-plan is
 retried when the known obstacles change or after `retry_interval`.
@@ -55,7 +77,7 @@ from mi_planner.hybrid_astar import (
     TrimStart,
     Workspace,
 )
-from mi_planner.library import Library, rotate_z
+from mi_planner.library import PSI, Library, place, rotate_z
 from mi_planner.plan import (
     Plan,
     PlanSegment,
@@ -63,12 +85,18 @@ from mi_planner.plan import (
     maneuver_segment,
     sample_plan,
     segment_end_pose,
+    trim_segment,
 )
 from mi_sensor.field import Field
 from mi_sensor.geometry import ObstacleSet
 
+PHI = 2  # index of phi in the eq. 1 state
 PRIORITY_EARLIEST = 'earliest'
 PRIORITY_T_AB = 't_ab'
+TRIGGER_EXTENDED = 'extended'
+TRIGGER_LITERAL = 'literal'
+REPLAN_FROM_REFERENCE = 'reference'
+REPLAN_FROM_FLOWN = 'flown'
 
 
 class DecisionKind(enum.Enum):
@@ -97,8 +125,17 @@ class ReplannerSettings:
     retry_interval: float = 0.5    # [s] wait before retrying a failed re-plan, same obstacles
     altitude_min: float = 20.0     # [m] above the ground (NED z <= -altitude_min)
     altitude_max: float = 150.0    # [m]
+    trigger: str = TRIGGER_EXTENDED  # 'extended' or the paper's 'literal' (module docstring)
+    replan_from: str = REPLAN_FROM_REFERENCE  # 'reference' or 'flown' (module docstring)
 
     def __post_init__(self) -> None:
+        if self.trigger not in (TRIGGER_EXTENDED, TRIGGER_LITERAL):
+            raise PlanningError(f'replanner settings: trigger must be {TRIGGER_EXTENDED!r} or '
+                                f'{TRIGGER_LITERAL!r}, got {self.trigger!r}')
+        if self.replan_from not in (REPLAN_FROM_REFERENCE, REPLAN_FROM_FLOWN):
+            raise PlanningError(f'replanner settings: replan_from must be '
+                                f'{REPLAN_FROM_REFERENCE!r} or {REPLAN_FROM_FLOWN!r}, got '
+                                f'{self.replan_from!r}')
         if self.priority not in (PRIORITY_EARLIEST, PRIORITY_T_AB):
             raise PlanningError(f'replanner settings: priority must be {PRIORITY_EARLIEST!r} or '
                                 f'{PRIORITY_T_AB!r}, got {self.priority!r}')
@@ -120,6 +157,17 @@ class Corridor:
     x_min: float
     y_min: float
     y_max: float
+
+
+@dataclass(frozen=True)
+class FlownState:
+    """The aircraft as flown: position (3,) NED [m], heading [rad, clockwise from north] and
+    the eq. 1 state (9,) [alpha beta phi theta psi u p q r] (rad, m/s, rad/s; air-relative
+    alpha, beta, u)."""
+
+    position: np.ndarray
+    heading: float
+    state: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -190,7 +238,10 @@ class Replanner:
                  corridor: Corridor, settings: ReplannerSettings = ReplannerSettings(),
                  search_settings: SearchSettings | None = None,
                  clock: Callable[[], float] = _time.perf_counter,
-                 planner: HybridAStar | None = None) -> None:
+                 planner: HybridAStar | None = None,
+                 weights: np.ndarray | None = None) -> None:
+        """weights: eq. 1 weights (9,) for `replan_from='flown'`; None: the connection
+        library's (its metadata)."""
         if settings.interruption and connections is None:
             raise PlanningError('maneuver interruption needs a connection library')
         self.library_id = library.library_id  # a content hash: computed once
@@ -210,6 +261,10 @@ class Replanner:
         self._cut_cache: tuple | None = None
         self._failed: tuple[float, int | None] | None = None
         self._searches = 0
+        if weights is None and connections is not None and connections.weights is not None:
+            weights = connections.weights.w
+        self._weights = None if weights is None else np.array(weights, float)
+        self._samples: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
 
     @property
     def plan(self) -> Plan | None:
@@ -282,12 +337,13 @@ class Replanner:
         _, first, ids = self._cut_cache
         return first, (ids if first is not None else ())
 
-    def step(self, now: float, obstacles: ObstacleSet, revision: int | None = None
-             ) -> Decision:
+    def step(self, now: float, obstacles: ObstacleSet, revision: int | None = None,
+             flown: FlownState | None = None) -> Decision:
         """One decision at sim time now [s] with the known obstacles (module docstring).
 
         revision: a number that changes whenever `obstacles` does (RangeSensor.revision); it
-        lets the step skip re-checking an unchanged plan. None: always check.
+        lets the step skip re-checking an unchanged plan. None: always check. flown: the
+        aircraft's state, where a re-plan starts with `replan_from='flown'` (else unused).
         """
         if self._plan is None:
             raise PlanningError('no plan: call start() first')
@@ -303,8 +359,10 @@ class Replanner:
                  and float(traj.position[-1, 0]) - x_now < self.settings.replan_distance)
         if cut is None and not short:
             return Decision(DecisionKind.KEPT, reason='plan clear', **base)
+        literal = self.settings.trigger == TRIGGER_LITERAL
         if self._failed is not None and self._failed[1] == revision and revision is not None \
-                and now - self._failed[0] < self.settings.retry_interval:
+                and now - self._failed[0] < self.settings.retry_interval \
+                and not (literal and not segment.is_trim):
             return Decision(DecisionKind.KEPT, reason='re-plan failed recently; retrying later',
                             **base)
         t0 = self.clock()
@@ -313,8 +371,17 @@ class Replanner:
         workspace = self._workspace(obstacles)
         why = 'plan cut by obstacles' if cut is not None else 'plan horizon short'
         tried = 0
+        position, heading = traj.position[k], float(traj.heading[k])
+        # Samples of the current maneuver from now to its end that are clear of obstacles.
+        clear_until = (None if segment.is_trim else segment.last_sample if cut is None
+                       else min(segment.last_sample, sample + (cut - k) - 1))
+        if flown is not None and self.settings.replan_from == REPLAN_FROM_FLOWN:
+            segment, sample, clear_until = self._anchor(flown, segment, obstacles)
+            position, heading = np.asarray(flown.position, float), float(flown.heading)
+            x_now = float(position[0])
+            why += ' (from the flown state)'
         if segment.is_trim:
-            start = TrimStart(segment.primitive_id, traj.position[k], float(traj.heading[k]))
+            start = TrimStart(segment.primitive_id, position, heading)
             try:
                 result = self._search(start, workspace, x_now, 0.0, deadline)
                 new = self._install(list(result.segments), now)
@@ -323,10 +390,10 @@ class Replanner:
             except PlanningError as error:
                 return self._fail(base, t0, revision, f'{why}: no plan from the trim ({error})')
         last = segment.last_sample
-        # Samples of the current maneuver from now to its end that are clear of obstacles.
-        clear_until = last if cut is None else min(last, sample + (cut - k) - 1)
+        # literal: only a cut in the rest of the current maneuver fires (module docstring)
         if (cut is not None and self.settings.interruption
-                and now - self._last_switch > self.settings.t_h):
+                and now - self._last_switch > self.settings.t_h
+                and not (literal and clear_until >= last)):
             decision, tried = self._interrupt(segment, sample, clear_until, workspace, x_now,
                                               now, deadline, base, t0)
             if decision is not None:
@@ -364,6 +431,8 @@ class Replanner:
         c, lib = self.connections, self.library
         m = lib.maneuvers[segment.primitive_id]
         tried = 0
+        if self.settings.trigger == TRIGGER_LITERAL:
+            clear_until = min(clear_until, sample)  # a switch now only (module docstring)
         for row in connection_queue(c, segment.primitive_id, sample, clear_until,
                                     self.settings.priority, self.settings.max_connections):
             if self.clock() > deadline:
@@ -394,6 +463,63 @@ class Replanner:
                 connections_tried=tried)
             return decision, tried
         return None, tried
+
+    def _sample_table(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Every trim (sample -1) and maneuver sample of the library: primitive (N,), sample
+        (N,), eq. 1 state (N, 9), in that order."""
+        if self._samples is None:
+            lib = self.library
+            n_trims = len(lib.trims)
+            primitive = [np.arange(n_trims)] + [np.full(m.samples, m.id) for m in lib.maneuvers]
+            sample = [np.full(n_trims, -1)] + [np.arange(m.samples) for m in lib.maneuvers]
+            states = [np.array([t.x9 for t in lib.trims], float).reshape(-1, 9)]
+            states += [np.asarray(m.state, float) for m in lib.maneuvers]
+            self._samples = (np.concatenate(primitive), np.concatenate(sample),
+                             np.concatenate(states))
+        return self._samples
+
+    def _eq1_distance(self, flown: np.ndarray, states: np.ndarray) -> np.ndarray:
+        """||w * (x_flown - x)|| (N,) [s] of eq. 1, psi left out, phi wrapped."""
+        if self._weights is None:
+            raise PlanningError("replan_from 'flown' needs the eq. 1 weights (a connection "
+                                'library with weights metadata, or weights=)')
+        w = np.where(np.isfinite(self._weights), self._weights, 0.0)
+        w[PSI] = 0.0
+        d = np.asarray(flown, float)[None, :] - states
+        d[:, PHI] = (d[:, PHI] + math.pi) % (2 * math.pi) - math.pi
+        return np.linalg.norm(d * w, axis=1)
+
+    def _anchor(self, flown: FlownState, segment: PlanSegment, obstacles: ObstacleSet
+                ) -> tuple[PlanSegment, int, int | None]:
+        """The re-plan's current segment, sample and last clear sample (None in a trim) from
+        the flown state (module docstring: 'flown')."""
+        lib = self.library
+        primitive, sample, states = self._sample_table()
+        trims = len(lib.trims)
+        if segment.is_trim:
+            own = np.array([segment.primitive_id])
+        else:
+            offset = trims + sum(m.samples for m in lib.maneuvers[:segment.primitive_id])
+            own = offset + np.arange(segment.first_sample, segment.last_sample + 1)
+        candidates = (np.concatenate([own, np.arange(len(primitive))])
+                      if self.settings.interruption else own)
+        best = int(candidates[int(np.argmin(self._eq1_distance(flown.state,
+                                                               states[candidates])))])
+        position = np.asarray(flown.position, float)
+        if best < trims:
+            return (trim_segment(lib, int(primitive[best]), 0.0, 0.0, position,
+                                 float(flown.heading)), 0, None)
+        m, s = lib.maneuvers[int(primitive[best])], int(sample[best])
+        last = (segment.last_sample if not segment.is_trim and m.id == segment.primitive_id
+                else m.samples - 1)
+        heading = float(flown.heading) - float(m.heading[s])
+        origin = np.empty(3)
+        origin[:2] = position[:2] - rotate_z(heading, m.position[s, :2])
+        origin[2] = position[2] - m.position[s, 2]
+        anchored = maneuver_segment(lib, m.id, s, last, 0.0, origin, heading)
+        placed, _ = place(origin, heading, m.position[s:last + 1], m.heading[s:last + 1])
+        first, _ = PackedObstacles(obstacles).path_hits(placed, self.settings.bumper)
+        return anchored, s, last if first is None else s + first - 1
 
     def _done(self, kind: DecisionKind, base: dict, plan: Plan, t0: float, reason: str,
               **fields) -> Decision:
