@@ -25,6 +25,7 @@ from mi_interfaces.msg import (
 )
 from mi_interfaces.msg import Obstacle as ObstacleMsg
 from mi_planner.planner_node import MAX_OBSTACLES
+from mi_planner.profile import REPORTED
 from mi_sensor.conversions import obstacles_from_msg
 from mi_sensor.field import FieldSettings, field_from_seed
 from mi_sensor.geometry import ObstacleSet
@@ -156,8 +157,11 @@ def test_controller_kill_flies_the_failsafe_and_recovers(graph):
 def test_fdm_kill_resumes_the_flight_from_its_checkpoint(graph, tmp_path):
     # The same command line for the first start and the restart: resume a checkpoint if any.
     checkpoint = tmp_path / 'fdm.checkpoint'
+    # the planner's budgets on mi run's counting clock: a lockstep flight resumed bit for bit
+    # is the flight without the kill, whatever the machine's load
     flight = FourNodeFlight(graph, field_seed=FIELD_SEED,
-                            fdm_params={'checkpoint': str(checkpoint), 'resume': 'true'})
+                            fdm_params={'checkpoint': str(checkpoint), 'resume': 'true'},
+                            planner_params={'clock_tick': REPORTED.clock_tick})
     flight.start()
     flight.spin_until_step(600)
     before = []
