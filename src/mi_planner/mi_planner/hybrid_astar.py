@@ -36,6 +36,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from mi_planner.collision import PackedObstacles, edges_invalid, first_hit
 from mi_planner.errors import PlanningError
@@ -157,6 +158,22 @@ class EdgeSet:
     sample_edge: np.ndarray
     reach: float
 
+    @functools.cached_property
+    def rows(self) -> list[tuple[int, int, int, int, float]]:
+        """Per edge: (kind, primitive, first, last, duration) as Python numbers."""
+        return list(zip(self.kind.tolist(), self.primitive.tolist(), self.first.tolist(),
+                        self.last.tolist(), self.duration.tolist(), strict=True))
+
+    @functools.cached_property
+    def is_maneuver(self) -> np.ndarray:
+        """(E,) bool: the edge is a maneuver (it pays the maneuver penalty)."""
+        return self.kind != TRIM
+
+    @functools.cached_property
+    def end_trim_list(self) -> list[int]:
+        """end_trim as Python ints (the search's per-child lookup)."""
+        return self.end_trim.tolist()
+
 
 def _edge_set(edges: list[tuple[int, int, int, int, float, np.ndarray, np.ndarray, int]],
               reach: float | None = None) -> EdgeSet:
@@ -205,9 +222,17 @@ class PrimitiveTable:
             if len(step):
                 speeds.append(float(np.hypot(step[:, 0], step[:, 1]).max() / dt))
         self.v_max = max(speeds)
+        self._rest: dict[tuple[int, int], EdgeSet] = {}
 
     def rest_of_maneuver(self, maneuver: int, sample: int) -> EdgeSet:
-        """The forced first edge of a ManeuverStart: samples `sample`..last, maneuver frame."""
+        """The forced first edge of a ManeuverStart: samples `sample`..last, maneuver frame
+        (built on first use, then kept: connection targets recur)."""
+        rest = self._rest.get((maneuver, sample))
+        if rest is None:
+            rest = self._rest[maneuver, sample] = self._rest_of_maneuver(maneuver, sample)
+        return rest
+
+    def _rest_of_maneuver(self, maneuver: int, sample: int) -> EdgeSet:
         m = self.library.maneuvers[maneuver]
         return _edge_set([(MANEUVER, m.id, sample, m.samples - 1,
                            float(m.time[-1] - m.time[sample]), m.position[sample:],
@@ -217,6 +242,53 @@ class PrimitiveTable:
 
 def _wrap(angle):
     return np.mod(angle + np.pi, 2 * np.pi) - np.pi
+
+
+@njit(cache=True)
+def _cell_key(x, y, z, psi, trim, cell_xy, cell_z, heading_bins, n_trims):
+    """The grid cell of pose (x, y, z [m], psi [rad]) in `trim` as one int64 (module
+    docstring): x, y, z cells offset by 2**15, the heading bin, then the trim."""
+    ix = np.int64(math.floor(x / cell_xy)) + (1 << 15)
+    iy = np.int64(math.floor(y / cell_xy)) + (1 << 15)
+    iz = np.int64(math.floor(z / cell_z)) + (1 << 15)
+    ih = np.int64(np.mod(math.floor(psi / (2 * np.pi) * heading_bins + 0.5), heading_bins))
+    return (((ix * (1 << 16) + iy) * (1 << 16) + iz) * heading_bins + ih) * n_trims + trim
+
+
+@njit(cache=True)
+def _expand(rel, sample_edge, end, duration, is_maneuver, reach, x, y, z, psi, c, s, g_node,
+            centers, radii, starts, ends, bumper, y_min, y_max, x_min, z_min, z_max, centre,
+            half_width, centreline_weight, maneuver_penalty, h_scale, x_goal, end_trim,
+            cell_xy, cell_z, heading_bins, n_trims):
+    """One expansion of the node at (x, y, z, psi) [m, rad] with cost g_node [s]: the valid
+    edges (collision.edges_invalid) and, per valid edge, its end pose in the world, cost g,
+    priority f = g + heuristic and grid cell (the module docstring's formulas); c, s are
+    cos psi and sin psi (computed by the caller, as everywhere else in the search)."""
+    bad = edges_invalid(rel, sample_edge, duration.shape[0], reach, x, y, z, psi, centers,
+                        radii, starts, ends, bumper, y_min, y_max, x_min, z_min, z_max)
+    n = duration.shape[0] - np.count_nonzero(bad)
+    valid = np.empty(n, np.int64)
+    ex, ey, ez = np.empty(n), np.empty(n), np.empty(n)
+    epsi, g, f = np.empty(n), np.empty(n), np.empty(n)
+    keys = np.empty(n, np.int64)
+    k = 0
+    for e in range(duration.shape[0]):
+        if bad[e]:
+            continue
+        valid[k] = e
+        ex[k] = x + c * end[e, 0] - s * end[e, 1]
+        ey[k] = y + s * end[e, 0] + c * end[e, 1]
+        ez[k] = z + end[e, 2]
+        epsi[k] = np.mod(psi + end[e, 3] + np.pi, 2 * np.pi) - np.pi
+        cost = duration[e] * (1 + centreline_weight * abs(ey[k] - centre) / half_width)
+        if is_maneuver[e]:
+            cost += maneuver_penalty
+        g[k] = g_node + cost
+        f[k] = g[k] + h_scale * max(0.0, x_goal - ex[k])
+        keys[k] = _cell_key(ex[k], ey[k], ez[k], epsi[k], end_trim[e], cell_xy, cell_z,
+                            heading_bins, n_trims)
+        k += 1
+    return valid, ex, ey, ez, epsi, g, f, keys
 
 
 class HybridAStar:
@@ -234,12 +306,19 @@ class HybridAStar:
         self._invalid(table.edges[0], empty, Workspace(ObstacleSet(), 0.0, -1.0, 1.0, 0.0, -1.0,
                                                        1.0), 0.0, 0.0, 0.0, 0.0)
         first_hit(np.zeros((1, 2)), empty.centers, empty.radii, empty.starts, empty.ends, 0.0)
+        e = table.edges[0]
+        _expand(e.samples, e.sample_edge, e.end, e.duration, e.is_maneuver, e.reach, 0.0, 0.0,
+                0.0, 0.0, 1.0, 0.0, 0.0, empty.centers, empty.radii, empty.starts, empty.ends,
+                0.0, -1.0, 1.0, 0.0, -1.0, 1.0, 0.0, 1.0, 0.0, 0.0, 1.0, 1.0, e.end_trim,
+                settings.cell_xy, settings.cell_z, settings.heading_bins, len(library.trims))
 
     @staticmethod
     def _point_valid(point: np.ndarray, obstacles: PackedObstacles, space: Workspace) -> bool:
         inside = (space.y_min <= point[1] <= space.y_max and point[0] >= space.x_min
                   and space.z_min <= point[2] <= space.z_max)
-        return inside and obstacles.path_hits(point[np.newaxis], space.bumper)[0] is None
+        return inside and (len(obstacles) == 0 or first_hit(
+            np.ascontiguousarray(point[np.newaxis, :2]), obstacles.centers, obstacles.radii,
+            obstacles.starts, obstacles.ends, space.bumper) < 0)
 
     def _invalid(self, edges: EdgeSet, obstacles: PackedObstacles, space: Workspace,
                  x: float, y: float, z: float, psi: float) -> np.ndarray:
@@ -250,15 +329,11 @@ class HybridAStar:
                              obstacles.ends, space.bumper, space.y_min, space.y_max,
                              space.x_min, space.z_min, space.z_max)
 
-    def _keys(self, x, y, z, psi, trim) -> np.ndarray:
+    def _key(self, x: float, y: float, z: float, psi: float, trim: int) -> int:
+        """The grid cell of a node (module docstring) as one integer."""
         st = self.settings
-        ix = np.floor(np.asarray(x) / st.cell_xy).astype(np.int64) + (1 << 15)
-        iy = np.floor(np.asarray(y) / st.cell_xy).astype(np.int64) + (1 << 15)
-        iz = np.floor(np.asarray(z) / st.cell_z).astype(np.int64) + (1 << 15)
-        ih = np.mod(np.floor(np.asarray(psi) / (2 * np.pi) * st.heading_bins + 0.5),
-                    st.heading_bins).astype(np.int64)
-        n_trims = len(self.library.trims)
-        return (((ix * (1 << 16) + iy) * (1 << 16) + iz) * st.heading_bins + ih) * n_trims + trim
+        return int(_cell_key(x, y, z, psi, trim, st.cell_xy, st.cell_z, st.heading_bins,
+                             len(self.library.trims)))
 
     def search(self, start: TrimStart | ManeuverStart, workspace: Workspace, x_goal: float,
                start_time: float = 0.0, clock: Callable[[], float] = time.perf_counter,
@@ -272,27 +347,17 @@ class HybridAStar:
         centre = 0.5 * (workspace.y_min + workspace.y_max)
         half_width = max(0.5 * (workspace.y_max - workspace.y_min), 1e-9)
         h_scale = st.heuristic_weight / self.table.v_max
-        # Node arrays: pose, trim, g, parent, edge (kind, primitive, first, last, duration).
-        px, py, pz, ppsi, ptrim, pg, parent, edge, pkey = [], [], [], [], [], [], [], [], []
-
-        def add(x, y, z, psi, trim, g, par, e, key=None):
-            if key is None:
-                key = int(self._keys(x, y, z, psi, trim))
-            pkey.append(key)
-            px.append(x)
-            py.append(y)
-            pz.append(z)
-            ppsi.append(psi)
-            ptrim.append(trim)
-            pg.append(g)
-            parent.append(par)
-            edge.append(e)
-            return len(px) - 1
+        n_trims = len(self.library.trims)
+        # Nodes: (x, y, z, psi, trim, g, parent, edge, key); edge is None at the root, the
+        # forced edge's tuple, or the index of the edge in the parent trim's EdgeSet.
+        nodes: list[tuple] = []
 
         if isinstance(start, TrimStart):
             pos = np.asarray(start.position, float)
             first_point = pos
-            add(pos[0], pos[1], pos[2], float(start.heading), start.trim, 0.0, -1, None)
+            x, y, z, psi = float(pos[0]), float(pos[1]), float(pos[2]), float(start.heading)
+            nodes.append((x, y, z, psi, start.trim, 0.0, -1, None,
+                          self._key(x, y, z, psi, start.trim)))
             forced = None
         else:
             forced = self.table.rest_of_maneuver(start.maneuver, start.sample)
@@ -315,79 +380,74 @@ class HybridAStar:
             end_y = o[1] + s * dx + c * dy
             g = float(forced.duration[0]) * (1 + st.centreline_weight * abs(end_y - centre)
                                              / half_width)
-            add(o[0] + c * dx - s * dy, end_y, o[2] + dz, float(_wrap(start.heading + dpsi)),
-                int(forced.end_trim[0]), g, -1,
-                ('forced', start.maneuver, start.sample, int(forced.last[0]), start))
-        root = len(px) - 1
-        heap = [(pg[root] + h_scale * max(0.0, x_goal - px[root]), -pg[root], root)]
+            x, y, z = float(o[0] + c * dx - s * dy), float(end_y), float(o[2] + dz)
+            psi, trim = float(_wrap(start.heading + dpsi)), int(forced.end_trim[0])
+            nodes.append((x, y, z, psi, trim, g, -1,
+                          ('forced', start.maneuver, start.sample, int(forced.last[0]), start),
+                          self._key(x, y, z, psi, trim)))
+        root = nodes[0]
+        heap = [(root[5] + h_scale * max(0.0, x_goal - root[0]), -root[5], 0)]
         best_g: dict[int, float] = {}
         closed: set[int] = set()
         expansions = 0
+        push, pop, inf = heapq.heappush, heapq.heappop, math.inf
         while heap:
-            _, _, node = heapq.heappop(heap)
-            key = pkey[node]
+            node = pop(heap)[2]
+            x, y, z, psi, trim, g_node, _, edge, key = nodes[node]
             if key in closed:
                 continue
             closed.add(key)
-            if px[node] >= x_goal and edge[node] is not None:
-                return self._result(node, px, py, pz, ppsi, pg, parent, edge, start_time,
-                                    expansions, clock() - t0)
+            if x >= x_goal and edge is not None:
+                return self._result(node, nodes, start_time, expansions, clock() - t0)
             if clock() > deadline or (cancel is not None and cancel()):
                 raise SearchTimeoutError(f'search stopped after {expansions} expansions '
                                          f'({clock() - t0:.3f} s)')
             if expansions >= st.max_expansions:
                 raise SearchTimeoutError(f'expansion budget of {st.max_expansions} exhausted')
             expansions += 1
-            x, y, z, psi = px[node], py[node], pz[node], ppsi[node]
-            edges = self.table.edges[ptrim[node]]
-            valid = np.flatnonzero(~self._invalid(edges, obstacles, workspace, x, y, z, psi))
-            if not len(valid):
-                continue
-            end = edges.end[valid]
-            c, s = math.cos(psi), math.sin(psi)
-            ex = x + c * end[:, 0] - s * end[:, 1]
-            ey = y + s * end[:, 0] + c * end[:, 1]
-            ez = z + end[:, 2]
-            epsi = _wrap(psi + end[:, 3])
-            trims = edges.end_trim[valid]
-            cost = (edges.duration[valid] * (1 + st.centreline_weight * np.abs(ey - centre)
-                                             / half_width)
-                    + st.maneuver_penalty * (edges.kind[valid] != TRIM))
-            g = pg[node] + cost
-            f = g + h_scale * np.maximum(0.0, x_goal - ex)
-            keys = self._keys(ex, ey, ez, epsi, trims).tolist()
-            for k, e in enumerate(valid.tolist()):
-                key = keys[k]
-                gk = float(g[k])
-                if key in closed or gk >= best_g.get(key, math.inf):
+            edges = self.table.edges[trim]
+            # Valid edges and their end nodes (pose, cost, f, cell) in one kernel call.
+            valid, ex, ey, ez, epsi, g, f, keys = _expand(
+                edges.samples, edges.sample_edge, edges.end, edges.duration,
+                edges.is_maneuver, edges.reach, x, y, z, psi, math.cos(psi), math.sin(psi),
+                g_node, obstacles.centers, obstacles.radii, obstacles.starts, obstacles.ends,
+                workspace.bumper, workspace.y_min, workspace.y_max, workspace.x_min,
+                workspace.z_min, workspace.z_max, centre, half_width, st.centreline_weight,
+                st.maneuver_penalty, h_scale, x_goal, edges.end_trim, st.cell_xy, st.cell_z,
+                st.heading_bins, n_trims)
+            end_trim = edges.end_trim_list
+            for e, key, gk, fk, cx, cy, cz, cpsi in zip(
+                    valid.tolist(), keys.tolist(), g.tolist(), f.tolist(), ex.tolist(),
+                    ey.tolist(), ez.tolist(), epsi.tolist(), strict=True):
+                if key in closed or gk >= best_g.get(key, inf):
                     continue
                 best_g[key] = gk
-                child = add(float(ex[k]), float(ey[k]), float(ez[k]), float(epsi[k]),
-                            int(trims[k]), gk, node,
-                            (int(edges.kind[e]), int(edges.primitive[e]), int(edges.first[e]),
-                             int(edges.last[e]), float(edges.duration[e])), key)
-                heapq.heappush(heap, (float(f[k]), -gk, child))
+                nodes.append((cx, cy, cz, cpsi, end_trim[e], gk, node, e, key))
+                push(heap, (fk, -gk, len(nodes) - 1))
         raise NoPathError(f'no path to x = {x_goal:.1f} m: all {expansions} reachable nodes '
                           'expanded')
 
-    def _result(self, node, px, py, pz, ppsi, pg, parent, edge, start_time, expansions,
-                elapsed) -> SearchResult:
+    def _result(self, node: int, nodes: list[tuple], start_time: float, expansions: int,
+                elapsed: float) -> SearchResult:
         chain = []
-        while node >= 0 and edge[node] is not None:
+        while node >= 0 and nodes[node][7] is not None:
             chain.append(node)
-            node = parent[node]
+            node = nodes[node][6]
         chain.reverse()
         segments: list[PlanSegment] = []
         t = start_time
         for child in chain:
-            e = edge[child]
-            par = parent[child]
+            par = nodes[child][6]
+            e = nodes[child][7]
+            if not isinstance(e, tuple):
+                e = self.table.edges[nodes[par][4]].rows[e]
+            px, py, pz, ppsi = nodes[par][:4] if par >= 0 else (None,) * 4
             if e[0] == 'forced':
                 s = e[4]
                 seg = maneuver_segment(self.library, e[1], e[2], e[3], t, s.origin, s.heading,
                                        s.t_ab)
             elif e[0] == TRIM:
-                origin = np.array([px[par], py[par], pz[par]])
+                origin = np.array([px, py, pz])
                 prev = segments[-1] if segments else None
                 if prev is not None and prev.is_trim and prev.primitive_id == e[1]:
                     # consecutive holds of one trim are one segment
@@ -395,14 +455,13 @@ class HybridAStar:
                                        prev.duration + e[4], prev.origin, prev.heading)
                     segments.pop()
                 else:
-                    seg = trim_segment(self.library, e[1], t, e[4], origin, ppsi[par])
+                    seg = trim_segment(self.library, e[1], t, e[4], origin, ppsi)
             else:
                 seg = maneuver_segment(self.library, e[1], e[2], e[3], t,
-                                       np.array([px[par], py[par], pz[par]]), ppsi[par])
+                                       np.array([px, py, pz]), ppsi)
             segments.append(seg)
             t = seg.end_time
-        last = chain[-1] if chain else node
-        return SearchResult(segments=tuple(segments),
-                            end_position=np.array([px[last], py[last], pz[last]]),
-                            end_heading=ppsi[last], cost=pg[last], expansions=expansions,
+        x, y, z, psi, _, g = nodes[chain[-1] if chain else node][:6]
+        return SearchResult(segments=tuple(segments), end_position=np.array([x, y, z]),
+                            end_heading=psi, cost=g, expansions=expansions,
                             planning_time=elapsed)
