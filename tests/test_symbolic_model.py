@@ -68,7 +68,9 @@ def test_load_factor_of_a_60_deg_banked_turn_is_two() -> None:
     level = trim(22.0, altitude=0.0)
     turn = trim(22.0, turn_rate=STANDARD_GRAVITY * math.tan(math.radians(60)) / 22.0,
                 altitude=0.0)
-    assert float(n(level.state, level.controls)) == pytest.approx(1.0, abs=1e-6)
-    # body-z force of a coordinated turn with the small alpha of a trim: 1 / cos(phi), minus the
-    # thrust-free share along x that cos(alpha) leaves (alpha < 2 deg here)
+    # level: the body z axis is pitched by theta out of the vertical, so n = cos(theta) exactly
+    assert float(n(level.state, level.controls)) == pytest.approx(math.cos(level.theta),
+                                                                  abs=1e-9)
+    # coordinated turn: 1 / cos(phi) = 2, less the small share of the lift that alpha tilts
+    # forward (alpha < 2 deg here)
     assert float(n(turn.state, turn.controls)) == pytest.approx(2.0, rel=2e-3)

@@ -28,8 +28,26 @@ from mi_planner.errors import LibraryError
 STATE_NAMES = ('alpha', 'beta', 'phi', 'theta', 'psi', 'u', 'p', 'q', 'r')
 PSI = STATE_NAMES.index('psi')
 DATA = Path(__file__).resolve().parent / 'data'
-DEFAULT_LIBRARY = DATA / 'library.npz'  # committed
+DEFAULT_LIBRARY = DATA / 'library.npz'  # committed: "gentle", smoothstep blends (mi_lab)
 DEFAULT_CONNECTIONS = DATA / 'connections.npz'  # full eq. 1 library, built by `make setup`
+AGILE_LIBRARY = DATA / 'library_agile.npz'  # committed: minimum-time optimal control (issue 13)
+AGILE_CONNECTIONS = DATA / 'connections_agile.npz'  # built by `make setup`
+LIBRARY_NAMES = {'gentle': DEFAULT_LIBRARY, 'agile': AGILE_LIBRARY}
+CONNECTION_NAMES = {'gentle': DEFAULT_CONNECTIONS, 'agile': AGILE_CONNECTIONS}
+
+
+def resolve_library(name_or_path: str | Path) -> Path:
+    """The file of a primitive library given by name (`gentle`, `agile`) or path.
+
+    Every command that takes a library resolves it here; a name wins over a file of that name in
+    the working directory (write ./gentle to mean that file).
+    """
+    return LIBRARY_NAMES.get(str(name_or_path), Path(name_or_path))
+
+
+def resolve_connections(name_or_path: str | Path) -> Path:
+    """The connection library file of a library name (`gentle`, `agile`) or a path as given."""
+    return CONNECTION_NAMES.get(str(name_or_path), Path(name_or_path))
 
 
 def rotate_z(heading: float | np.ndarray, xy: np.ndarray) -> np.ndarray:
