@@ -12,6 +12,8 @@ mi_fdm:
   ros__parameters:
     use_sim_time: false           # the FDM is the clock source (/clock); it runs on wall time
     rate_hz: 100.0                # [Hz] integration rate (dt = 1 / rate_hz)
+    backend: mi_fdm               # engine: 'mi_fdm' (our RK4) or 'jsbsim' (JSBSim flies the Drift)
+    jsbsim_aircraft: ''           # jsbsim: JSBSim aircraft XML file ('' = the exported Drift)
     pacing: realtime              # 'realtime' (wall timer) or 'lockstep' (step on each command)
     lockstep_timeout: 0.5         # [s] wall time to wait for the answering command (lockstep)
     lockstep_acks: []             # lockstep: also wait for these nodes' LockstepAck (names)

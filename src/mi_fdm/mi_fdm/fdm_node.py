@@ -38,6 +38,13 @@ The other nodes take a state with the stamp they last saw as a repeat (the contr
 again, the sensor and planner acknowledge it); states stamped before it are dropped (README
 "Reliability"). A checkpoint of other FDM parameters or flight settings (IDENTITY_FIELDS),
 truncated or corrupt, stops the start with one line of error.
+
+Backend (mi_fdm.backends): `backend` 'mi_fdm' flies our RK4 Simulator, 'jsbsim' JSBSim
+(mi_fdm.jsbsim_backend: the Drift exported from DriftParams, or the aircraft file
+`jsbsim_aircraft`, whose controls take the exported Drift's properties; still air), behind
+the same topics, start trim, actuator limits and failsafe. A file JSBSim cannot load stops the
+start with one line of error. A JSBSim flight resumes from its checkpoint, but not bit for bit:
+JSBSim's multistep integrators restart there (about 0.3 mm after 5 s; docs/reliability.md).
 """
 
 import sys
@@ -59,6 +66,7 @@ from mi_common.ros_runtime import (
     settings_from_parameters,
 )
 from mi_fdm import conversions
+from mi_fdm.backends import check_backend, simulator_factory
 from mi_fdm.checkpoint import load_checkpoint, pending_path, save_checkpoint
 from mi_fdm.errors import FdmError, GroundContactError
 from mi_fdm.failsafe import FailsafePhase
@@ -73,6 +81,8 @@ class FdmNodeSettings:
     """ROS parameters of the FDM node (one parameter per field, same name)."""
 
     rate_hz: float = 100.0               # [Hz] integration rate (dt = 1 / rate_hz)
+    backend: str = 'mi_fdm'              # engine: 'mi_fdm' (RK4) or 'jsbsim' (mi_fdm.backends)
+    jsbsim_aircraft: str = ''            # jsbsim: aircraft XML file ('' = the exported Drift)
     pacing: str = 'realtime'             # 'realtime' or 'lockstep'
     lockstep_timeout: float = 0.5        # [s] wall time to wait for the answering command
     lockstep_acks: tuple[str, ...] = ()  # lockstep: also wait for these nodes' LockstepAck
@@ -101,7 +111,8 @@ class FdmNodeSettings:
 
 # The settings a resumed flight must share with its checkpoint (they shape the motion).
 IDENTITY_FIELDS = ('rate_hz', 'initial_airspeed', 'initial_altitude', 'initial_north',
-                   'initial_east', 'initial_heading', 'command_timeout', 'failsafe_hold')
+                   'initial_east', 'initial_heading', 'command_timeout', 'failsafe_hold',
+                   'backend', 'jsbsim_aircraft')
 
 
 def session_settings(settings: FdmNodeSettings) -> SessionSettings:
@@ -112,6 +123,7 @@ def session_settings(settings: FdmNodeSettings) -> SessionSettings:
 def validate(settings: FdmNodeSettings) -> None:
     """Raise FdmError naming the first bad parameter."""
     session_settings(settings)
+    check_backend(settings.backend, settings.jsbsim_aircraft)
     if settings.clock_period < 1:
         raise FdmError(f'clock_period must be >= 1, got {settings.clock_period}')
     if settings.checkpoint_period < 1:
@@ -133,7 +145,9 @@ class FdmNode(Node):
         self.settings = settings_from_parameters(self, FdmNodeSettings())
         validate(self.settings)
         s = self.settings
-        self.session = FlightSession(session_settings(s), wall_clock=time.monotonic)
+        self.session = FlightSession(  # JSBSim: JsbsimLoadError (one line) for a bad file
+            session_settings(s), simulator_factory(s.backend, s.jsbsim_aircraft),
+            wall_clock=time.monotonic)
         self.checkpoint_path = Path(s.checkpoint) if s.checkpoint else None
         self.identity = flight_identity(s, self.session.sim.params)
         resumed = self.resume_or_start()
@@ -171,8 +185,10 @@ class FdmNode(Node):
                 self.stop(FdmStatus.RUNNING, f'reached max_steps {s.max_steps}')
         else:
             self.publish_status(FdmStatus.RUNNING, 'running')
+        engine = ('' if s.backend == 'mi_fdm' else
+                  f' on JSBSim ({s.jsbsim_aircraft or "the exported Drift"})')
         self.get_logger().info(
-            f'Drift FDM at {s.rate_hz:g} Hz, pacing {s.pacing}, level trim '
+            f'Drift FDM{engine} at {s.rate_hz:g} Hz, pacing {s.pacing}, level trim '
             f'{s.initial_airspeed:g} m/s at {s.initial_altitude:g} m')
 
     @property

@@ -54,6 +54,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         help='obstacle bumper [m] (default 10)')
     fields.add_argument('--kinematic', action='store_true',
                         help='perfect tracking instead of the FDM (for comparison)')
+    fields.add_argument('--backend', choices=('mi_fdm', 'jsbsim'), default='mi_fdm',
+                        help='engine flying the FDM: mi_fdm (RK4) or jsbsim (the Drift '
+                             'exported to JSBSim); planner and controller stay on mi_fdm')
     _library_arguments(fields)
     fields.set_defaults(handler=_fields)
     fighter = commands.add_parser('fighter', help='Sec. IV.E: interruption between basic '
@@ -117,7 +120,7 @@ def _field_settings(args: argparse.Namespace):
                                                ('bumper', args.bumper)) if value is not None}
     profile = dataclasses.replace(REPORTED, replanner=dataclasses.replace(REPORTED.replanner,
                                                                           **changes))
-    return FieldFlightSettings(profile=profile, fdm=not args.kinematic)
+    return FieldFlightSettings(profile=profile, fdm=not args.kinematic, backend=args.backend)
 
 
 def _fields(args: argparse.Namespace) -> int:
@@ -171,6 +174,8 @@ def _command_line(args: argparse.Namespace) -> str:
             words.append(f'{option} {value}')
     if args.kinematic:
         words.append('--kinematic')
+    if args.backend != 'mi_fdm':
+        words.append(f'--backend {args.backend}')
     return ' '.join(words)
 
 
@@ -209,8 +214,11 @@ def _summary_markdown(summaries, seeds: range, wall: float, settings, command: s
         f'{with_mi.fields} paper-like fields (750 m, 3 circles r 30-100 m, 4 walls 60-200 m, '
         f'400 m corridor, 100 m sensor), seeds {seeds[0]}-{seeds[-1]} ({overlap} the '
         f'development seeds {DEVELOPMENT_SEEDS[0]}-{DEVELOPMENT_SEEDS[1]}). '
-        + ('Drift FDM (RK4, 100 Hz) under the primitive tracker (default controller '
-           'settings)' if settings.fdm else 'Kinematic loop (perfect tracking), no FDM')
+        + (('Drift FDM (RK4, 100 Hz)' if settings.backend == 'mi_fdm' else
+            'The Drift exported to JSBSim (10 steps of 1 ms per 10 ms step; planner library and '
+            'controller built on mi_fdm)')
+           + ' under the primitive tracker (default controller settings)' if settings.fdm
+           else 'Kinematic loop (perfect tracking), no FDM')
         + f'; Algorithm 1 with t_h {r.t_h:g} s, bumper {r.bumper:g} m, '
         f'{r.max_connections} connections per decision, priority {r.priority!r}, '
         f'{r.decision_budget * 1e3:.0f} ms per decision; Hybrid A* defaults '

@@ -29,6 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from mi_controller.controller import DEFAULT_SETTINGS, ControllerSettings
+from mi_fdm.backends import simulator_factory
 from mi_lab.connection_search import find_connections
 from mi_lab.fdm_tracker import (
     FdmFlight,
@@ -66,11 +67,13 @@ TARGET_ERROR = 4.0
 class FieldFlightSettings:
     """One Sec. IV.D field flight: the flight profile (mi_planner.profile; default `reported`)
     and the controller; fdm False flies the kinematic (perfect tracking) loop instead, for
-    comparison."""
+    comparison; backend the engine flying the FDM (mi_fdm.backends: 'mi_fdm' or 'jsbsim', the
+    exported Drift)."""
 
     profile: FlightProfile = REPORTED
     controller: ControllerSettings = DEFAULT_SETTINGS
     fdm: bool = True
+    backend: str = 'mi_fdm'
 
 
 @dataclass(frozen=True)
@@ -108,7 +111,8 @@ def run_field(seed: int, interruption: bool, library: Library,
     harness = HarnessSettings.of(profile)
     if settings.fdm:
         flight = fly_fdm(field, library, connections, replanner, profile.search,
-                         harness=harness, controller=settings.controller, clock=clock)
+                         harness=harness, controller=settings.controller, clock=clock,
+                         make_simulator=simulator_factory(settings.backend))
     else:
         outcome = fly(field, library, connections, replanner, profile.search,
                       harness=harness, clock=clock)

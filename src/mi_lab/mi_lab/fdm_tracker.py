@@ -76,15 +76,18 @@ class FdmTracker:
     """The harness Tracker on the Drift FDM under the primitive tracker (module docstring).
 
     state (13,) and controls (4,): the FDM's start; settings.sample_period is the FDM step [s].
+    `make_simulator(params=..., dt=...)` builds the flight model (Simulator, or another engine
+    of mi_fdm.backends, e.g. JSBSim's).
     After a flight: `time` (K,) sim time [s], `path` (K, 3) NED [m] and `position_error` (K,)
     [m] at every FDM step (row 0 the start), `failure` the FDM's error message or None.
     """
 
     def __init__(self, state: np.ndarray, controls: np.ndarray,
                  settings: ControllerSettings = DEFAULT_SETTINGS,
-                 params: DriftParams = DRIFT) -> None:
+                 params: DriftParams = DRIFT,
+                 make_simulator: Callable[..., Simulator] = Simulator) -> None:
         self.settings = settings
-        self._simulator = Simulator(params=params, dt=settings.sample_period)
+        self._simulator = make_simulator(params=params, dt=settings.sample_period)
         self._simulator.reset(state, controls)
         self._controller = PrimitiveTracker(settings)
         self._trajectory: Trajectory | None = None
@@ -100,11 +103,12 @@ class FdmTracker:
     @classmethod
     def at_field_start(cls, field: Field, library: Library,
                        settings: ControllerSettings = DEFAULT_SETTINGS,
-                       params: DriftParams = DRIFT) -> 'FdmTracker':
+                       params: DriftParams = DRIFT,
+                      make_simulator: Callable[..., Simulator] = Simulator) -> 'FdmTracker':
         """A tracker in the cruise trim at the field's start (origin, start altitude, north)."""
         state, controls = trim_start_state(library, straight_level_trim(library),
                                            np.array([0.0, 0.0, -field.start_altitude]), 0.0)
-        return cls(state, controls, settings, params)
+        return cls(state, controls, settings, params, make_simulator)
 
     @property
     def trajectory(self) -> Trajectory | None:
@@ -195,10 +199,12 @@ def fly_fdm(field: Field, library: Library, connections: ConnectionLibrary | Non
             sensor_settings: SensorSettings | None = None,
             harness: HarnessSettings | None = None,
             controller: ControllerSettings = DEFAULT_SETTINGS, params: DriftParams = DRIFT,
-            clock: Callable[[], float] = _time.perf_counter) -> FdmFlight:
-    """`harness.fly` with an `FdmTracker` started at the field start (module docstring)."""
+            clock: Callable[[], float] = _time.perf_counter,
+            make_simulator: Callable[..., Simulator] = Simulator) -> FdmFlight:
+    """`harness.fly` with an `FdmTracker` started at the field start (module docstring);
+    `make_simulator` builds the flight model (mi_fdm.backends.simulator_factory: JSBSim's)."""
     harness = harness or HarnessSettings()
-    tracker = FdmTracker.at_field_start(field, library, controller, params)
+    tracker = FdmTracker.at_field_start(field, library, controller, params, make_simulator)
     outcome = fly(field, library, connections, settings, search_settings, sensor_settings,
                   harness, tracker, clock)
     if (outcome.reason == 'plan ran out' and outcome.plans[-1].reaches_goal
