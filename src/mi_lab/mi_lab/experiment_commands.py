@@ -65,7 +65,44 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                          help='results folder (default results/fighter)')
     _library_arguments(fighter)
     fighter.set_defaults(handler=_fighter)
+    matrix = commands.add_parser('matrix', help='issue 14: Sec. IV.D per library x air x '
+                                 'planner (calm / light / moderate air, model mismatch), FDM '
+                                 'in the loop, and the t_ab sweep')
+    matrix.add_argument('--fields', type=int, default=200, help='fields per cell (200)')
+    matrix.add_argument('--seed-base', type=int, default=10000,
+                        help='first field seed (10000; 0-99 are for development only)')
+    matrix.add_argument('--libraries', default='gentle,agile',
+                        help='libraries, comma-separated (gentle,agile; a missing one is '
+                             'skipped and said so)')
+    matrix.add_argument('--airs', default='calm,light,moderate', help='airs (calm,light,moderate)')
+    matrix.add_argument('--planners', default='no_mi,mi_literal,mi_extended',
+                        help='planners (no_mi,mi_literal,mi_extended)')
+    matrix.add_argument('--replan-from', choices=('reference', 'flown'), default='reference',
+                        help='where re-plans start (ReplannerSettings.replan_from)')
+    matrix.add_argument('--sweep-fields', type=int, default=None,
+                        help='fields per t_ab of the sweep (default --fields; 0: no sweep)')
+    matrix.add_argument('--sweep-library', default='agile',
+                        help='library of the t_ab sweep (agile; gentle if agile is missing)')
+    matrix.add_argument('--workers', type=int, default=2,
+                        help='Dask LocalCluster worker processes (2; 0 = this process)')
+    matrix.add_argument('--note', action='append', default=[],
+                        help='a line for the top of summary.md (repeatable)')
+    matrix.add_argument('--out', type=Path, default=Path('docs/results/robustness'),
+                        help='results folder (docs/results/robustness; cache/ inside)')
+    matrix.set_defaults(handler=_matrix)
 
+
+
+def _matrix(args: argparse.Namespace) -> int:
+    """`mi experiment matrix`: parse, then mi_lab.matrix.matrix_command."""
+    from mi_lab.matrix import matrix_command
+
+    return matrix_command(
+        fields=args.fields, seed_base=args.seed_base, libraries=args.libraries.split(','),
+        airs=args.airs.split(','), planners=args.planners.split(','),
+        replan_from=args.replan_from, sweep_fields=args.sweep_fields,
+        sweep_library=args.sweep_library, workers=args.workers, out=args.out,
+        notes=args.note)
 
 def _library_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--library', type=Path, default=DEFAULT_LIBRARY,
@@ -404,4 +441,3 @@ def _equal_3d(axes, points: np.ndarray) -> None:
     axes.set_xlim(centre[0] - half, centre[0] + half)
     axes.set_ylim(centre[1] - half, centre[1] + half)
     axes.set_zlim(centre[2] - half, centre[2] + half)
-

@@ -1,0 +1,663 @@
+"""Sec. IV.D in moving air on a wrong model: the robustness matrix and the t_ab sweep (issue 14).
+
+Each cell is library x air x planner and flies the paper's protocol (`mi_lab.experiments`, Sec.
+IV.D: paper-like random fields, 100 m sensor, the `reported` flight profile) with the FDM and the
+primitive tracker in the loop, one flight per field seed:
+
+- library: 'gentle' (the committed library.npz) or 'agile' (library_agile.npz, issue 13), each
+  with its full eq. 1 connection library (`mi_planner.library.resolve_connections`).
+- air (`air_of`): 'calm' (still air, the nominal model); 'light' (light Dryden turbulence of
+  MIL-F-8785C and a steady 3 m/s crosswind, blowing east across the northbound field); 'moderate'
+  (moderate turbulence, a steady 6 m/s wind towards a direction drawn from the seed, and a model
+  mismatch: the FDM flies `mi_fdm.params.perturbed_params` drawn from the seed, aero +-15 %, mass
+  and inertia +-10 %, thrust +-10 %). The turbulence stream is `Air.from_seed` of the field seed;
+  the wind direction and the mismatch come from `numpy.random.default_rng([seed, AIR_STREAM])`.
+  The planner and the controller know none of it: they plan and track the nominal library in
+  still air (the issue's "wind known to the planner" is not built).
+- planner: 'no_mi' (the Maneuver Automaton, interruption off), 'mi_literal' (Algorithm 1 as the
+  paper reads, `trigger='literal'`), 'mi_extended' (today's trigger, the default).
+
+Per flight (`FlightRow`): success, distance reached, mean and largest FDM-to-plan distance, and the
+FDM failure that ended it, if any: 'ground' (ground contact), 'divergence' (non-finite state) or
+'stall' (the air-relative alpha above the flown model's `stall_alpha0`, the centre of the stall
+blend, for `STALL_TIME` without a break: the Drift has departed; the flight ends there, as at a
+ground contact). Per cell (`CellSummary`): success with its Wilson 95 % interval, mean distance,
+mean of the flights' mean errors, the largest error, FDM failures by kind.
+
+The flights run as Dask tasks (one per field and cell) on a LocalCluster of `workers` processes,
+as the Monte Carlo does; each result is cached as one JSON file under `cache/` keyed by the cell,
+the seed and a fingerprint of everything that changes a flight (library ids, settings), so an
+interrupted run resumes with the flights still missing. The planners' budgets run on the
+profile's counting clock, so a flight depends on its seed only.
+
+The t_ab sweep (`sweep_cells`): one cell (by default agile / moderate / mi_extended) with the
+connection library cut to t_ab < threshold for each threshold.
+
+Seeds: evaluation 10000 on (as `mi experiment fields`); 0-99 are for development and tuning only.
+"""
+
+import contextlib
+import dataclasses
+import functools
+import hashlib
+import json
+import math
+import time as _time
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from mi_common.errors import MiError
+from mi_common.fileio import atomic_write
+from mi_controller.controller import DEFAULT_SETTINGS, ControllerSettings
+from mi_fdm.air import Air, AirSettings
+from mi_fdm.params import DRIFT, DriftParams, params_hash, perturbed_params
+from mi_fdm.simulator import Simulator
+from mi_planner.connections import ConnectionLibrary, load_connections
+from mi_planner.interruption import (
+    REPLAN_FROM_REFERENCE,
+    TRIGGER_EXTENDED,
+    TRIGGER_LITERAL,
+    ReplannerSettings,
+)
+from mi_planner.library import Library, load_library, resolve_connections, resolve_library
+from mi_planner.profile import REPORTED, FlightProfile
+
+LIBRARIES = ('gentle', 'agile')
+AIRS = ('calm', 'light', 'moderate')
+PLANNERS = ('no_mi', 'mi_literal', 'mi_extended')
+EVALUATION_SEED_BASE = 10000  # as `mi experiment fields`
+DEVELOPMENT_SEEDS = range(0, 100)  # tuning only
+T_AB_SWEEP = (0.1, 0.25, 0.5, 1.0, 2.5)  # [s]
+AIR_STREAM = 14  # second word of the wind-direction / mismatch generator's seed (issue 14)
+LIGHT_WIND = 3.0  # [m/s] crosswind of 'light'
+MODERATE_WIND = 6.0  # [m/s] wind of 'moderate'
+STALL_TIME = 0.5  # [s] alpha above stall_alpha0 this long is a stall (a failure)
+Z95 = 1.959963984540054  # two-sided 95 % normal quantile
+CACHE_VERSION = 1
+
+
+def _write_text(path: Path, text: str) -> None:
+    """Atomically (over)write a text file."""
+    data = text.encode()
+    atomic_write(path, lambda f: f.write(data), overwrite=True)
+
+
+class MatrixError(MiError):
+    """A matrix run cannot start or its inputs are inconsistent."""
+
+
+class StallError(MiError):
+    """The flown aircraft stalled (module docstring)."""
+
+
+@dataclass(frozen=True)
+class Cell:
+    """One cell of the matrix; t_ab: the connection threshold [s] (None: the full library)."""
+
+    library: str
+    air: str
+    planner: str
+    t_ab: float | None = None
+
+    def __post_init__(self) -> None:
+        for name, value, known in (('library', self.library, LIBRARIES),
+                                   ('air', self.air, AIRS), ('planner', self.planner, PLANNERS)):
+            if value not in known:
+                raise MatrixError(f'{name} must be one of {", ".join(known)}, got {value!r}')
+        if self.t_ab is not None and not self.t_ab > 0:
+            raise MatrixError(f't_ab must be > 0 s, got {self.t_ab}')
+
+    @property
+    def key(self) -> str:
+        tail = '' if self.t_ab is None else f'-tab{self.t_ab:g}'
+        return f'{self.library}-{self.air}-{self.planner}{tail}'
+
+
+@dataclass(frozen=True)
+class MatrixSettings:
+    """The flights of every cell: field seeds seed_base .. seed_base + fields - 1, the flight
+    profile and controller, and where re-plans start (ReplannerSettings.replan_from)."""
+
+    fields: int = 200
+    seed_base: int = EVALUATION_SEED_BASE
+    profile: FlightProfile = REPORTED
+    controller: ControllerSettings = DEFAULT_SETTINGS
+    replan_from: str = REPLAN_FROM_REFERENCE
+
+    def __post_init__(self) -> None:
+        if self.fields < 1 or self.seed_base < 0:
+            raise MatrixError(f'fields must be >= 1 and seed_base >= 0, got {self.fields}, '
+                              f'{self.seed_base}')
+
+    @property
+    def seeds(self) -> range:
+        return range(self.seed_base, self.seed_base + self.fields)
+
+    @property
+    def development(self) -> bool:
+        """Whether any seed is a development seed."""
+        s = self.seeds
+        return s[0] < DEVELOPMENT_SEEDS[-1] + 1 and s[-1] >= DEVELOPMENT_SEEDS[0]
+
+
+@dataclass(frozen=True)
+class FlightRow:
+    """One flight of a cell: distance [m] reached, errors [m] FDM vs plan, failure: '' or
+    ground / divergence / stall / other; wall [s] the flight's wall time."""
+
+    seed: int
+    success: bool
+    reason: str
+    distance: float
+    mean_error: float
+    max_error: float
+    failure: str
+    interruptions: int
+    wall: float
+
+
+@dataclass(frozen=True)
+class CellSummary:
+    """A cell's flights aggregated (module docstring); success as a fraction."""
+
+    cell: Cell
+    fields: int
+    success: float
+    success_low: float
+    success_high: float
+    mean_distance_m: float
+    mean_error_m: float
+    max_error_m: float
+    fdm_failures: int
+    failures: dict
+    mean_interruptions: float
+    mean_wall_s: float
+    connections: int | None = None
+
+    def row(self) -> dict:
+        """The summary.json entry (the issue's names, plus breakdowns)."""
+        return {'library': self.cell.library, 'air': self.cell.air,
+                'planner': self.cell.planner, 'fields': self.fields, 'success': self.success,
+                'success_low': self.success_low, 'success_high': self.success_high,
+                'mean_distance_m': self.mean_distance_m, 'mean_error_m': self.mean_error_m,
+                'max_error_m': self.max_error_m, 'fdm_failures': self.fdm_failures,
+                'fdm_failures_by_kind': dict(self.failures),
+                'mean_interruptions': self.mean_interruptions,
+                'mean_wall_s': self.mean_wall_s,
+                **({} if self.cell.t_ab is None else {'t_ab_s': self.cell.t_ab,
+                                                      'connections': self.connections})}
+
+
+def wilson(successes: int, n: int, z: float = Z95) -> tuple[float, float]:
+    """Wilson score interval (low, high) of a binomial proportion successes / n."""
+    if n <= 0:
+        return math.nan, math.nan
+    p = successes / n
+    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
+    return max(0.0, centre - half), min(1.0, centre + half)
+
+
+def matrix_cells(libraries: Iterable[str] = LIBRARIES, airs: Iterable[str] = AIRS,
+                 planners: Iterable[str] = PLANNERS) -> list[Cell]:
+    """The cells library-major, then air, then planner."""
+    return [Cell(lib, air, planner) for lib in libraries for air in airs for planner in planners]
+
+
+def sweep_cells(library: str = 'agile', air: str = 'moderate', planner: str = 'mi_extended',
+                thresholds: Iterable[float] = T_AB_SWEEP) -> list[Cell]:
+    """The t_ab sweep (module docstring)."""
+    return [Cell(library, air, planner, float(t)) for t in thresholds]
+
+
+def air_of(name: str, seed: int, dt: float, altitude: float,
+           params: DriftParams = DRIFT) -> tuple[Air | None, DriftParams]:
+    """The air stream (None: still air) and the flown parameters of air `name` for field
+    `seed` at FDM step dt [s] and altitude [m] (module docstring)."""
+    if name == 'calm':
+        return None, params
+    if name == 'light':
+        settings = AirSettings(wind_ned=(0.0, LIGHT_WIND, 0.0), turbulence='light',
+                               altitude=altitude)
+        return Air.from_seed(settings, dt, seed), params
+    if name == 'moderate':
+        rng = np.random.default_rng([seed, AIR_STREAM])
+        towards = float(rng.uniform(0.0, 2.0 * math.pi))
+        settings = AirSettings(wind_ned=(MODERATE_WIND * math.cos(towards),
+                                         MODERATE_WIND * math.sin(towards), 0.0),
+                               turbulence='moderate', altitude=altitude)
+        return Air.from_seed(settings, dt, seed), perturbed_params(params, rng)
+    raise MatrixError(f'air must be one of {", ".join(AIRS)}, got {name!r}')
+
+
+def replanner_settings(profile: FlightProfile, planner: str, replan_from: str
+                       ) -> ReplannerSettings:
+    """The profile's Algorithm 1 settings for planner `planner`."""
+    trigger = TRIGGER_LITERAL if planner == 'mi_literal' else TRIGGER_EXTENDED
+    return dataclasses.replace(profile.replanner, interruption=planner != 'no_mi',
+                               trigger=trigger, replan_from=replan_from)
+
+
+class StallWatchSimulator(Simulator):
+    """mi_fdm's Simulator that raises StallError once the air-relative alpha has stayed above
+    the flown model's stall_alpha0 for `stall_steps` steps (module docstring)."""
+
+    def __init__(self, params: DriftParams = DRIFT, dt: float = 0.01, air: Air | None = None,
+                 stall_time: float = STALL_TIME) -> None:
+        super().__init__(params=params, dt=dt, air=air)
+        self._stall_alpha = float(params.stall_alpha0)
+        self._stall_steps = max(1, int(round(stall_time / dt)))
+        self._above = 0
+
+    def step(self, command: np.ndarray) -> None:
+        super().step(command)
+        if self.observe().alpha > self._stall_alpha:
+            self._above += 1
+            if self._above >= self._stall_steps:
+                raise StallError(f'stall: alpha above {math.degrees(self._stall_alpha):.1f} '
+                                 f'deg for {self._stall_steps * self.dt:.2f} s at t = '
+                                 f'{self.time:.2f} s')
+        else:
+            self._above = 0
+
+
+def failure_kind(failure: str | None) -> str:
+    """'' or ground / divergence / stall / other of an FdmTracker failure message."""
+    if failure is None:
+        return ''
+    for kind, marker in (('ground', 'ground contact'), ('divergence', 'non-finite'),
+                         ('stall', 'stall')):
+        if marker in failure:
+            return kind
+    return 'other'
+
+
+@dataclass(frozen=True)
+class CellInputs:
+    """What a worker loads for a cell: the library files and the connection threshold."""
+
+    library: str
+    connections: str
+    t_ab: float | None
+
+
+@functools.lru_cache(maxsize=4)
+def _load(library: str, connections: str) -> tuple[Library, ConnectionLibrary]:
+    lib = load_library(Path(library))
+    return lib, load_connections(Path(connections), lib.library_id)
+
+
+@functools.lru_cache(maxsize=8)
+def cell_libraries(inputs: CellInputs) -> tuple[Library, ConnectionLibrary]:
+    """The library and its connections cut to t_ab < inputs.t_ab, loaded once per process."""
+    library, connections = _load(inputs.library, inputs.connections)
+    if inputs.t_ab is not None:
+        connections = connections.subset(np.flatnonzero(connections.t_ab < inputs.t_ab))
+    return library, connections
+
+
+def fly_cell_field(inputs: CellInputs, cell: Cell, seed: int,
+                   settings: MatrixSettings) -> FlightRow:
+    """Fly one field of one cell (module docstring)."""
+    from mi_lab.fdm_tracker import fly_fdm
+    from mi_lab.harness import HarnessSettings
+    from mi_planner.clock import CountingClock
+    from mi_sensor.field import field_from_seed
+
+    start = _time.perf_counter()
+    library, connections = cell_libraries(inputs)
+    profile = settings.profile
+    field = field_from_seed(seed, profile.field)
+    air, params = air_of(cell.air, seed, settings.controller.sample_period,
+                         field.start_altitude)
+    replanner = replanner_settings(profile, cell.planner, settings.replan_from)
+    flight = fly_fdm(field, library, connections, replanner, profile.search,
+                     harness=HarnessSettings.of(profile), controller=settings.controller,
+                     params=params, clock=CountingClock(profile.clock_tick),
+                     make_simulator=functools.partial(StallWatchSimulator, air=air))
+    o = flight.outcome
+    return FlightRow(seed=seed, success=bool(o.success), reason=o.reason,
+                     distance=float(o.distance), mean_error=float(flight.mean_position_error),
+                     max_error=float(flight.position_error.max()),
+                     failure=failure_kind(flight.failure), interruptions=int(o.interruptions),
+                     wall=_time.perf_counter() - start)
+
+
+def cell_inputs(cell: Cell) -> CellInputs:
+    """The files of the cell's library (MatrixError when the library is not built)."""
+    library, connections = resolve_library(cell.library), resolve_connections(cell.library)
+    for path in (library, connections):
+        if not Path(path).exists():
+            raise MatrixError(f'{cell.library} library: {path} does not exist')
+    return CellInputs(str(library), str(connections), cell.t_ab)
+
+
+def fingerprint(inputs: CellInputs, cell: Cell, settings: MatrixSettings) -> str:
+    """Identity of a cell's flights: library and connection ids, the cell, the settings (not
+    the number of fields or the seed base: a flight depends on its own seed only)."""
+    library, connections = cell_libraries(inputs)
+    text = json.dumps({'version': CACHE_VERSION, 'library': library.library_id,
+                       'connections': connections.library_id, 'rows': len(connections),
+                       'cell': dataclasses.asdict(cell), 'drift': params_hash(DRIFT),
+                       'profile': repr(settings.profile), 'controller': repr(settings.controller),
+                       'replan_from': settings.replan_from, 'stall_time': STALL_TIME},
+                      sort_keys=True)
+    return hashlib.sha256(text.encode()).hexdigest()[:12]
+
+
+def _cache_path(cache: Path, cell: Cell, fp: str, seed: int) -> Path:
+    return cache / f'{cell.key}-{fp}' / f'{seed}.json'
+
+
+def _read_row(path: Path) -> FlightRow | None:
+    try:
+        return FlightRow(**json.loads(path.read_text()))
+    except (OSError, ValueError, TypeError):
+        return None
+
+
+def _task(inputs: CellInputs, cell: Cell, seed: int, settings: MatrixSettings
+          ) -> tuple[Cell, FlightRow]:
+    return cell, fly_cell_field(inputs, cell, seed, settings)
+
+
+def run_cells(client, cells: list[Cell], settings: MatrixSettings, cache: Path,
+              progress: Callable[[int], None] | None = None
+              ) -> dict[Cell, list[FlightRow]]:
+    """Every flight of `cells` (cached ones read, the others on `client`, a Dask client, or in
+    this process when client is None), rows by cell in seed order. `progress(n)` gets the
+    number of flights done (cached ones first, at once)."""
+    inputs = {cell: cell_inputs(cell) for cell in cells}
+    fps = {cell: fingerprint(inputs[cell], cell, settings) for cell in cells}
+    rows: dict[Cell, dict[int, FlightRow]] = {cell: {} for cell in cells}
+    todo = []
+    for cell in cells:
+        for seed in settings.seeds:
+            row = _read_row(_cache_path(cache, cell, fps[cell], seed))
+            if row is None:
+                todo.append((cell, seed))
+            else:
+                rows[cell][seed] = row
+    # seed-major: a run stopped early leaves every cell with about as many fields
+    todo.sort(key=lambda job: (job[1], cells.index(job[0])))
+    if progress is not None:
+        progress(sum(len(r) for r in rows.values()))
+
+    def keep(cell: Cell, row: FlightRow) -> None:
+        rows[cell][row.seed] = row
+        path = _cache_path(cache, cell, fps[cell], row.seed)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        _write_text(path, json.dumps(dataclasses.asdict(row)))
+        if progress is not None:
+            progress(1)
+
+    if client is None:
+        for cell, seed in todo:
+            keep(*_task(inputs[cell], cell, seed, settings))
+    else:
+        from distributed import as_completed
+
+        futures = [client.submit(_task, inputs[cell], cell, seed, settings, pure=False)
+                   for cell, seed in todo]
+        for future in as_completed(futures):
+            keep(*future.result())
+            future.release()
+    return {cell: [rows[cell][s] for s in settings.seeds] for cell in cells}
+
+
+def summarize_cell(cell: Cell, rows: list[FlightRow], connections: int | None = None
+                   ) -> CellSummary:
+    """The cell's aggregate (module docstring)."""
+    n = len(rows)
+    wins = sum(r.success for r in rows)
+    low, high = wilson(wins, n)
+    kinds = {k: sum(r.failure == k for r in rows) for k in ('ground', 'divergence', 'stall',
+                                                           'other')}
+    errors = [r.mean_error for r in rows if math.isfinite(r.mean_error)]
+    return CellSummary(
+        cell=cell, fields=n, success=wins / n, success_low=low, success_high=high,
+        mean_distance_m=float(np.mean([r.distance for r in rows])),
+        mean_error_m=float(np.mean(errors)) if errors else math.nan,
+        max_error_m=float(max(r.max_error for r in rows)),
+        fdm_failures=sum(kinds.values()), failures=kinds,
+        mean_interruptions=float(np.mean([r.interruptions for r in rows])),
+        mean_wall_s=float(np.mean([r.wall for r in rows])), connections=connections)
+
+
+@contextlib.contextmanager
+def local_client(workers: int):
+    """A Dask client of a LocalCluster of `workers` single-threaded processes (as the Monte
+    Carlo's); workers 0: None (flights in this process)."""
+    if workers == 0:
+        yield None
+        return
+    import logging
+
+    from distributed import Client, LocalCluster
+
+    with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                      dashboard_address=':0', silence_logs=logging.ERROR) as cluster, \
+            Client(cluster) as client:
+        yield client
+
+
+def _pct(low: float, value: float, high: float) -> str:
+    return f'{100 * value:.0f} % [{100 * low:.0f}, {100 * high:.0f}]'
+
+
+def matrix_table(summaries: list[CellSummary]) -> list[str]:
+    """Markdown table of the cells."""
+    lines = ['| library | air | planner | fields | success [95 % CI] | mean distance [m] | '
+             'mean error [m] | max error [m] | FDM failures (ground/div./stall) | '
+             'interruptions / flight |',
+             '| --- | --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: |']
+    for s in summaries:
+        f = s.failures
+        lines.append(f'| {s.cell.library} | {s.cell.air} | {s.cell.planner} | {s.fields} | '
+                     f'{_pct(s.success_low, s.success, s.success_high)} | '
+                     f'{s.mean_distance_m:.0f} | {s.mean_error_m:.2f} | {s.max_error_m:.1f} | '
+                     f'{s.fdm_failures} ({f["ground"]}/{f["divergence"]}/{f["stall"]}) | '
+                     f'{s.mean_interruptions:.2f} |')
+    return lines
+
+
+def sweep_table(summaries: list[CellSummary]) -> list[str]:
+    """Markdown table of the t_ab sweep."""
+    lines = ['| t_ab [s] | connections | fields | success [95 % CI] | mean error [m] | '
+             'max error [m] | FDM failures | interruptions / flight |',
+             '| ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |']
+    for s in summaries:
+        lines.append(f'| {s.cell.t_ab:g} | {s.connections:,} | {s.fields} | '
+                     f'{_pct(s.success_low, s.success, s.success_high)} | '
+                     f'{s.mean_error_m:.2f} | {s.max_error_m:.1f} | {s.fdm_failures} | '
+                     f'{s.mean_interruptions:.2f} |')
+    return lines
+
+
+def plot_cells(path: Path, summaries: list[CellSummary], labels: list[str], title: str) -> None:
+    """PNG: success with its Wilson interval (top) and mean / largest error (bottom) per cell."""
+    import matplotlib
+
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+
+    x = np.arange(len(summaries))
+    fig, (top, bottom) = plt.subplots(2, 1, figsize=(max(6.0, 0.55 * len(x) + 2), 6.5),
+                                      sharex=True)
+    success = np.array([s.success for s in summaries]) * 100
+    low = np.array([s.success_low for s in summaries]) * 100
+    high = np.array([s.success_high for s in summaries]) * 100
+    top.bar(x, success, color='tab:blue', alpha=0.7)
+    top.errorbar(x, success, yerr=[success - low, high - success], fmt='none', ecolor='k',
+                 capsize=3)
+    top.set_ylabel('success [%] (Wilson 95 %)')
+    top.set_ylim(0, 105)
+    top.set_title(title)
+    bottom.bar(x - 0.2, [s.mean_error_m for s in summaries], 0.4, label='mean error')
+    bottom.bar(x + 0.2, [s.max_error_m for s in summaries], 0.4, label='largest error')
+    bottom.set_yscale('log')
+    bottom.set_ylabel('FDM - plan [m]')
+    bottom.legend(loc='upper left')
+    bottom.set_xticks(x, labels, rotation=60, ha='right', fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def write_json(path: Path, summaries: list[CellSummary], extra: dict) -> None:
+    """summary.json: {"cells": [...], ...extra}."""
+    _write_text(path, json.dumps({'cells': [s.row() for s in summaries], **extra},
+                                 indent=1) + '\n')
+
+
+def connection_count(cell: Cell) -> int:
+    """Rows of the cell's connection library (after its t_ab cut)."""
+    return len(cell_libraries(cell_inputs(cell))[1])
+
+
+def run_matrix(cells: list[Cell], sweep: list[Cell], settings: MatrixSettings, out: Path,
+               workers: int = 2, progress: Callable[[int], None] | None = None,
+               notes: Iterable[str] = (), sweep_settings: MatrixSettings | None = None,
+               sweep_notes: Iterable[str] = ()) -> dict:
+    """Fly the matrix `cells` and the t_ab `sweep` (either may be empty; the sweep with
+    `sweep_settings`, default `settings`) into out/cache, write out/summary.md, summary.json,
+    matrix.png (and sweep.md, sweep.json, sweep.png); returns {'matrix': [CellSummary],
+    'sweep': [CellSummary], 'wall': s, 'per_flight': s}."""
+    start = _time.perf_counter()
+    out.mkdir(parents=True, exist_ok=True)
+    sweep_settings = sweep_settings or settings
+    with local_client(workers) as client:
+        rows = run_cells(client, cells, settings, out / 'cache', progress) if cells else {}
+        if sweep:
+            rows.update(run_cells(client, sweep, sweep_settings, out / 'cache', progress))
+    wall = _time.perf_counter() - start
+    matrix = [summarize_cell(c, rows[c]) for c in cells]
+    swept = [summarize_cell(c, rows[c], connection_count(c)) for c in sweep]
+    common = {'seeds': [settings.seeds[0], settings.seeds[-1]],
+              'fields_per_cell': settings.fields, 'replan_from': settings.replan_from,
+              'profile': settings.profile.name, 'wall_s': wall,
+              'development_seeds': settings.development}
+    flights = sum(len(rows[c]) for c in cells + sweep)
+    per_flight = float(np.mean([r.wall for c in cells + sweep for r in rows[c]])) \
+        if flights else math.nan
+    head = _protocol(settings, per_flight, workers)
+    if matrix:
+        write_json(out / 'summary.json', matrix, common)
+        plot_cells(out / 'matrix.png', matrix, [c.cell.key for c in matrix],
+                   f'robustness matrix, {settings.fields} fields per cell')
+        text = ['# Robustness matrix: Sec. IV.D in moving air on a wrong model (issue 14)', '',
+                *notes, *head, '', *matrix_table(matrix), '', '![matrix](matrix.png)', '']
+        _write_text(out / 'summary.md', '\n'.join(text))
+    if swept:
+        common = dict(common, seeds=[sweep_settings.seeds[0], sweep_settings.seeds[-1]],
+                      fields_per_cell=sweep_settings.fields)
+        head = _protocol(sweep_settings, per_flight, workers)
+        write_json(out / 'sweep.json', swept, common)
+        plot_cells(out / 'sweep.png', swept, [f't_ab {c.cell.t_ab:g} s' for c in swept],
+                   f'{sweep[0].library} / {sweep[0].air} / {sweep[0].planner}: t_ab sweep')
+        text = [f'# t_ab sweep: {sweep[0].library} / {sweep[0].air} / {sweep[0].planner}', '',
+                *sweep_notes, *head, '',
+                'Connections: the full connection library cut to t_ab < threshold.', '',
+                *sweep_table(swept), '', '![sweep](sweep.png)', '']
+        _write_text(out / 'sweep.md', '\n'.join(text))
+    return {'matrix': matrix, 'sweep': swept, 'wall': wall, 'per_flight': per_flight}
+
+
+def _protocol(settings: MatrixSettings, per_flight: float, workers: int) -> list[str]:
+    r = settings.profile.replanner
+    seeds = settings.seeds
+    return [
+        f'Protocol: Sec. IV.D, {settings.fields} paper-like fields per cell (750 m, 3 circles, '
+        f'4 walls, 100 m sensor), field seeds {seeds[0]}-{seeds[-1]}'
+        + (' (DEVELOPMENT seeds)' if settings.development else ' (evaluation seeds)')
+        + f'; Drift FDM (RK4, 100 Hz) under the primitive tracker; profile '
+        f'`{settings.profile.name}` (t_h {r.t_h:g} s, bumper {r.bumper:g} m, '
+        f'{r.max_connections} connections per decision, counting clock '
+        f'{settings.profile.clock_tick * 1e6:.0f} us per call); re-plans start from the '
+        f'{settings.replan_from}; full connection library of each library.',
+        '',
+        'Air: calm = still air, nominal model; light = light Dryden turbulence (MIL-F-8785C, '
+        f'W20 15 kt) + {LIGHT_WIND:g} m/s crosswind (towards east); moderate = moderate '
+        f'turbulence (W20 30 kt) + {MODERATE_WIND:g} m/s wind towards a seeded direction + a '
+        'seeded model mismatch (perturbed_params: aero +-15 %, mass and inertia +-10 %, thrust '
+        '+-10 %). **The planner and the controller do not know the wind** (nor the turbulence '
+        'or the mismatch): they plan and track the nominal still-air library; the issue\'s '
+        '"steady wind known to the planner and controller" is not built yet.',
+        '',
+        'Planners: no_mi = Maneuver Automaton (no interruption); mi_literal = Algorithm 1 as the '
+        'paper reads it (fires only on a cut of the current maneuver, switches at the current '
+        'sample); mi_extended = the default trigger (any cut of the plan, future switch samples).'
+        f' FDM failures: ground contact, divergence, stall (alpha above stall_alpha0 for '
+        f'{STALL_TIME:g} s). Errors: FDM-to-plan distance at every FDM step; mean error = mean '
+        'of the flights\' means, max error = the largest over the cell.',
+        '',
+        f'Mean wall time per flight: {per_flight:.1f} s (one process of {workers} busy workers '
+        'on a 2-core machine shared with other jobs).',
+    ]
+
+
+def library_built(name: str) -> bool:
+    """Whether the library `name` and its connection library exist."""
+    return all(Path(p).exists() for p in (resolve_library(name), resolve_connections(name)))
+
+
+def matrix_command(fields: int, seed_base: int, libraries: list[str], airs: list[str],
+                   planners: list[str], replan_from: str, sweep_fields: int | None,
+                   sweep_library: str, workers: int, out: Path, notes: list[str]) -> int:
+    """`mi experiment matrix` (mi_lab.experiment_commands parses): the cells of the built
+    libraries and the t_ab sweep, a progress bar, the reports, the wall time printed."""
+    import sys
+
+    from tqdm import tqdm
+
+    start = _time.perf_counter()
+    settings = MatrixSettings(fields=fields, seed_base=seed_base, replan_from=replan_from)
+    sweep_n = fields if sweep_fields is None else sweep_fields
+    if sweep_n < 0 or workers < 0:
+        raise MatrixError('--sweep-fields and --workers must be >= 0')
+    notes = list(notes)
+    missing = [name for name in libraries if not library_built(name)]
+    built = [name for name in libraries if name not in missing]
+    if missing:
+        notes.append(f'**Not run: the {", ".join(missing)} library is not built yet** '
+                     f'({", ".join(str(resolve_library(n)) for n in missing)} missing); its '
+                     'cells are pending.')
+    if fields < 200:
+        notes.append(f'**Reduced run: {fields} fields per cell** (the protocol is 200 per '
+                     'cell; the full run is pending).')
+    if settings.development:
+        notes.append('**Development seeds (0-99): for tuning only, not a result.**')
+    cells = matrix_cells(built, airs, planners)
+    sweep, sweep_notes = [], []
+    if sweep_n:
+        library = sweep_library
+        if not library_built(library):
+            sweep_notes.append(f'**The {library} library is not built yet: this sweep is on '
+                               'the gentle library instead** (the issue asks for agile; '
+                               'pending).')
+            library = 'gentle'
+        if sweep_n < 200:
+            sweep_notes.append(f'**Reduced run: {sweep_n} fields per threshold** (the full '
+                               'run is pending).')
+        sweep = sweep_cells(library)
+    sweep_settings = dataclasses.replace(settings, fields=max(sweep_n, 1))
+    if not cells and not sweep:
+        raise MatrixError('no cell to run (no library built?)')
+    for note in notes + sweep_notes:
+        print(f'note: {note}', file=sys.stderr)
+    total = len(cells) * fields + len(sweep) * sweep_n
+    with tqdm(total=total, unit='flight', desc='matrix', file=sys.stderr) as bar:
+        result = run_matrix(cells, sweep, settings, out, workers, bar.update, notes,
+                            sweep_settings, sweep_notes)
+    if result['matrix']:
+        print('\n'.join(matrix_table(result['matrix'])))
+    if result['sweep']:
+        print('\n'.join(sweep_table(result['sweep'])))
+    print(f'-> {out}/summary.md, summary.json, matrix.png'
+          + (', sweep.md, sweep.json, sweep.png' if sweep else ''))
+    print(f'wall time {_time.perf_counter() - start:.0f} s ({total} flights, mean '
+          f'{result["per_flight"]:.1f} s per flight, {workers} workers)')
+    return 0

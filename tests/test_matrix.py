@@ -1,0 +1,148 @@
+"""mi_lab.matrix: the robustness matrix's pieces without flying it (issue 14 points 6-7)."""
+
+import dataclasses
+import json
+import math
+
+import numpy as np
+import pytest
+
+from mi_fdm.params import DRIFT, params_hash
+from mi_fdm.trim import trim
+from mi_lab import matrix
+from mi_lab.matrix import (
+    Cell,
+    FlightRow,
+    MatrixError,
+    MatrixSettings,
+    StallError,
+    StallWatchSimulator,
+    air_of,
+    failure_kind,
+    matrix_cells,
+    replanner_settings,
+    summarize_cell,
+    sweep_cells,
+    wilson,
+)
+from mi_planner.interruption import TRIGGER_EXTENDED, TRIGGER_LITERAL
+from mi_planner.profile import REPORTED
+
+
+def test_wilson_interval_matches_hand_values():
+    # 8 of 10: centre (0.8 + 1.92/10) / 1.384 = 0.7168, half 0.2687 (z = 1.96)
+    low, high = wilson(8, 10)
+    assert low == pytest.approx(0.4902, abs=2e-4) and high == pytest.approx(0.9433, abs=2e-4)
+    assert wilson(0, 20)[0] == 0.0 and wilson(20, 20)[1] == 1.0
+    assert wilson(0, 20)[1] == pytest.approx(0.1611, abs=2e-4)
+    assert all(math.isnan(v) for v in wilson(0, 0))
+
+
+def test_cells_and_names_are_checked():
+    cells = matrix_cells()
+    assert len(cells) == 18 and cells[0] == Cell('gentle', 'calm', 'no_mi')
+    assert [c.t_ab for c in sweep_cells()] == [0.1, 0.25, 0.5, 1.0, 2.5]
+    with pytest.raises(MatrixError):
+        Cell('gentle', 'stormy', 'no_mi')
+    with pytest.raises(MatrixError):
+        Cell('gentle', 'calm', 'mi', None)
+    with pytest.raises(MatrixError):
+        Cell('gentle', 'calm', 'no_mi', 0.0)
+    assert MatrixSettings().seeds[0] == 10000 and not MatrixSettings().development
+    assert MatrixSettings(fields=5, seed_base=98).development
+
+
+def test_planners_map_onto_algorithm_1_settings():
+    no_mi = replanner_settings(REPORTED, 'no_mi', 'reference')
+    literal = replanner_settings(REPORTED, 'mi_literal', 'flown')
+    extended = replanner_settings(REPORTED, 'mi_extended', 'reference')
+    assert not no_mi.interruption and literal.interruption and extended.interruption
+    assert (literal.trigger, extended.trigger) == (TRIGGER_LITERAL, TRIGGER_EXTENDED)
+    assert literal.replan_from == 'flown' and extended.t_h == REPORTED.replanner.t_h
+
+
+def test_air_is_seeded_and_only_moderate_changes_the_model():
+    assert air_of('calm', 3, 0.01, 50.0) == (None, DRIFT)
+    light, params = air_of('light', 3, 0.01, 50.0)
+    assert params is DRIFT and light.settings.wind_ned == (0.0, 3.0, 0.0)
+    assert light.settings.turbulence == 'light'
+    a, pa = air_of('moderate', 3, 0.01, 50.0)
+    b, pb = air_of('moderate', 3, 0.01, 50.0)
+    c, pc = air_of('moderate', 4, 0.01, 50.0)
+    assert np.hypot(*a.settings.wind_ned[:2]) == pytest.approx(6.0)
+    assert a.settings.wind_ned == b.settings.wind_ned != c.settings.wind_ned
+    assert params_hash(pa) == params_hash(pb) != params_hash(pc) != params_hash(DRIFT)
+    np.testing.assert_array_equal(a.rows(0, 100), b.rows(0, 100))
+    with pytest.raises(MatrixError):
+        air_of('severe', 3, 0.01, 50.0)
+
+
+def test_failure_kinds():
+    assert failure_kind(None) == ''
+    assert failure_kind('ground contact at t = 3.000 s') == 'ground'
+    assert failure_kind('state became non-finite at t = 1.000 s') == 'divergence'
+    assert failure_kind('stall: alpha above 15.5 deg for 0.50 s at t = 2.00 s') == 'stall'
+    assert failure_kind('something else') == 'other'
+
+
+def test_stall_watch_raises_after_stall_time_above_the_stall_angle():
+    point = trim(22.0)
+    sim = StallWatchSimulator(dt=0.01, stall_time=0.03)
+    state = np.array(point.state, float)
+    sim.reset(state, point.controls)
+    for _ in range(20):  # in trim: no stall
+        sim.step(point.controls)
+    # alpha 30 deg: above the 15.5 deg stall angle for the first 4 steps
+    speed = float(np.linalg.norm(state[3:6]))
+    state[3:6] = speed * np.array([math.cos(0.52), 0.0, math.sin(0.52)])
+    sim.reset(state, point.controls)
+    command = np.array([-0.4, 0.0, 0.0, 1.0])
+    with pytest.raises(StallError, match='stall'):
+        for _ in range(50):
+            sim.step(command)
+
+
+def _row(seed: int, success: bool, failure: str = '') -> FlightRow:
+    return FlightRow(seed=seed, success=success, reason='goal' if success else 'collision',
+                     distance=750.0 if success else 300.0, mean_error=1.0 + seed % 2,
+                     max_error=5.0 + seed, failure=failure, interruptions=1, wall=2.0)
+
+
+def test_summary_row_has_the_issue_names():
+    rows = [_row(0, True), _row(1, False, 'ground'), _row(2, True), _row(3, False, 'stall')]
+    s = summarize_cell(Cell('gentle', 'light', 'mi_extended'), rows)
+    row = s.row()
+    assert list(row)[:11] == ['library', 'air', 'planner', 'fields', 'success', 'success_low',
+                              'success_high', 'mean_distance_m', 'mean_error_m',
+                              'max_error_m', 'fdm_failures']
+    assert row['success'] == 0.5 and (row['success_low'], row['success_high']) == wilson(2, 4)
+    assert row['mean_distance_m'] == 525.0 and row['mean_error_m'] == 1.5
+    assert row['max_error_m'] == 8.0 and row['fdm_failures'] == 2
+    assert row['fdm_failures_by_kind'] == {'ground': 1, 'divergence': 0, 'stall': 1,
+                                           'other': 0}
+
+
+def test_run_cells_caches_each_flight_and_resumes(tmp_path, monkeypatch):
+    flown = []
+
+    def fake_fly(inputs, cell, seed, settings):
+        flown.append((cell.key, seed))
+        return _row(seed, seed % 2 == 0)
+
+    monkeypatch.setattr(matrix, 'fly_cell_field', fake_fly)
+    monkeypatch.setattr(matrix, 'cell_inputs', lambda cell: matrix.CellInputs('a', 'b', None))
+    monkeypatch.setattr(matrix, 'fingerprint', lambda inputs, cell, settings: 'f' * 12)
+    cells = [Cell('gentle', 'calm', 'no_mi'), Cell('gentle', 'calm', 'mi_extended')]
+    settings = MatrixSettings(fields=3, seed_base=10000)
+    done = []
+    rows = matrix.run_cells(None, cells, settings, tmp_path, done.append)
+    assert len(flown) == 6 and sum(done) == 6
+    assert flown[:2] == [(cells[0].key, 10000), (cells[1].key, 10000)]  # seed-major
+    assert [r.seed for r in rows[cells[1]]] == [10000, 10001, 10002]
+    # a longer run flies only the new seeds; the cached rows come back as they were
+    flown.clear()
+    more = matrix.run_cells(None, cells, dataclasses.replace(settings, fields=4), tmp_path)
+    assert sorted(flown) == sorted((c.key, 10003) for c in cells)
+    assert more[cells[0]][:3] == rows[cells[0]]
+    cached = json.loads((tmp_path / f'{cells[0].key}-ffffffffffff' / '10001.json').read_text())
+    assert cached['seed'] == 10001 and cached['success'] is False
