@@ -27,10 +27,12 @@ Pruning: `prune_top` keeps the rows of highest utility at a fraction of the full
 smaller t_ab first, then the row order); `prune_random` keeps as many rows uniformly at random.
 """
 
+import contextlib
 import dataclasses
 import functools
 import hashlib
 import json
+import os
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -421,3 +423,117 @@ def tally_for(tally: Tally, connections: ConnectionLibrary) -> np.ndarray:
                               f'not {connections_id(connections)}')
     return tally.utility
 
+
+
+# The `mi montecarlo` commands as functions: files, the Dask client, a whole run, the tally's
+# description and pruning to a file.
+
+def library_files(library: Path, connections: Path) -> LibraryFiles:
+    """The absolute paths of both libraries, as workers load them; refuses a missing file."""
+    for path, what, how in ((library, 'primitive library', '`mi library build`'),
+                            (connections, 'connection library', '`make setup`')):
+        if not Path(path).is_file():
+            raise LibraryError(f'{path}: no {what}; build it with {how} or pass the file')
+    return LibraryFiles(str(Path(library).resolve()), str(Path(connections).resolve()))
+
+
+@contextlib.contextmanager
+def dask_client(workers: int | None, scheduler: str | None):
+    """A Dask client: of `scheduler`, else of a LocalCluster of `workers` processes (default
+    one per CPU)."""
+    import logging
+
+    from distributed import Client, LocalCluster
+
+    if scheduler is not None:
+        with Client(scheduler) as client:
+            yield client
+        return
+    with LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1,
+                      processes=True, dashboard_address=':0',
+                      silence_logs=logging.ERROR) as cluster, Client(cluster) as client:
+        yield client
+
+
+def default_checkpoint(out: Path) -> Path:
+    """The checkpoint beside the tally file `out`: `<name>.checkpoint.npz`."""
+    return out.with_name(out.name.removesuffix('.npz') + '.checkpoint.npz')
+
+
+@dataclass(frozen=True)
+class RunResult:
+    """A finished run: its tally, the decisions this run flew (not from the checkpoint) and the
+    wall time it took [s]."""
+
+    tally: Tally
+    new_decisions: int
+    elapsed: float
+
+
+def run_to_file(files: LibraryFiles, settings: MonteCarloSettings, seed: int, out: Path,
+                checkpoint: Path, workers: int | None = None, scheduler: str | None = None,
+                overwrite: bool = False,
+                progress: Callable[[int], None] | None = None) -> RunResult:
+    """`mi montecarlo run`: resume from `checkpoint`, run the missing chunks on Dask (a local
+    cluster of `workers`, or `scheduler`) and save the complete tally to `out`.
+
+    `progress(decisions)` gets the decisions done so far: first those of the checkpoint, then
+    after every chunk; it is not called when the checkpoint already holds the whole run."""
+    library, connections = worker_libraries(files)
+    done = open_tally(settings, seed, library, connections, checkpoint)  # refuses others
+    start = time.perf_counter()
+    if done.complete:  # all chunks are in the checkpoint: no cluster needed
+        tally = done
+    else:
+        counted = [done.decisions]
+        if progress is not None:
+            progress(counted[0])
+
+        def chunk_done(chunk: ChunkTally) -> None:
+            counted[0] += chunk.decisions
+            if progress is not None:
+                progress(counted[0])
+
+        with dask_client(workers, scheduler) as client:
+            tally = run_montecarlo(client, files, settings, seed, checkpoint,
+                                   progress=chunk_done)
+    elapsed = time.perf_counter() - start
+    save_tally(out, tally, overwrite=overwrite)
+    return RunResult(tally, tally.decisions - done.decisions, elapsed)
+
+
+def describe_tally(tally: Tally, path: Path) -> list[str]:
+    """`mi montecarlo info`: what the tally or checkpoint at `path` holds, as printed lines."""
+    c = tally.counters
+    prefix = next(k for k in range(tally.chunks_total + 1) if k not in tally.chunks)
+    chunk_decisions = int(tally.settings['chunk_decisions'])
+    lines = [f'{path}: seed {tally.seed}, {len(tally.chunks)} of {tally.chunks_total} chunks '
+             f'({"complete" if tally.complete else "checkpoint"}), {tally.decisions} of '
+             f'{tally.settings["decisions"]} decisions ({c["interrupted"]} interrupted, '
+             f'{c["from_trim"]} from trims, {c["failed"]} failed) on {c["flights"]} fields',
+             f'  connections {tally.connections_id} ({tally.connection_count} rows), '
+             f'{int(np.count_nonzero(tally.utility))} used']
+    if not tally.complete:
+        lines.append(f'  chunks 0..{prefix - 1} are done: `mi montecarlo run --decisions '
+                     f'{prefix * chunk_decisions} --seed {tally.seed} --checkpoint {path} ...` '
+                     'makes the complete tally of that many decisions now')
+    return lines
+
+
+def prune_to_file(library_path: Path, connections_path: Path, tally_path: Path,
+                  fraction: float, out: Path, random_seed: int | None = None,
+                  overwrite: bool = False) -> tuple[ConnectionLibrary, int]:
+    """`mi montecarlo prune`: the full connection library pruned to `fraction` by the tally's
+    utility (`prune_top`), or at random with `random_seed` (`prune_random`), saved to `out`;
+    (the pruned library, the full library's row count)."""
+    from mi_planner.connections import save_connections
+
+    library = load_library(library_path)
+    full = load_connections(connections_path, library.library_id)
+    utility = tally_for(load_tally(tally_path), full)
+    if random_seed is not None:
+        pruned = prune_random(full, fraction, np.random.default_rng(random_seed))
+    else:
+        pruned = prune_top(full, utility, fraction)
+    save_connections(out, pruned, overwrite=overwrite)
+    return pruned, len(full)

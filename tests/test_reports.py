@@ -1,0 +1,149 @@
+"""The reports of the lab's commands, from fixed small results to their exact text
+(mi_lab.pruning_experiment, mi_lab.montecarlo.describe_tally, mi_lab.experiment_report,
+mi_lab.library_report, mi_lab.connection_report)."""
+
+import math
+
+import numpy as np
+
+from mi_lab.connection_report import weights_lines
+from mi_lab.library_builder import ManeuverReport
+from mi_lab.library_report import report_csv
+from mi_lab.montecarlo import ChunkTally, Tally, describe_tally
+from mi_lab.pruning_experiment import (
+    FlightRecord,
+    PruningExperimentSettings,
+    Variant,
+    flights_csv,
+    pass_rates_csv,
+    rate_rows,
+    summary_markdown,
+    target_status,
+)
+from mi_planner.weights import ConnectionWeights
+
+
+def tally(chunks_total=2):
+    chunk = ChunkTally(chunk=0, rows=np.array([1, 3]), counts=np.array([2, 1]), interrupted=3,
+                       from_trim=2, failed=1, flights=4, crossed=3)
+    return Tally(fingerprint='f' * 16, seed=7, settings={'decisions': 12, 'chunk_decisions': 6},
+                 library_id='lib0', connections_id='conn0', connection_count=5,
+                 chunks_total=chunks_total, chunks={0: chunk})
+
+
+def record(seed, passed, distance, interruptions):
+    return FlightRecord(seed, passed, 'goal' if passed else 'collision', distance,
+                        interruptions)
+
+
+SETTINGS = PruningExperimentSettings(fields=2, first_seed=100, sizes=1, fraction_min=0.01,
+                                     fraction_max=0.01, random_seed=3)
+RESULTS = {Variant('full'): [record(100, True, 750.0, 2), record(101, True, 750.0, 1)],
+           Variant('none'): [record(100, False, 312.25, 0), record(101, True, 750.0, 0)],
+           Variant('mc', 0.01): [record(100, True, 750.0, 1), record(101, False, 401.0, 1)],
+           Variant('random', 0.01, 3): [record(100, False, 200.0, 0),
+                                        record(101, False, 99.94, 0)]}
+
+
+def test_pass_rate_rows_and_csvs():
+    rows = rate_rows(RESULTS, 400)
+    assert [(r['library'], r['connections'], r['passed'], r['pass_rate']) for r in rows] == [
+        ('full', 400, 2, 1.0), ('none', 0, 1, 0.5), ('mc', 4, 1, 0.5), ('random', 4, 0, 0.0)]
+    assert pass_rates_csv(rows) == (
+        'library,percent,connections,passed,fields,pass_rate,mean_distance\n'
+        'full,100,400,2,2,1,750\n'
+        'none,0,0,1,2,0.5,531.125\n'
+        'mc,1,4,1,2,0.5,575.5\n'
+        'random,1,4,0,2,0,149.97\n')
+    assert flights_csv(RESULTS, rows) == (
+        'library,percent,field_seed,passed,reason,distance_m,interruptions\n'
+        'full,100,100,1,goal,750.0,2\n'
+        'full,100,101,1,goal,750.0,1\n'
+        'none,0,100,0,collision,312.2,0\n'
+        'none,0,101,1,goal,750.0,0\n'
+        'mc,1,100,1,goal,750.0,1\n'
+        'mc,1,101,0,collision,401.0,1\n'
+        'random,1,100,0,collision,200.0,0\n'
+        'random,1,101,0,collision,99.9,0\n')
+
+
+def test_target_status_picks_the_best_small_mc_row():
+    rows = rate_rows(RESULTS, 400)
+    best, gap, verdict = target_status(rows)
+    assert best is rows[2] and gap == 50.0 and verdict == 'MISSED by 47.0 points'
+    assert target_status([r for r in rows if r['library'] != 'mc'])[0] is None
+
+
+def test_pruning_summary_text():
+    text = summary_markdown(rate_rows(RESULTS, 400), SETTINGS, tally(), 12.3, 2,
+                            'mi montecarlo experiment --fields 2')
+    assert text == '\n'.join([
+        '# Fig. 6: pass rate of pruned connection libraries',
+        '',
+        'Command: `mi montecarlo experiment --fields 2`',
+        '',
+        '- Evaluation: 2 paper-like 750 m fields, `field_from_seed(s)` for s in 100..101; '
+        'perfect tracking, 100 m sensor, bumper 10 m; a field passes when crossed without '
+        'collision.',
+        '- Library sizes: 1 fractions log-spaced from 1.00 % to 1.00 % of the full library '
+        '(400 connections); random pruning seeded with 3.',
+        '- Monte Carlo tally: 6 re-planning decisions from seed 7 (3 interrupted, 2 from trims, '
+        '1 failed; 4 fields), 2 connections with utility > 0. Ties in utility go to the smaller '
+        't_ab.',
+        '- Planner: deterministic counting clock (30 us per call) in place of the wall-time '
+        'budgets, so every number here is reproducible.',
+        '- 8 flights in 12 s on 2 Dask workers.',
+        '',
+        'Full library: 100.0 %; no connections: 50.0 %.',
+        '',
+        '## Target: MC-pruned library at <= 1.5 % within 3 points of the full library',
+        '',
+        '**MISSED by 47.0 points**: best MC-pruned size at or below 1.5 % is 1.00 % '
+        '(4 connections) at 50.0 %, +50.0 points below the full library (negative: above it).',
+        '',
+        '## Pass rates',
+        '',
+        '| size [%] | connections | MC-pruned [%] | random [%] |',
+        '| ---: | ---: | ---: | ---: |',
+        '| 1.000 | 4 | 50 | 0 |',
+        '',
+        '![pass rate](pass_rate.png)',
+        '',
+        "Fig. 6, left: a Monte Carlo flight (the first of the tally's chunk 0 that interrupted "
+        'a maneuver): obstacles enter the 100 m horizon and force the re-planning decisions the '
+        'tally counts.',
+        '',
+        '![a Monte Carlo flight](montecarlo_flight.png)',
+        ''])
+
+
+def test_tally_description_of_a_checkpoint_and_a_complete_tally():
+    assert describe_tally(tally(), 'T.npz') == [
+        'T.npz: seed 7, 1 of 2 chunks (checkpoint), 6 of 12 decisions (3 interrupted, 2 from '
+        'trims, 1 failed) on 4 fields',
+        '  connections conn0 (5 rows), 2 used',
+        '  chunks 0..0 are done: `mi montecarlo run --decisions 6 --seed 7 --checkpoint T.npz '
+        '...` makes the complete tally of that many decisions now']
+    assert describe_tally(tally(chunks_total=1), 'T.npz')[0].startswith(
+        'T.npz: seed 7, 1 of 1 chunks (complete),')
+    assert len(describe_tally(tally(chunks_total=1), 'T.npz')) == 2
+
+
+def test_library_build_report_csv():
+    reports = [ManeuverReport('turn_left', True, 'ok', 3.456, 0.1234, 0.5),
+               ManeuverReport('snap', False, 'no end trim', math.nan, math.nan, math.nan)]
+    assert report_csv(reports) == (
+        'name,kept,reason,duration_s,refly_mean_m,refly_max_m\r\n'
+        'turn_left,1,ok,3.46,0.123,0.500\r\n'
+        'snap,0,no end trim,nan,nan,nan\r\n')
+
+
+def test_weights_table_in_degrees():
+    weights = ConnectionWeights(x0=(math.radians(2.0),) * 5 + (1.0,) + (math.radians(10.0),) * 3,
+                                settling_time=(1.0,) * 9, source='test', criterion='by hand')
+    lines = weights_lines(weights)
+    assert lines[:2] == ['  weights from test: by hand',
+                         '   state            x0  t_x0 [s]                w']
+    assert lines[2] == '   alpha    2.00 deg        1.00     0.5000 s/deg'
+    assert lines[7] == '       u    1.00 m/s        1.00   1.0000 s/(m/s)'
+    assert lines[8] == '       p   10.00 deg/s      1.00 0.1000 s/(deg/s)'
