@@ -7,6 +7,8 @@ import math
 import numpy as np
 
 from mi_lab.connection_report import weights_lines
+from mi_lab.experiment_report import fields_csv, fields_summary, fighter_markdown
+from mi_lab.experiments import FieldFlightSettings, FieldResult, summarize
 from mi_lab.library_builder import ManeuverReport
 from mi_lab.library_report import report_csv
 from mi_lab.montecarlo import ChunkTally, Tally, describe_tally
@@ -147,3 +149,80 @@ def test_weights_table_in_degrees():
     assert lines[2] == '   alpha    2.00 deg        1.00     0.5000 s/deg'
     assert lines[7] == '       u    1.00 m/s        1.00   1.0000 s/(m/s)'
     assert lines[8] == '       p   10.00 deg/s      1.00 0.1000 s/(deg/s)'
+
+
+def field_result(seed, interruption, success, distance, error, fdm_failure=False):
+    return FieldResult(seed=seed, interruption=interruption, success=success,
+                       reason='goal' if success else 'collision', distance=distance,
+                       path_length=distance + 0.5, flight_time=distance / 22.0,
+                       interruptions=int(interruption), replans=2, failed_decisions=0,
+                       mean_position_error=error, max_position_error=2 * error,
+                       fdm_failure=fdm_failure)
+
+
+FIELD_RESULTS = [field_result(10000, True, True, 750.0, 1.25),
+                 field_result(10000, False, False, 300.0, 0.5),
+                 field_result(10001, True, False, 410.0, 5.5, fdm_failure=True),
+                 field_result(10001, False, False, 120.0, 0.25)]
+
+
+def test_fields_csv():
+    assert fields_csv(FIELD_RESULTS) == (
+        'seed,interruption,success,reason,distance,path_length,flight_time,interruptions,'
+        'replans,failed_decisions,mean_position_error,max_position_error,fdm_failure\r\n'
+        '10000,True,True,goal,750.000,750.500,34.091,1,2,0,1.250,2.500,False\r\n'
+        '10000,False,False,collision,300.000,300.500,13.636,0,2,0,0.500,1.000,False\r\n'
+        '10001,True,False,collision,410.000,410.500,18.636,1,2,0,5.500,11.000,True\r\n'
+        '10001,False,False,collision,120.000,120.500,5.455,0,2,0,0.250,0.500,False\r\n')
+
+
+def test_fields_summary_text():
+    summaries = (summarize(FIELD_RESULTS, True), summarize(FIELD_RESULTS, False))
+    text = fields_summary(summaries, range(10000, 10002), 90.0, FieldFlightSettings(),
+                          'mi experiment fields --fields 2')
+    assert text == '\n'.join([
+        '# Sec. IV.D: random fields, the FDM and the controller in the loop',
+        '',
+        '2 paper-like fields (750 m, 3 circles r 30-100 m, 4 walls 60-200 m, 400 m corridor, '
+        '100 m sensor), seeds 10000-10001 (disjoint from the development seeds 0-99). Drift FDM '
+        '(RK4, 100 Hz) under the primitive tracker (default controller settings); Algorithm 1 '
+        "with t_h 1 s, bumper 10 m, 400 connections per decision, priority 'earliest', 80 ms "
+        'per decision; Hybrid A* defaults (3000 expansions, 50 ms); the budgets run on a '
+        'counting clock of 50 us per call, so the numbers reproduce exactly. Command: '
+        '`mi experiment fields --fields 2` (1.5 min wall).',
+        '',
+        '| | ours, with interruption | paper, with | ours, without | paper, without |',
+        '| --- | --- | --- | --- | --- |',
+        '| success rate | 50.0 % | 53.8 % | 0.0 % | 15.6 % |',
+        '| mean distance flown (all flights) | 580 m | 588 m | 210 m | 362 m |',
+        '| mean distance before a collision (failed flights) | 410 m | | 210 m | |',
+        '| mean position error FDM vs plan | 3.38 m | 9.6 m | 0.38 m | 4.1 m |',
+        '| largest position error | 11.0 m | | 1.0 m | |',
+        '| interruptions per flight | 1.00 | | 0.00 | |',
+        '| FDM failures (ground contact, divergence) | 1 | | 0 | |',
+        '',
+        'The paper does not say whether its mean distance is over all flights or only the '
+        'failed ones; both are given. Distance: the x reached along the field (750 m for a '
+        'crossing). Position error: per flight the mean distance between the FDM and the plan '
+        'at the same plan time, every 10 ms, then the mean over the flights.',
+        '',
+        'Target (success >= 80 %, mean position error <= 4 m): **missed**: success 50.0 % is '
+        '30.0 points short.',
+        ''])
+    kinematic = fields_summary(summaries, range(0, 2), 90.0, FieldFlightSettings(fdm=False),
+                               'cmd')
+    assert kinematic.startswith('# Sec. IV.D: random fields, kinematic loop\n')
+    assert '(overlapping the development seeds 0-99). Kinematic loop (perfect tracking), ' \
+        'no FDM; Algorithm 1' in kinematic
+
+
+def test_fighter_table_row():
+    rows = [('loop', 'immelmann', 18, 17, 0.789, (0.7111, 1.333), (0.64, 0.98), (1.45, 3.25),
+             (0.45, 0.72))]
+    lines = fighter_markdown(3, 3492, rows).split('\n')
+    assert lines[2].startswith('Eq. 1 connections among the 3 fighter maneuvers (stride 1, '
+                               't_ab < 2.5 s, the weights of the product connection library): '
+                               '3492. ')
+    assert lines[6] == ('| loop -> immelmann | 18 -> 17 | 0.79 s | 0.71 / 1.33 m | '
+                        '0.64 / 0.98 m | 1.45 / 3.25 m | 0.45 / 0.72 m |')
+    assert lines[-1] == '' and lines[-2].startswith('Plots (Fig. 9 style)')
