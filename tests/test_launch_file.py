@@ -14,7 +14,7 @@ import pytest
 import yaml
 
 from mi_bringup.graph_nodes import GRAPH_NODES, PARAMS_FILE, default_params_file, graph_node
-from mi_bringup.launcher import node_parameters
+from mi_bringup.launcher import MAX_RESPAWNS, node_parameters
 from mi_common.fileio import package_path
 from mi_fdm.fdm_node import FdmNodeSettings
 from mi_planner.library import DEFAULT_LIBRARY
@@ -46,6 +46,13 @@ def test_launch_file_starts_the_table_nodes_with_graph_yaml():
                if isinstance(c.func, ast.Name) and c.func.id == '_node']
     assert [(key, kw['name'], kw['package'], kw['executable']) for key, kw in started] == [
         (n.key, n.name, n.package, n.executable) for n in GRAPH_NODES]
+    # respawn as the project launcher's --on-exit respawn: the table's delays, the same limit
+    assert {'respawn', 'respawn_delay', 'respawn_max_retries'} <= passed
+    assert [kw['respawn_delay'] for _, kw in started] == [n.respawn_delay for n in GRAPH_NODES]
+    assert all(n.respawn for n in GRAPH_NODES)
+    limits = [n.value.value for n in ast.walk(tree) if isinstance(n, ast.Assign)
+              and [t.id for t in n.targets] == ['MAX_RESPAWNS']]
+    assert limits == [MAX_RESPAWNS]
     joins = [[a.value for a in c.args if isinstance(a, ast.Constant)] for c in calls
              if isinstance(c.func, ast.Attribute) and c.func.attr == 'join']
     assert ['config', PARAMS_FILE] in joins

@@ -166,6 +166,56 @@ def test_early_exit_reported_with_log_tail_and_policy(tmp_path):
         assert launcher.alive == []
 
 
+def test_respawn_starts_a_dead_process_again_at_most_max_respawns_times(tmp_path):
+    events = []
+    counter = tmp_path / 'starts'
+    launcher = Launcher([
+        ProcessSpec('flaky', ('/bin/sh', '-c', f'echo x >> {counter}; echo up; exec sleep 60'),
+                    respawn=True, respawn_delay=0.2),
+        ProcessSpec('fixed', ('/bin/sh', '-c', 'exec sleep 60')),  # respawn not allowed
+    ], tmp_path / 'run', on_exit='respawn', max_respawns=2, on_event=events.append)
+    with launcher:
+        for round_ in (1, 2):
+            flaky = launcher.children[0]
+            _wait_for(lambda r=round_: counter.is_file() and len(counter.read_text().split())
+                      >= r, 10, f'start {round_}')
+            old = flaky.pid
+            os.kill(old, signal.SIGKILL)
+            exits = []
+            _wait_for(lambda exits=exits: exits.extend(launcher.poll()) or exits, 10, 'the exit')
+            assert exits[0].respawning and not exits[0].failed and exits[0].early
+            assert exits[0].describe() == f'flaky (pid {old}) exited early, ended by signal ' \
+                                          f'SIGKILL'
+            assert launcher.respawn_pending and [c.name for c in launcher.alive] == ['fixed']
+            _wait_for(lambda: launcher.poll() == [] and not launcher.respawn_pending, 10,
+                      'the respawn')
+            assert flaky.pid != old and not flaky.has_exited()
+            assert events[-1] == (f'respawned flaky (pid {old} -> {flaky.pid}, {round_} of 2) '
+                                  f'after it exited early, ended by signal SIGKILL')
+        assert launcher.respawn_counts() == {'flaky': 2, 'fixed': 0}
+        # the third death is past the limit: an early exit, and the others are stopped
+        _wait_for(lambda: len(counter.read_text().split()) == 3, 10, 'the third start')
+        os.kill(launcher.children[0].pid, signal.SIGKILL)
+        with pytest.raises(NodeExitedError, match=r'flaky \(pid \d+\) exited early'):
+            launcher.wait_until(lambda: False, timeout=10)
+        assert launcher.alive == [] and not launcher.respawn_pending
+    log = (tmp_path / 'run' / 'flaky.log').read_text()
+    assert log.count('up\n') == 3 and log.count('started again') == 2
+    # a process whose spec does not allow it is not respawned: an early exit as under 'stop'
+    with Launcher([_sh('once', 'exit 5'), _sh('idle', 'exec sleep 60')], tmp_path / 'b',
+                  on_exit='respawn') as launcher:
+        with pytest.raises(NodeExitedError, match='once .* status 5'):
+            launcher.wait_until(lambda: False, timeout=10)
+        assert launcher.alive == []
+
+
+def test_graph_nodes_may_be_respawned_with_the_table_delays():
+    specs = graph_processes(GraphLaunch())
+    assert [(s.name, s.respawn, s.respawn_delay) for s in specs] == [
+        ('fdm', True, 0.5), ('sensor', True, 1.0), ('planner', True, 1.0),
+        ('controller', True, 1.0)]
+
+
 def test_wait_until_a_condition_or_an_early_exit(tmp_path):
     flag = tmp_path / 'flag'
     with Launcher([_sh('writer', f'touch {flag}; exec sleep 60')], tmp_path / 'a') as launcher:

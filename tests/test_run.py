@@ -4,13 +4,15 @@ The field is seed 3 cut to 300 m (bags/examples/seed3_300m.yaml): the wall at 17
 first plan needs one maneuver interruption. One run (about 20 s) serves most tests; a second one
 checks that a lockstep run is repeatable to the step, and the in-process harness (FDM in the
 loop, same counting clock) is flown on the same field for the stated tolerance. A third run is
-cut by Ctrl-C: status 130, a report of what was flown, no process left.
+cut by Ctrl-C: status 130, a report of what was flown, no process left. In a fourth the FDM is
+SIGKILLed at step 300: mi run respawns it and it resumes the flight from its checkpoint.
 """
 
 import json
 import os
 import re
 import signal
+import time
 from pathlib import Path
 
 import numpy as np
@@ -208,3 +210,54 @@ def test_ctrl_c_stops_every_process_and_reports_what_was_flown(tmp_path):
         assert 'crossed: no' in out and 'did not cross (stopped)' in out
         assert re.search(r'^mi run: png: +\S+flight\.png$', out, re.MULTILINE)
         assert _other_processes_in_domain(graph.domain_id) == []
+
+
+def test_a_killed_node_is_respawned_and_the_fdm_resumes_its_flight(tmp_path):
+    # mi run respawns by default; the FDM comes back from its checkpoint in the run directory
+    with graph_session(tmp_path / 'logs') as graph:
+        process = graph.start(graph.mi('run', '--field', str(FIELD), '--bags-dir',
+                                       str(tmp_path / 'bags'), '--max-time', str(MAX_TIME)),
+                              'mi-run')
+        deadline = time.monotonic() + 180
+        while True:  # until the FDM's checkpoint (written before each state) is at step 300
+            dirs = list((tmp_path / 'bags').glob('*/ros_domain_id'))
+            run_dir = dirs[0].parent if dirs else None
+            if run_dir is not None and _checkpoint_step(run_dir) >= 300:
+                break
+            assert time.monotonic() < deadline and process.returncode is None, \
+                process.describe()
+            time.sleep(0.02)
+        fdm = _child(process.pid, 'mi_fdm_node')
+        os.kill(fdm, signal.SIGKILL)
+        assert process.wait(240) == 0, process.describe()
+        out = process.stdout()
+        assert re.search(rf'^mi run: respawned fdm \(pid {fdm} -> \d+, 1 of 3\) after it exited '
+                         r'early, ended by signal SIGKILL$', out, re.MULTILINE), out
+        assert 'crossed: yes' in out
+        summary = json.loads((run_dir / 'summary.json').read_text())
+        assert summary['run']['respawns'] == {'fdm': 1, 'sensor': 0, 'planner': 0,
+                                              'controller': 0}
+        assert 'resumed from checkpoint' in (run_dir / 'logs' / 'fdm.log').read_text()
+        steps = np.sort(np.unique(load_flight(run_dir / 'bag').steps))
+        assert np.array_equal(steps, np.arange(steps[-1] + 1))  # the numbering went on
+        assert _other_processes_in_domain(graph.domain_id) == []
+
+
+def _checkpoint_step(run_dir: Path) -> int:
+    """The step of the FDM's checkpoint in the run directory (-1 before the first)."""
+    for path in (run_dir / 'fdm.checkpoint', run_dir / 'fdm.checkpoint.new'):
+        try:
+            match = re.search(rb'"step":(\d+)', path.read_bytes())
+        except OSError:
+            continue
+        if match:
+            return int(match.group(1))
+    return -1
+
+
+def _child(parent: int, executable: str) -> int:
+    for pid in Path(f'/proc/{parent}/task/{parent}/children').read_text().split():
+        argv = Path(f'/proc/{pid}/cmdline').read_bytes().split(b'\0')
+        if any(Path(a.decode()).name == executable for a in argv[:2]):
+            return int(pid)
+    raise AssertionError(f'no {executable} among the children of {parent}')

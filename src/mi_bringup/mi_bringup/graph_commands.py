@@ -37,8 +37,13 @@ def _register_launch(subparsers: argparse._SubParsersAction) -> None:
                                          '(repeatable), e.g. --set fdm.pacing=lockstep')
     launch.add_argument('--log-dir', metavar='DIR', default='',
                         help='directory of the nodes\' logs (default: a new temporary one)')
-    launch.add_argument('--on-exit', choices=('stop', 'continue'), default='stop',
-                        help='when a node exits early: stop the others (default) or keep them')
+    launch.add_argument('--on-exit', choices=('stop', 'continue', 'respawn'), default='stop',
+                        help='when a node exits early: stop the others (default), keep them, '
+                             'or start it again after its respawn delay (at most '
+                             '--max-respawns times, then stop; an FDM resumes its flight with '
+                             '--set fdm.checkpoint=FILE --set fdm.resume=true)')
+    launch.add_argument('--max-respawns', type=int, default=3, metavar='N',
+                        help='respawns per node under --on-exit respawn (default 3)')
     launch.add_argument('--stop-timeout', type=float, default=5.0, metavar='S',
                         help='seconds from the stop signal to SIGKILL (default 5)')
     launch.set_defaults(handler=_launch)
@@ -64,7 +69,8 @@ def _launch(args: argparse.Namespace) -> int:
                                             overrides=tuple(args.overrides)))
     log_dir = Path(args.log_dir or tempfile.mkdtemp(prefix='mi-launch-'))
     launcher = Launcher(processes, log_dir, on_exit=args.on_exit,
-                        stop_timeout=args.stop_timeout)
+                        stop_timeout=args.stop_timeout, max_respawns=args.max_respawns,
+                        on_event=_say)
     received: list[int] = []
     stop = threading.Event()
 
@@ -83,9 +89,9 @@ def _launch(args: argparse.Namespace) -> int:
         early = False
         while not stop.wait(0.1):
             for exit_ in launcher.poll():
-                early = early or exit_.early
+                early = early or exit_.failed
                 _report(exit_, verbose_tail=exit_.early or exit_.returncode != 0)
-            if not launcher.alive:
+            if not launcher.alive and not launcher.respawn_pending:
                 break
         if launcher.alive:
             sig = received[0] if received else signal.SIGINT

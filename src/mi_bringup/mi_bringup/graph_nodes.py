@@ -31,11 +31,15 @@ class GraphNode:
     name: str        # ROS node name (the section of graph.yaml; the launcher remaps to it)
     package: str
     executable: str  # console script, installed into lib/<package>/
+    respawn: bool = True         # started again after an early exit (`--on-exit respawn`;
+    respawn_delay: float = 1.0   # [s] wall; launch_ros's respawn / respawn_delay)
 
 
-# Start order: the clock source first, the consumers of its state after it.
+# Start order: the clock source first, the consumers of its state after it. Every node may be
+# respawned: each restarts where the flight is (docs/reliability.md); the FDM continues its
+# flight only with a checkpoint and resume:=true (`mi run` gives it both).
 GRAPH_NODES = (
-    GraphNode('fdm', 'mi_fdm', 'mi_fdm', 'mi_fdm_node'),
+    GraphNode('fdm', 'mi_fdm', 'mi_fdm', 'mi_fdm_node', respawn_delay=0.5),
     GraphNode('sensor', 'mi_sensor_node', 'mi_sensor', 'mi_sensor_node'),
     GraphNode('planner', 'mi_planner', 'mi_planner', 'mi_planner_node'),
     GraphNode('controller', 'mi_controller', 'mi_controller', 'mi_controller_node'),

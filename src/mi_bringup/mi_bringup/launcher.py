@@ -10,7 +10,11 @@ Each child runs in its own session and process group with stdout and stderr in
 (PR_SET_PDEATHSIG, kept across exec), so even a SIGKILLed launcher leaves no orphans. `stop()`
 sends SIGINT (or the given signal) to every group, waits `stop_timeout`, then SIGKILLs the rest.
 A child that exits before `stop()` is an early exit: it is reported with its status and the last
-lines of its log and, by the `on_exit` policy, the rest are stopped ('stop') or left ('continue').
+lines of its log and, by the `on_exit` policy, the rest are stopped ('stop') or left ('continue'),
+or, as launch_ros's `respawn` / `respawn_delay`, it is started again ('respawn'): a process whose
+spec allows it (`ProcessSpec.respawn`; the graph's nodes do, graph_nodes.GRAPH_NODES) with the
+same argv, `respawn_delay` [s] after its exit, at most `max_respawns` times (then it is an early
+exit as under 'stop'). Each respawn goes to `on_event` and `respawns`; the log file goes on.
 
 From Python (the caller's own condition in between)::
 
@@ -45,7 +49,8 @@ from mi_bringup.graph_nodes import (
     graph_node,
 )
 
-ON_EXIT_POLICIES = ('stop', 'continue')
+ON_EXIT_POLICIES = ('stop', 'continue', 'respawn')
+MAX_RESPAWNS = 3  # per process, under on_exit 'respawn'
 _PR_SET_PDEATHSIG = 1
 _POLL_INTERVAL = 0.02  # [s] while waiting for children to exit
 
@@ -56,10 +61,14 @@ class NodeExitedError(LaunchError):
 
 @dataclass(frozen=True)
 class ProcessSpec:
-    """One process to start: a name (its log is `<name>.log`) and its argv."""
+    """One process to start: a name (its log is `<name>.log`), its argv, and whether it is
+    started again after an early exit under the launcher's 'respawn' policy, after
+    `respawn_delay` [s] wall."""
 
     name: str
     argv: tuple[str, ...]
+    respawn: bool = False
+    respawn_delay: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -73,15 +82,38 @@ class ChildExit:
     killed: bool         # needed SIGKILL after the stop timeout
     log_path: Path
     log_tail: tuple[str, ...]
+    respawning: bool = False  # an early exit that the 'respawn' policy starts again
 
     def describe(self) -> str:
         """One line, e.g. `fdm (pid 123) exited early with status 2`."""
         how = (f'ended by signal {signal.Signals(-self.returncode).name}'
                if self.returncode < 0 else f'status {self.returncode}')
         when = 'exited early with' if self.early else 'stopped,'
+        if self.early and self.returncode < 0:
+            when = 'exited early,'
         if self.killed:
             how = 'killed (SIGKILL) after the stop timeout'
         return f'{self.name} (pid {self.pid}) {when} {how}'
+
+    @property
+    def failed(self) -> bool:
+        """An early exit that ends the graph (not one the launcher respawns)."""
+        return self.early and not self.respawning
+
+
+@dataclass(frozen=True)
+class Respawn:
+    """A process started again: which, its old and new pid, the how-many-th time."""
+
+    name: str
+    old_pid: int
+    pid: int
+    count: int
+    exit: ChildExit
+
+    def describe(self, max_respawns: int) -> str:
+        return (f'respawned {self.name} (pid {self.old_pid} -> {self.pid}, {self.count} of '
+                f'{max_respawns}) after it {self.exit.describe().split(") ", 1)[1]}')
 
 
 @dataclass(frozen=True)
@@ -118,13 +150,16 @@ def _tail(path: Path, lines: int) -> tuple[str, ...]:
 
 @dataclass
 class Child:
-    """A started child process."""
+    """A started child process (the latest process of its spec)."""
 
     name: str
     argv: tuple[str, ...]
     popen: subprocess.Popen
     log_path: Path
     exit: ChildExit | None = None
+    spec: ProcessSpec | None = None
+    respawns: int = 0                 # times started again
+    respawn_at: float | None = None   # [s] monotonic: due to be started again
 
     @property
     def pid(self) -> int:
@@ -153,15 +188,22 @@ class Launcher:
     processes: Sequence[ProcessSpec]
     log_dir: Path
     env: Mapping[str, str] | None = None   # children's environment (default: this process')
-    on_exit: str = 'stop'                  # policy on an early exit: 'stop' or 'continue'
+    on_exit: str = 'stop'                  # on an early exit: 'stop', 'continue', 'respawn'
     stop_timeout: float = 5.0              # [s] from the stop signal to SIGKILL
     log_tail_lines: int = 15
+    max_respawns: int = MAX_RESPAWNS       # per process, under 'respawn'
+    on_event: Callable[[str], None] | None = None  # one line per respawn
     children: list[Child] = field(default_factory=list, init=False)
     stopping: bool = field(default=False, init=False)
+    respawned: list[Respawn] = field(default_factory=list, init=False)
+    _child_env: dict = field(default_factory=dict, init=False, repr=False)
+    _failed_respawn: ChildExit | None = field(default=None, init=False, repr=False)
 
     def __post_init__(self) -> None:
         if self.on_exit not in ON_EXIT_POLICIES:
             raise LaunchError(f'on_exit must be one of {ON_EXIT_POLICIES}, got {self.on_exit!r}')
+        if self.max_respawns < 0:
+            raise LaunchError(f'max_respawns must be >= 0, got {self.max_respawns}')
         if not (math.isfinite(self.stop_timeout) and self.stop_timeout >= 0):
             raise LaunchError(f'stop_timeout must be >= 0 s, got {self.stop_timeout}')
         names = [p.name for p in self.processes]
@@ -186,20 +228,63 @@ class Launcher:
         env.setdefault('RCUTILS_LOGGING_BUFFERED_STREAM', '0')
         env.setdefault('RCUTILS_COLORIZED_OUTPUT', '0')
         env.setdefault('ROS_LOG_DIR', str(self.log_dir / 'ros'))
-        parent = os.getpid()
+        self._child_env = env
         for spec in self.processes:
             log_path = self.log_dir / f'{spec.name}.log'
             try:
-                with open(log_path, 'wb') as log:
-                    popen = subprocess.Popen(
-                        list(spec.argv), stdin=subprocess.DEVNULL, stdout=log,
-                        stderr=subprocess.STDOUT, env=env, start_new_session=True,
-                        preexec_fn=lambda: _die_with_parent(parent))
-            except OSError as error:
+                popen = self._popen(spec, log_path, 'wb')
+            except LaunchError:
                 self.stop()
-                raise LaunchError(f'cannot start {spec.name} ({spec.argv[0]}): '
-                                  f'{error.strerror or error}') from None
-            self.children.append(Child(spec.name, spec.argv, popen, log_path))
+                raise
+            self.children.append(Child(spec.name, spec.argv, popen, log_path, spec=spec))
+
+    def _popen(self, spec: ProcessSpec, log_path: Path, mode: str) -> subprocess.Popen:
+        parent = os.getpid()
+        try:
+            with open(log_path, mode) as log:
+                return subprocess.Popen(
+                    list(spec.argv), stdin=subprocess.DEVNULL, stdout=log,
+                    stderr=subprocess.STDOUT, env=self._child_env, start_new_session=True,
+                    preexec_fn=lambda: _die_with_parent(parent))
+        except OSError as error:
+            raise LaunchError(f'cannot start {spec.name} ({spec.argv[0]}): '
+                              f'{error.strerror or error}') from None
+
+    @property
+    def respawn_pending(self) -> bool:
+        """A child has exited and is due to be started again."""
+        return any(c.respawn_at is not None for c in self.children)
+
+    def respawn_counts(self) -> dict[str, int]:
+        """Times each process was started again."""
+        return {c.name: c.respawns for c in self.children}
+
+    def _respawn_due(self) -> None:
+        now = time.monotonic()
+        for child in self.children:
+            if child.respawn_at is None or child.respawn_at > now or self.stopping:
+                continue
+            old = child.exit
+            with open(child.log_path, 'ab') as log:
+                log.write(f'--- mi launcher: {child.name} started again ({child.respawns + 1} '
+                          f'of {self.max_respawns}) after it '
+                          f'{old.describe().split(") ", 1)[1]} ---\n'.encode())
+            try:
+                child.popen = self._popen(child.spec, child.log_path, 'ab')
+            except LaunchError as error:
+                # cannot start it again: an early exit of the graph after all
+                child.respawn_at = None
+                child.exit = dataclasses.replace(old, respawning=False,
+                                                 log_tail=(*old.log_tail, str(error)))
+                self._failed_respawn = child.exit
+                continue
+            child.respawns += 1
+            child.respawn_at = None
+            child.exit = None
+            event = Respawn(child.name, old.pid, child.pid, child.respawns, old)
+            self.respawned.append(event)
+            if self.on_event is not None:
+                self.on_event(event.describe(self.max_respawns))
 
     @property
     def alive(self) -> list[Child]:
@@ -212,10 +297,15 @@ class Launcher:
         return [c.exit for c in self.children if c.exit is not None]
 
     def poll(self) -> list[ChildExit]:
-        """Collect children that ended since the last call; apply the policy to early exits."""
+        """Collect children that ended since the last call; apply the policy to early exits
+        (and start again those whose respawn is due)."""
+        self._failed_respawn = None
+        self._respawn_due()
         new = [self._reap(c, killed=False) for c in self.children
                if c.exit is None and c.has_exited()]
-        if any(e.early for e in new) and self.on_exit == 'stop':
+        if self._failed_respawn is not None:
+            new.append(self._failed_respawn)
+        if any(e.failed for e in new) and self.on_exit in ('stop', 'respawn'):
             new += self.stop()
         return new
 
@@ -228,7 +318,7 @@ class Launcher:
         """
         deadline = time.monotonic() + timeout
         while True:
-            early = [e for e in self.poll() if e.early]
+            early = [e for e in self.poll() if e.failed]
             if early:
                 tail = '; '.join(early[0].log_tail[-3:])
                 raise NodeExitedError(f'{early[0].describe()} (log {early[0].log_path}: {tail})')
@@ -244,6 +334,8 @@ class Launcher:
         Returns the exits collected by this call (each child is reported once).
         """
         self.stopping = True
+        for child in self.children:
+            child.respawn_at = None
         collected = [self._reap(c, killed=False) for c in self.children
                      if c.exit is None and c.has_exited()]
         for child in self.alive:
@@ -271,9 +363,15 @@ class Launcher:
         # process it left in its group, then reap.
         _signal_group(child.pid, signal.SIGKILL)
         returncode = child.popen.wait()
-        child.exit = ChildExit(child.name, child.pid, returncode, early=not self.stopping,
+        early = not self.stopping
+        respawning = (early and self.on_exit == 'respawn' and child.spec is not None
+                      and child.spec.respawn and child.respawns < self.max_respawns)
+        child.exit = ChildExit(child.name, child.pid, returncode, early=early,
                                killed=killed, log_path=child.log_path,
-                               log_tail=_tail(child.log_path, self.log_tail_lines))
+                               log_tail=_tail(child.log_path, self.log_tail_lines),
+                               respawning=respawning)
+        if respawning:
+            child.respawn_at = time.monotonic() + child.spec.respawn_delay
         return child.exit
 
 
@@ -422,5 +520,6 @@ def graph_processes(launch: GraphLaunch) -> list[ProcessSpec]:
                 '-r', f'__node:={node.name}']
         for override in overrides[key]:
             argv += ['-p', override]
-        processes.append(ProcessSpec(key, tuple(argv)))
+        processes.append(ProcessSpec(key, tuple(argv), respawn=node.respawn,
+                                     respawn_delay=node.respawn_delay))
     return processes

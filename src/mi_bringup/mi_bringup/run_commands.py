@@ -68,6 +68,7 @@ class RunOptions:
     profile: str = 'reported'
     overrides: tuple[str, ...] = ()
     discovery: str = 'localhost'
+    respawns: int = 3  # per node: a node that dies is started again (0 = the run fails)
 
     def __post_init__(self) -> None:
         if self.pacing not in ('lockstep', 'realtime'):
@@ -78,6 +79,8 @@ class RunOptions:
             raise RunError(f'--name {self.name!r}: use letters, digits, - _ . only')
         if self.discovery not in ('localhost', 'subnet'):
             raise RunError(f'discovery must be localhost or subnet, got {self.discovery!r}')
+        if self.respawns < 0:
+            raise RunError(f'--respawns must be >= 0, got {self.respawns}')
         if self.field_seed < 0:
             raise RunError(f'--field-seed must be >= 0, got {self.field_seed}')
         self.flight_profile()  # an unknown name is a usage error before anything starts
@@ -104,7 +107,7 @@ class RunOptions:
                 'interruption': self.interruption, 'pacing': self.pacing,
                 'max_time': self.max_time, 'rate_hz': RATE_HZ,
                 'profile': self.profile, 'name': self.name, 'overrides': list(self.overrides),
-                'discovery': self.discovery}
+                'discovery': self.discovery, 'max_respawns': self.respawns}
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -142,6 +145,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                      help='DDS discovery range: this host only (default) or the subnet (nodes '
                           'on several hosts); the run takes a free ROS_DOMAIN_ID unless '
                           'ROS_DOMAIN_ID is set')
+    run.add_argument('--respawns', type=int, default=3, metavar='N',
+                     help='a node that dies is started again, at most N times per node '
+                          '(default 3; the FDM resumes from its checkpoint in the run '
+                          'directory); 0: a node that dies fails the run')
     run.set_defaults(handler=_run)
 
     replay = subparsers.add_parser(
@@ -192,7 +199,11 @@ def new_run_dir(options: RunOptions, now: datetime.datetime | None = None) -> Pa
     raise RunError(f'no free run directory name beside {base}')
 
 
-def node_parameters(options: RunOptions, field) -> dict[str, dict]:
+CHECKPOINT = 'fdm.checkpoint'  # in the run directory: the FDM's, for a respawn to resume
+
+
+def node_parameters(options: RunOptions, field,
+                    checkpoint: Path | None = None) -> dict[str, dict]:
     """The run's parameters per node key, set after graph.yaml's (the `--set` overrides
     last)."""
     lockstep = options.pacing == 'lockstep'
@@ -213,6 +224,8 @@ def node_parameters(options: RunOptions, field) -> dict[str, dict]:
         'planner': planner,
         'controller': {},
     }
+    if checkpoint is not None:  # the same argv starts the flight and resumes it
+        parameters['fdm'].update(checkpoint=str(Path(checkpoint).resolve()), resume=True)
     for key, values in options.override_values().items():
         parameters[key].update(values)
     return parameters
@@ -242,12 +255,15 @@ def check_start(options: RunOptions, field) -> None:
                        f'{bumper:g} m bumper of {named}: the planner cannot plan from there')
 
 
-def graph_specs(options: RunOptions, field, bag: Path) -> tuple[list, list]:
-    """(processes of the sensor, planner, controller and recorder; the FDM's)."""
+def graph_specs(options: RunOptions, field, bag: Path,
+                checkpoint: Path | None = None) -> tuple[list, list]:
+    """(processes of the sensor, planner, controller and recorder; the FDM's, with its
+    `checkpoint` file if given). The graph's nodes may be respawned (graph_nodes.GRAPH_NODES),
+    the recorder not (a new one would start a new bag)."""
     from mi_bringup.graph_nodes import GraphNode, find_executable
     from mi_bringup.launcher import GraphLaunch, ProcessSpec, graph_processes, with_parameters
 
-    extra = node_parameters(options, field)
+    extra = node_parameters(options, field, checkpoint)
     specs = [with_parameters(spec, extra[spec.name]) for spec in graph_processes(GraphLaunch())]
     recorder = find_executable(GraphNode('recorder', 'mi_bag_recorder', 'mi_bringup',
                                          'mi_bag_recorder'))
@@ -261,7 +277,7 @@ def _failure(graph, deadline: float, what: str, logs: Path, executor, *more) -> 
     """Spin once; a message when a process exited early or the deadline passed."""
     executor.spin_once(timeout_sec=0.05)
     for launcher in (graph, *more):
-        early = [e for e in launcher.poll() if e.early]
+        early = [e for e in launcher.poll() if e.failed]
         if early:
             tail = '; '.join(early[0].log_tail[-3:])
             return f'{early[0].describe()} (log {early[0].log_path}: {tail})'
@@ -270,23 +286,29 @@ def _failure(graph, deadline: float, what: str, logs: Path, executor, *more) -> 
     return None
 
 
-def fly_graph(options: RunOptions, field, run_dir: Path, wall_timeout: float) -> str:
+def fly_graph(options: RunOptions, field, run_dir: Path, wall_timeout: float,
+              respawns: dict | None = None) -> str:
     """Run the graph until the flight is over; return the monitor's end reason. Every process
-    is stopped on return (the FDM first, the rest once nothing is in flight)."""
+    is stopped on return (the FDM first, the rest once nothing is in flight). `respawns`
+    receives how often each node was started again."""
     from rclpy.executors import SingleThreadedExecutor
 
     from mi_bringup.launcher import Launcher
     from mi_bringup.run_monitor_node import RunMonitor
     from mi_common.ros_runtime import ros_session
 
-    others, fdm_spec = graph_specs(options, field, run_dir / 'bag')
+    respawns = {} if respawns is None else respawns
+    others, fdm_spec = graph_specs(options, field, run_dir / 'bag',
+                                   run_dir / CHECKPOINT if options.respawns else None)
     logs = run_dir / 'logs'
     with ros_session([]) as (context, stop):
         monitor = RunMonitor(field, options.max_time, context=context)
         executor = SingleThreadedExecutor(context=context)
         executor.add_node(monitor)
-        graph = Launcher(others, logs, stop_timeout=STOP_TIMEOUT)
-        fdm = Launcher(fdm_spec, logs, stop_timeout=STOP_TIMEOUT)
+        policy = dict(on_exit='respawn' if options.respawns else 'stop',
+                      max_respawns=options.respawns, on_event=_say, stop_timeout=STOP_TIMEOUT)
+        graph = Launcher(others, logs, **policy)
+        fdm = Launcher(fdm_spec, logs, **policy)
         failure = None
         try:
             graph.start()
@@ -314,6 +336,9 @@ def fly_graph(options: RunOptions, field, run_dir: Path, wall_timeout: float) ->
             graph.stop()
             executor.shutdown()
             monitor.destroy_node()
+        respawns.update(graph.respawn_counts())
+        respawns.update(fdm.respawn_counts())
+        respawns.pop('recorder', None)
         if failure is not None:
             raise RunError(failure)
         return monitor.end or 'interrupted'
@@ -349,7 +374,7 @@ def _run(args: argparse.Namespace) -> int:
                          interruption=not args.no_interruption, pacing=args.pacing,
                          bags_dir=args.bags_dir, max_time=args.max_time, name=args.name,
                          profile=args.profile, overrides=tuple(args.overrides),
-                         discovery=args.discovery)
+                         discovery=args.discovery, respawns=args.respawns)
     field = _load_field(options)
     check_start(options, field)
     with run_domain(options.discovery) as domain:
@@ -361,9 +386,10 @@ def _run(args: argparse.Namespace) -> int:
              f'pacing, max {options.max_time:g} s; run directory {run_dir}')
         _say(domain.describe())
         started = time.monotonic()
+        respawns: dict[str, int] = {}
         try:
             end = fly_graph(options, field, run_dir,
-                            wall_timeout=120.0 + 20.0 * options.max_time)
+                            wall_timeout=120.0 + 20.0 * options.max_time, respawns=respawns)
         except RunError as error:
             _say(f'failed: {error}')
             return 1
@@ -376,7 +402,8 @@ def _run(args: argparse.Namespace) -> int:
     outcome = assess(record, field, options.max_time)
     run = dict(options.describe(), name=run_dir.name, wall_time=round(wall, 2),
                monitor_end=end, ros_domain_id=domain.domain_id,
-               ros_domain_leased=domain.leased, bag_counts=record.counts,
+               ros_domain_leased=domain.leased, respawns=respawns,
+               bag_counts=record.counts,
                planner_parameters=node_parameters(options, field)['planner'])
     write_summary(outcome, run, run_dir / 'summary.json', run_dir / 'summary.md')
     title = (f'{what}, interruption {"on" if options.interruption else "off"}: '
