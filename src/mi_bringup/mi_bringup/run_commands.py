@@ -8,6 +8,12 @@ Layout of one run (never overwritten: the directory name holds the date, time an
         flight.png      field, plans (orange), flown path (blue), interruption points
         summary.json    run settings and outcome; summary.md the same as a page
         logs/           one log file per process
+        ros_domain_id   the run's ROS domain, from the start (`mi topic echo --run DIR`)
+        fdm.checkpoint  the FDM's, every state: a respawned FDM resumes the flight from it
+
+Each run takes a free ROS_DOMAIN_ID under a lock (unless ROS_DOMAIN_ID is set) with discovery on
+this host (mi_bringup.domains), so runs at once never hear each other. A node that dies is
+respawned, at most `--respawns` times (default 3; counted in summary.json).
 
 Lockstep pacing (default): the FDM steps once the controller answered the state and the sensor
 and the planner acknowledged it, and holds state 0 until every subscriber (the recorder and this
