@@ -6,7 +6,10 @@ collides when it comes within the bumper distance [m] of an obstacle; checking e
 every sample too (a sample is an end of a piece). The hot loops are numba kernels: `first_hit`
 (is a path clear) and `edges_invalid` (place a search node's edges and check them, stopping at an
 edge's first bad sample); which obstacles a colliding path meets is then found with mi_sensor's
-vectorised distance functions.
+vectorised distance functions. The search runs `mark_invalid`, the same check with a bounding
+circle per edge first (`edge_bounds`): an edge whose circle lies inside the corridor and keeps
+clear of every obstacle is valid without a look at its samples, and only the obstacles near its
+circle are checked against its samples (the result is `edges_invalid`'s, bit for bit).
 """
 
 import math
@@ -34,6 +37,9 @@ class PackedObstacles:
         self.ends = np.array([(w.x1, w.y1) for w in walls], float).reshape(-1, 2)
         self.circle_ids = np.array([c.id for c in circles], np.int64)
         self.wall_ids = np.array([w.id for w in walls], np.int64)
+        # the kernels' packing: circles (C, 3) [cx, cy, radius], walls (W, 4) [x0, y0, x1, y1]
+        self.circle_table = np.column_stack([self.centers, self.radii])
+        self.wall_table = np.column_stack([self.starts, self.ends])
 
     def __len__(self) -> int:
         return len(self.radii) + len(self.starts)
@@ -143,6 +149,95 @@ def edges_invalid(rel, sample_edge, n_edges, reach, x, y, z, psi, centers, radii
                     break
         qx, qy = wx, wy
     return bad
+
+
+# [m] slack of the bounding-circle tests, far above the rounding of coordinates of a few km
+BOUND_SLACK = 1e-6
+
+
+def edge_bounds(rel: np.ndarray, sample_edge: np.ndarray,
+                n_edges: int) -> tuple[np.ndarray, np.ndarray]:
+    """Per edge of samples rel (S, 3) [m] (edge by edge, sample_edge (S,)): its first sample
+    first (E + 1,) (first[E] = S) and bound (E, 5) [cx, cy, radius, z_lo, z_hi] [m], a circle
+    holding the edge's horizontal samples (centre of their box, radius grown by BOUND_SLACK)
+    and their z range."""
+    first = np.searchsorted(sample_edge, np.arange(n_edges + 1)).astype(np.int64)
+    bound = np.empty((n_edges, 5))
+    for e in range(n_edges):
+        part = rel[first[e]:first[e + 1]]
+        centre = 0.5 * (part[:, :2].min(axis=0) + part[:, :2].max(axis=0))
+        bound[e, :2] = centre
+        bound[e, 2] = np.hypot(*(part[:, :2] - centre).T).max() + BOUND_SLACK
+        bound[e, 3], bound[e, 4] = part[:, 2].min(), part[:, 2].max()
+    return first, bound
+
+
+@njit(cache=True)
+def mark_invalid(bad, rel, first, bound, x, y, z, psi, circles, walls, space):
+    """`edges_invalid` into bad (E,), by the bounding circles of `edge_bounds`.
+
+    rel, first, bound: the edges (edge_bounds); (x, y, z, psi) the node's world pose [m, rad];
+    circles (C, 3), walls (W, 4) as PackedObstacles' tables; space: [bumper, y_min, y_max,
+    x_min, z_min, z_max] [m]. The z band is decided per edge exactly (z + z_lo is the lowest
+    sample's z, as float addition is monotonic); the circle tests are sufficient conditions,
+    their slack above any rounding, so an edge skipped by them passes the sample check too.
+    """
+    bumper, y_min, y_max, x_min = space[0], space[1], space[2], space[3]
+    z_min, z_max = space[4], space[5]
+    c, s = math.cos(psi), math.sin(psi)
+    b2 = bumper * bumper
+    near_circles = np.empty(circles.shape[0], np.int64)
+    near_walls = np.empty(walls.shape[0], np.int64)
+    for e in range(first.shape[0] - 1):
+        bad[e] = False
+        if z + bound[e, 3] < z_min or z + bound[e, 4] > z_max:
+            bad[e] = True
+            continue
+        cx = x + c * bound[e, 0] - s * bound[e, 1]
+        cy = y + s * bound[e, 0] + c * bound[e, 1]
+        radius = bound[e, 2]
+        inside = cy - radius >= y_min and cy + radius <= y_max and cx - radius >= x_min
+        n_circles = 0
+        for i in range(circles.shape[0]):
+            reach = radius + circles[i, 2] + bumper
+            dx, dy = circles[i, 0] - cx, circles[i, 1] - cy
+            if dx * dx + dy * dy <= reach * reach:
+                near_circles[n_circles] = i
+                n_circles += 1
+        n_walls = 0
+        for i in range(walls.shape[0]):
+            reach = radius + bumper
+            if _point_segment_dist2(cx, cy, walls[i, 0], walls[i, 1], walls[i, 2],
+                                    walls[i, 3]) <= reach * reach:
+                near_walls[n_walls] = i
+                n_walls += 1
+        if inside and n_circles == 0 and n_walls == 0:
+            continue
+        qx, qy = 0.0, 0.0
+        for k in range(first[e], first[e + 1]):
+            wx = x + c * rel[k, 0] - s * rel[k, 1]
+            wy = y + s * rel[k, 0] + c * rel[k, 1]
+            if wy < y_min or wy > y_max or wx < x_min:
+                bad[e] = True
+                break
+            if k == first[e]:
+                qx, qy = wx, wy
+            for n in range(n_circles):
+                i = near_circles[n]
+                r = circles[i, 2] + bumper
+                if _point_segment_dist2(circles[i, 0], circles[i, 1], qx, qy, wx, wy) <= r * r:
+                    bad[e] = True
+                    break
+            for n in range(n_walls):
+                if bad[e]:
+                    break
+                i = near_walls[n]
+                if _segments_within(qx, qy, wx, wy, walls[i, 0], walls[i, 1], walls[i, 2],
+                                    walls[i, 3], b2):
+                    bad[e] = True
+            if bad[e]:
+                break
+            qx, qy = wx, wy
 
 
 @njit(cache=True)

@@ -38,7 +38,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from mi_planner.collision import PackedObstacles, edges_invalid, first_hit
+from mi_planner.collision import PackedObstacles, edge_bounds, first_hit, mark_invalid
 from mi_planner.errors import PlanningError
 from mi_planner.library import Library
 from mi_planner.plan import MANEUVER, TRIM, PlanSegment, maneuver_segment, trim_segment
@@ -165,9 +165,15 @@ class EdgeSet:
                         self.last.tolist(), self.duration.tolist(), strict=True))
 
     @functools.cached_property
-    def is_maneuver(self) -> np.ndarray:
-        """(E,) bool: the edge is a maneuver (it pays the maneuver penalty)."""
-        return self.kind != TRIM
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """The kernels' view of the edges: first sample (E + 1,) and bounding circle and z
+        range (E, 5) of each (collision.edge_bounds)."""
+        return edge_bounds(self.samples, self.sample_edge, len(self.kind))
+
+    @functools.cached_property
+    def table(self) -> np.ndarray:
+        """(E, 7) [dx, dy, dz, dpsi, duration, is maneuver, end trim] for the expansion."""
+        return np.column_stack([self.end, self.duration, self.kind != TRIM, self.end_trim])
 
     @functools.cached_property
     def end_trim_list(self) -> list[int]:
@@ -222,6 +228,7 @@ class PrimitiveTable:
             if len(step):
                 speeds.append(float(np.hypot(step[:, 0], step[:, 1]).max() / dt))
         self.v_max = max(speeds)
+        self.max_edges = max(len(e.kind) for e in self.edges)
         self._rest: dict[tuple[int, int], EdgeSet] = {}
 
     def rest_of_maneuver(self, maneuver: int, sample: int) -> EdgeSet:
@@ -256,39 +263,40 @@ def _cell_key(x, y, z, psi, trim, cell_xy, cell_z, heading_bins, n_trims):
 
 
 @njit(cache=True)
-def _expand(rel, sample_edge, end, duration, is_maneuver, reach, x, y, z, psi, c, s, g_node,
-            centers, radii, starts, ends, bumper, y_min, y_max, x_min, z_min, z_max, centre,
-            half_width, centreline_weight, maneuver_penalty, h_scale, x_goal, end_trim,
-            cell_xy, cell_z, heading_bins, n_trims):
+def _expand(rel, first, bound, table, x, y, z, psi, c, s, g_node, circles, walls, params, out,
+            out_keys):
     """One expansion of the node at (x, y, z, psi) [m, rad] with cost g_node [s]: the valid
-    edges (collision.edges_invalid) and, per valid edge, its end pose in the world, cost g,
-    priority f = g + heuristic and grid cell (the module docstring's formulas); c, s are
-    cos psi and sin psi (computed by the caller, as everywhere else in the search)."""
-    bad = edges_invalid(rel, sample_edge, duration.shape[0], reach, x, y, z, psi, centers,
-                        radii, starts, ends, bumper, y_min, y_max, x_min, z_min, z_max)
-    n = duration.shape[0] - np.count_nonzero(bad)
-    valid = np.empty(n, np.int64)
-    ex, ey, ez = np.empty(n), np.empty(n), np.empty(n)
-    epsi, g, f = np.empty(n), np.empty(n), np.empty(n)
-    keys = np.empty(n, np.int64)
-    k = 0
-    for e in range(duration.shape[0]):
+    edges (collision.mark_invalid) and, per valid edge k < n (returned), out[k] = its end pose
+    in the world [x, y, z, psi], cost g and priority f = g + heuristic, out_keys[k] = [edge,
+    grid cell] (the module docstring's formulas). rel, first, bound, table: the EdgeSet's
+    samples, bounds and table; c, s: cos psi and sin psi as the caller computes them; params:
+    [bumper, y_min, y_max, x_min, z_min, z_max, centre, half_width, centreline_weight,
+    maneuver_penalty, h_scale, x_goal, cell_xy, cell_z, heading_bins, n_trims]."""
+    n_edges = table.shape[0]
+    bad = np.empty(n_edges, np.bool_)
+    mark_invalid(bad, rel, first, bound, x, y, z, psi, circles, walls, params)
+    centre, half_width, centreline_weight = params[6], params[7], params[8]
+    maneuver_penalty, h_scale, x_goal = params[9], params[10], params[11]
+    heading_bins, n_trims = np.int64(params[14]), np.int64(params[15])
+    n = 0
+    for e in range(n_edges):
         if bad[e]:
             continue
-        valid[k] = e
-        ex[k] = x + c * end[e, 0] - s * end[e, 1]
-        ey[k] = y + s * end[e, 0] + c * end[e, 1]
-        ez[k] = z + end[e, 2]
-        epsi[k] = np.mod(psi + end[e, 3] + np.pi, 2 * np.pi) - np.pi
-        cost = duration[e] * (1 + centreline_weight * abs(ey[k] - centre) / half_width)
-        if is_maneuver[e]:
+        ex = x + c * table[e, 0] - s * table[e, 1]
+        ey = y + s * table[e, 0] + c * table[e, 1]
+        ez = z + table[e, 2]
+        epsi = np.mod(psi + table[e, 3] + np.pi, 2 * np.pi) - np.pi
+        cost = table[e, 4] * (1 + centreline_weight * abs(ey - centre) / half_width)
+        if table[e, 5] != 0.0:
             cost += maneuver_penalty
-        g[k] = g_node + cost
-        f[k] = g[k] + h_scale * max(0.0, x_goal - ex[k])
-        keys[k] = _cell_key(ex[k], ey[k], ez[k], epsi[k], end_trim[e], cell_xy, cell_z,
-                            heading_bins, n_trims)
-        k += 1
-    return valid, ex, ey, ez, epsi, g, f, keys
+        g = g_node + cost
+        out[n, 0], out[n, 1], out[n, 2], out[n, 3] = ex, ey, ez, epsi
+        out[n, 4], out[n, 5] = g, g + h_scale * max(0.0, x_goal - ex)
+        out_keys[n, 0] = e
+        out_keys[n, 1] = _cell_key(ex, ey, ez, epsi, np.int64(table[e, 6]), params[12],
+                                   params[13], heading_bins, n_trims)
+        n += 1
+    return n
 
 
 class HybridAStar:
@@ -307,10 +315,9 @@ class HybridAStar:
                                                        1.0), 0.0, 0.0, 0.0, 0.0)
         first_hit(np.zeros((1, 2)), empty.centers, empty.radii, empty.starts, empty.ends, 0.0)
         e = table.edges[0]
-        _expand(e.samples, e.sample_edge, e.end, e.duration, e.is_maneuver, e.reach, 0.0, 0.0,
-                0.0, 0.0, 1.0, 0.0, 0.0, empty.centers, empty.radii, empty.starts, empty.ends,
-                0.0, -1.0, 1.0, 0.0, -1.0, 1.0, 0.0, 1.0, 0.0, 0.0, 1.0, 1.0, e.end_trim,
-                settings.cell_xy, settings.cell_z, settings.heading_bins, len(library.trims))
+        _expand(e.samples, *e.bounds, e.table, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0,
+                empty.circle_table, empty.wall_table, np.zeros(16) + 1.0,
+                np.empty((len(e.kind), 6)), np.empty((len(e.kind), 2), np.int64))
 
     @staticmethod
     def _point_valid(point: np.ndarray, obstacles: PackedObstacles, space: Workspace) -> bool:
@@ -322,12 +329,12 @@ class HybridAStar:
 
     def _invalid(self, edges: EdgeSet, obstacles: PackedObstacles, space: Workspace,
                  x: float, y: float, z: float, psi: float) -> np.ndarray:
-        """Per edge (E,): leaves the corridor / band or collides (collision.edges_invalid)."""
-        return edges_invalid(edges.samples, edges.sample_edge, len(edges.kind), edges.reach,
-                             x, y, z, psi,
-                             obstacles.centers, obstacles.radii, obstacles.starts,
-                             obstacles.ends, space.bumper, space.y_min, space.y_max,
-                             space.x_min, space.z_min, space.z_max)
+        """Per edge (E,): leaves the corridor / band or collides (collision.mark_invalid)."""
+        bad = np.empty(len(edges.kind), bool)
+        mark_invalid(bad, edges.samples, *edges.bounds, x, y, z, psi, obstacles.circle_table,
+                     obstacles.wall_table, np.array([space.bumper, space.y_min, space.y_max,
+                                                     space.x_min, space.z_min, space.z_max]))
+        return bad
 
     def _key(self, x: float, y: float, z: float, psi: float, trim: int) -> int:
         """The grid cell of a node (module docstring) as one integer."""
@@ -391,6 +398,13 @@ class HybridAStar:
         closed: set[int] = set()
         expansions = 0
         push, pop, inf = heapq.heappush, heapq.heappop, math.inf
+        circles, walls = obstacles.circle_table, obstacles.wall_table
+        params = np.array([workspace.bumper, workspace.y_min, workspace.y_max, workspace.x_min,
+                           workspace.z_min, workspace.z_max, centre, half_width,
+                           st.centreline_weight, st.maneuver_penalty, h_scale, x_goal,
+                           st.cell_xy, st.cell_z, st.heading_bins, n_trims], float)
+        out = np.empty((self.table.max_edges, 6))
+        out_keys = np.empty((self.table.max_edges, 2), np.int64)
         while heap:
             node = pop(heap)[2]
             x, y, z, psi, trim, g_node, _, edge, key = nodes[node]
@@ -407,18 +421,11 @@ class HybridAStar:
             expansions += 1
             edges = self.table.edges[trim]
             # Valid edges and their end nodes (pose, cost, f, cell) in one kernel call.
-            valid, ex, ey, ez, epsi, g, f, keys = _expand(
-                edges.samples, edges.sample_edge, edges.end, edges.duration,
-                edges.is_maneuver, edges.reach, x, y, z, psi, math.cos(psi), math.sin(psi),
-                g_node, obstacles.centers, obstacles.radii, obstacles.starts, obstacles.ends,
-                workspace.bumper, workspace.y_min, workspace.y_max, workspace.x_min,
-                workspace.z_min, workspace.z_max, centre, half_width, st.centreline_weight,
-                st.maneuver_penalty, h_scale, x_goal, edges.end_trim, st.cell_xy, st.cell_z,
-                st.heading_bins, n_trims)
+            n = _expand(edges.samples, *edges.bounds, edges.table, x, y, z, psi, math.cos(psi),
+                        math.sin(psi), g_node, circles, walls, params, out, out_keys)
             end_trim = edges.end_trim_list
-            for e, key, gk, fk, cx, cy, cz, cpsi in zip(
-                    valid.tolist(), keys.tolist(), g.tolist(), f.tolist(), ex.tolist(),
-                    ey.tolist(), ez.tolist(), epsi.tolist(), strict=True):
+            for (cx, cy, cz, cpsi, gk, fk), (e, key) in zip(out[:n].tolist(),
+                                                            out_keys[:n].tolist(), strict=True):
                 if key in closed or gk >= best_g.get(key, inf):
                     continue
                 best_g[key] = gk
