@@ -146,3 +146,25 @@ def test_run_cells_caches_each_flight_and_resumes(tmp_path, monkeypatch):
     assert more[cells[0]][:3] == rows[cells[0]]
     cached = json.loads((tmp_path / f'{cells[0].key}-ffffffffffff' / '10001.json').read_text())
     assert cached['seed'] == 10001 and cached['success'] is False
+
+
+def test_run_matrix_writes_the_reports(tmp_path, monkeypatch):
+    monkeypatch.setattr(matrix, 'fly_cell_field',
+                        lambda inputs, cell, seed, settings: _row(seed, seed % 3 != 0))
+    monkeypatch.setattr(matrix, 'cell_inputs', lambda cell: matrix.CellInputs('a', 'b', None))
+    monkeypatch.setattr(matrix, 'fingerprint', lambda inputs, cell, settings: 'f' * 12)
+    monkeypatch.setattr(matrix, 'connection_count', lambda cell: 1000)
+    cells = matrix_cells(['gentle'], ['calm'], ['no_mi', 'mi_extended'])
+    result = matrix.run_matrix(cells, sweep_cells('gentle'), MatrixSettings(fields=3), tmp_path,
+                               workers=0, notes=['a note'])
+    assert [s.fields for s in result['matrix']] == [3, 3] and len(result['sweep']) == 5
+    summary = json.loads((tmp_path / 'summary.json').read_text())
+    assert [(c['library'], c['air'], c['planner']) for c in summary['cells']] == [
+        ('gentle', 'calm', 'no_mi'), ('gentle', 'calm', 'mi_extended')]
+    assert summary['cells'][0]['success'] == pytest.approx(2 / 3)
+    text = (tmp_path / 'summary.md').read_text()
+    assert 'a note' in text and 'do not know the wind' in text and '93.5 %' in text
+    assert 'agile / moderate / mi_extended' in text and 'not measured' in text
+    assert (tmp_path / 'matrix.png').stat().st_size > 0
+    assert (tmp_path / 'sweep.png').stat().st_size > 0
+    assert '| 0.25 | 1,000 | 3 |' in (tmp_path / 'sweep.md').read_text()

@@ -543,30 +543,87 @@ def run_matrix(cells: list[Cell], sweep: list[Cell], settings: MatrixSettings, o
     flights = sum(len(rows[c]) for c in cells + sweep)
     per_flight = float(np.mean([r.wall for c in cells + sweep for r in rows[c]])) \
         if flights else math.nan
-    head = _protocol(settings, per_flight, workers)
+    head = _protocol(settings)
     if matrix:
         write_json(out / 'summary.json', matrix, common)
         plot_cells(out / 'matrix.png', matrix, [c.cell.key for c in matrix],
                    f'robustness matrix, {settings.fields} fields per cell')
         text = ['# Robustness matrix: Sec. IV.D in moving air on a wrong model (issue 14)', '',
-                *notes, *head, '', *matrix_table(matrix), '', '![matrix](matrix.png)', '']
+                *notes, *head, '', *matrix_table(matrix), '', '![matrix](matrix.png)', '',
+                '## Targets (issue 14 point 8), as measured on this run', '',
+                *target_lines(matrix), '', '## Wall time', '',
+                *wall_lines(matrix + swept, per_flight, workers, wall), '']
         _write_text(out / 'summary.md', '\n'.join(text))
     if swept:
         common = dict(common, seeds=[sweep_settings.seeds[0], sweep_settings.seeds[-1]],
                       fields_per_cell=sweep_settings.fields)
-        head = _protocol(sweep_settings, per_flight, workers)
+        head = _protocol(sweep_settings)
         write_json(out / 'sweep.json', swept, common)
         plot_cells(out / 'sweep.png', swept, [f't_ab {c.cell.t_ab:g} s' for c in swept],
                    f'{sweep[0].library} / {sweep[0].air} / {sweep[0].planner}: t_ab sweep')
         text = [f'# t_ab sweep: {sweep[0].library} / {sweep[0].air} / {sweep[0].planner}', '',
                 *sweep_notes, *head, '',
                 'Connections: the full connection library cut to t_ab < threshold.', '',
-                *sweep_table(swept), '', '![sweep](sweep.png)', '']
+                *sweep_table(swept), '', '![sweep](sweep.png)', '', '## Wall time', '',
+                *wall_lines(swept, per_flight, workers, wall), '']
         _write_text(out / 'sweep.md', '\n'.join(text))
     return {'matrix': matrix, 'sweep': swept, 'wall': wall, 'per_flight': per_flight}
 
 
-def _protocol(settings: MatrixSettings, per_flight: float, workers: int) -> list[str]:
+PAPER_GENTLE_CALM = 0.935  # today's gentle / calm / mi_extended success (docs/results/fields)
+
+
+def _find(summaries: list[CellSummary], library: str, air: str, planner: str
+          ) -> CellSummary | None:
+    return next((s for s in summaries if (s.cell.library, s.cell.air, s.cell.planner)
+                 == (library, air, planner) and s.cell.t_ab is None), None)
+
+
+def target_lines(summaries: list[CellSummary]) -> list[str]:
+    """The point 8 targets against the cells (not measured when a cell is missing)."""
+    lines = []
+    ext, base = (_find(summaries, 'agile', 'moderate', p) for p in ('mi_extended', 'no_mi'))
+    if ext is None:
+        lines.append('- agile / moderate / mi_extended: success >= 70 % with mean error <= 5 m, '
+                     'and >= 3x agile / moderate / no_mi: **not measured** (no agile cells in '
+                     'this run).')
+    else:
+        ratio = math.inf if base is None or base.success == 0 else ext.success / base.success
+        met = ext.success >= 0.7 and ext.mean_error_m <= 5.0 and ratio >= 3.0
+        lines.append(f'- agile / moderate / mi_extended: success '
+                     f'{_pct(ext.success_low, ext.success, ext.success_high)}, mean error '
+                     f'{ext.mean_error_m:.1f} m, {ratio:.1f}x no_mi: '
+                     + ('met' if met else '**missed**') + '.')
+    calm = _find(summaries, 'gentle', 'calm', 'mi_extended')
+    if calm is None:
+        lines.append('- gentle / calm / mi_extended within its 95 % interval of 93.5 %: '
+                     '**not measured**.')
+    else:
+        inside = calm.success_low <= PAPER_GENTLE_CALM <= calm.success_high
+        lines.append(f'- gentle / calm / mi_extended: success '
+                     f'{_pct(calm.success_low, calm.success, calm.success_high)} '
+                     + ('contains' if inside else '**does not contain**')
+                     + f' 93.5 % (today\'s {PAPER_GENTLE_CALM:.1%} on 200 fields), on '
+                     f'{calm.fields} fields: a weak check at this size.')
+    return lines
+
+
+def wall_lines(summaries: list[CellSummary], per_flight: float, workers: int,
+               wall: float) -> list[str]:
+    """The measured wall time per flight and the projection of the full matrix."""
+    n = max(workers, 1)
+    cells = 18 * 200 * per_flight / n
+    sweep = 5 * 200 * per_flight / n
+    return [f'Mean wall time per flight in this run: {per_flight:.1f} s in one worker process '
+            f'({workers} workers on 2 cores shared with other jobs). At this rate the full '
+            f'matrix, 18 cells x 200 fields = 3,600 flights, takes about {cells / 3600:.1f} h '
+            f'on {n} workers (target <= 60 min: '
+            + ('met' if cells <= 3600 else '**missed**')
+            + f'), the sweep at 200 fields per threshold another {sweep / 3600:.1f} h. The '
+            f'last invocation took {wall:.0f} s (cached flights are read, not flown).']
+
+
+def _protocol(settings: MatrixSettings) -> list[str]:
     r = settings.profile.replanner
     seeds = settings.seeds
     return [
@@ -593,9 +650,6 @@ def _protocol(settings: MatrixSettings, per_flight: float, workers: int) -> list
         f' FDM failures: ground contact, divergence, stall (alpha above stall_alpha0 for '
         f'{STALL_TIME:g} s). Errors: FDM-to-plan distance at every FDM step; mean error = mean '
         'of the flights\' means, max error = the largest over the cell.',
-        '',
-        f'Mean wall time per flight: {per_flight:.1f} s (one process of {workers} busy workers '
-        'on a 2-core machine shared with other jobs).',
     ]
 
 
