@@ -157,3 +157,22 @@ def test_plan_reaching_the_goal_is_flown_until_the_fdm_crosses(library, connecti
     assert flight.outcome.path[-1, 0] >= 750.0
     assert flight.outcome.flight_time - bare.flight_time <= FINISH_TIME
     assert field.obstacle_set().first_collision(flight.path) is None
+
+
+def test_flight_in_wind_turbulence_and_mismatch_is_seeded(library):
+    """fly_fdm(air=, air_seed=, mismatch_seed=): the FDM flies in a 3 m/s crosswind with light
+    turbulence on a perturbed Drift; the same seeds fly the same flight, the planner is none
+    the wiser (its plans are the still-air ones), the FDM lags its still-air reference."""
+    from mi_fdm.air import AirSettings
+
+    air = AirSettings(wind_ned=(0.0, 3.0, 0.0), turbulence='light')
+    harness = HarnessSettings(max_time=8.0)
+    runs = [fly_fdm(open_field(), library, None, ReplannerSettings(interruption=False),
+                    harness=harness, clock=CountingClock(TICK), air=air, air_seed=4,
+                    mismatch_seed=5) for _ in range(2)]
+    calm = fly_fdm(open_field(), library, None, ReplannerSettings(interruption=False),
+                   harness=harness, clock=CountingClock(TICK))
+    assert runs[0].failure is None
+    np.testing.assert_array_equal(runs[0].path, runs[1].path)
+    assert runs[0].mean_position_error > calm.mean_position_error + 0.2
+    assert not np.array_equal(runs[0].path, calm.path)

@@ -25,6 +25,7 @@ heading north), at the trim's speed, attitude and controls.
 """
 
 import dataclasses
+import functools
 import math
 import time as _time
 from collections.abc import Callable
@@ -37,8 +38,9 @@ from mi_common.frames import euler_to_quat, quat_to_euler
 from mi_controller.controller import DEFAULT_SETTINGS, ControllerSettings, PrimitiveTracker
 from mi_controller.reference import Reference
 from mi_controller.scenarios import flight_state
-from mi_fdm.params import DRIFT, DriftParams
-from mi_fdm.simulator import Simulator
+from mi_fdm.air import Air, AirSettings
+from mi_fdm.params import DRIFT, DriftParams, perturbed_params
+from mi_fdm.simulator import Simulator, body_to_ned
 from mi_lab.harness import (
     AircraftPose,
     HarnessSettings,
@@ -143,7 +145,7 @@ class FdmTracker:
             return None
         observation = self._simulator.observe()
         return FlownState(np.array(observation.position_ned, float), float(observation.psi),
-                          observation.eq1_state())
+                          observation.eq1_state)
 
     def step(self, trajectory: Trajectory, plan_time: float, dt: float) -> AircraftPose:
         """Fly dt [s] (whole FDM steps) tracking `trajectory` from plan time `plan_time` [s]."""
@@ -200,11 +202,29 @@ def fly_fdm(field: Field, library: Library, connections: ConnectionLibrary | Non
             harness: HarnessSettings | None = None,
             controller: ControllerSettings = DEFAULT_SETTINGS, params: DriftParams = DRIFT,
             clock: Callable[[], float] = _time.perf_counter,
-            make_simulator: Callable[..., Simulator] = Simulator) -> FdmFlight:
+            make_simulator: Callable[..., Simulator] = Simulator,
+            air: AirSettings | None = None, air_seed: int = 0,
+            mismatch_seed: int | None = None) -> FdmFlight:
     """`harness.fly` with an `FdmTracker` started at the field start (module docstring);
-    `make_simulator` builds the flight model (mi_fdm.backends.simulator_factory: JSBSim's)."""
+    `make_simulator` builds the flight model (mi_fdm.backends.simulator_factory: JSBSim's).
+
+    `air`: the FDM flies in that wind / turbulence / gusts, the stream of `air_seed`
+    (mi_fdm.air.Air.from_seed at the controller's step; `make_simulator` must take `air=`).
+    `mismatch_seed`: the FDM flies mi_fdm.params.perturbed_params(params, default_rng(seed))
+    while library, controller and planner keep theirs. Neither is known to the planner. In
+    `air` the FDM starts in the cruise trim relative to the air mass (its steady wind added to
+    the ground velocity)."""
     harness = harness or HarnessSettings()
-    tracker = FdmTracker.at_field_start(field, library, controller, params, make_simulator)
+    if mismatch_seed is not None:
+        params = perturbed_params(params, np.random.default_rng(mismatch_seed))
+    if air is None:
+        tracker = FdmTracker.at_field_start(field, library, controller, params, make_simulator)
+    else:  # start in the trim relative to the air mass: ground velocity = trim's + wind
+        state, controls = trim_start_state(library, straight_level_trim(library),
+                                           np.array([0.0, 0.0, -field.start_altitude]), 0.0)
+        state[3:6] += body_to_ned(state).T @ np.array(air.wind_ned)
+        tracker = FdmTracker(state, controls, controller, params, functools.partial(
+            make_simulator, air=Air.from_seed(air, controller.sample_period, air_seed)))
     outcome = fly(field, library, connections, settings, search_settings, sensor_settings,
                   harness, tracker, clock)
     if (outcome.reason == 'plan ran out' and outcome.plans[-1].reaches_goal
