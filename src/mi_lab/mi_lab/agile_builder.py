@@ -80,7 +80,7 @@ class AgileSettings:
     """Settings of the agile build: optimiser, flight and re-fly (BuilderSettings), workers."""
 
     optimizer: OptimizerSettings = field(default_factory=OptimizerSettings)
-    builder: BuilderSettings = field(default_factory=lambda: BuilderSettings(max_settle=4.0))
+    builder: BuilderSettings = field(default_factory=lambda: BuilderSettings(max_settle=1.5))
 
 
 @dataclass(frozen=True)
@@ -108,12 +108,16 @@ class AgileReport:
 
 
 def transition_problems(trims: dict[str, FdmTrim], names: list[str]) -> list[ManeuverProblem]:
-    """Minimum-time transition between every ordered pair of distinct trims, heading free."""
+    """Minimum-time transition between every ordered pair of distinct trims, heading free.
+
+    Ordered by the offset of the end trim in `names` (k -> k+1 for every k first, then k -> k+2,
+    ...): every prefix of at least len(names) of them already links all trims in one cycle, so
+    a build stopped early leaves no trim without a way in and out.
+    """
     problems = []
-    for a in names:
-        for b in names:
-            if a == b:
-                continue
+    for offset in range(1, len(names)):
+        for index, a in enumerate(names):
+            b = names[(index + offset) % len(names)]
             ta, tb = trims[a], trims[b]
             guess = 1.0 + 0.12 * abs(ta.airspeed - tb.airspeed) + 0.6 * abs(ta.phi - tb.phi) \
                 + 4.0 * abs(ta.gamma - tb.gamma)
@@ -228,7 +232,7 @@ def agile_designs(trims: dict[str, FdmTrim]) -> list[AgileDesign]:
     names = [s.name for s in AGILE_TRIMS]
     ids = {name: i for i, name in enumerate(names)}
     by_state = {id(trims[n]): n for n in names}
-    problems = transition_problems(trims, names) + aggressive_problems(trims)
+    problems = aggressive_problems(trims) + transition_problems(trims, names)
     return [AgileDesign(p, (ids[by_state[id(p.start)]], ids[by_state[id(p.end)]]))
             for p in problems]
 
@@ -251,19 +255,28 @@ def optimized_reference(solution: OptimizedTrajectory, end: FdmTrim, period: flo
                      controls=np.vstack([controls, hold.controls[1:]]))
 
 
-def build_design(design: AgileDesign, settings: AgileSettings,
-                 params: DriftParams = DRIFT) -> tuple[AgileReport, Maneuver | None]:
-    """Optimise, fly and re-fly one design; never raises for a failed design (the report says)."""
+def optimizers(settings: AgileSettings, params: DriftParams = DRIFT
+               ) -> tuple[ManeuverOptimizer, ManeuverOptimizer]:
+    """The minimum-time optimiser and the time-weighted one of the second try (10x the
+    actuator-rate penalty); each keeps its NLPs, so build them once per process."""
+    s = settings.optimizer
+    return (ManeuverOptimizer(s, params),
+            ManeuverOptimizer(replace(s, rate_weight=10 * s.rate_weight), params))
+
+
+def build_design(design: AgileDesign, settings: AgileSettings, params: DriftParams = DRIFT,
+                 solvers: tuple[ManeuverOptimizer, ManeuverOptimizer] | None = None
+                 ) -> tuple[AgileReport, Maneuver | None]:
+    """Optimise, fly and re-fly one design; never raises for a failed design (the report says).
+
+    `solvers`: `optimizers(settings, params)`, reused across designs (built when None)."""
     problem = design.problem
-    optimizer = ManeuverOptimizer(settings.optimizer, params)
-    solution = optimizer.solve(problem)
+    first, second = solvers or optimizers(settings, params)
+    solution = first.solve(problem)
     if not solution.success:
-        # second try, time-weighted: a 10x actuator-rate penalty, a shorter first guess (the
-        # failures seen are speed changes, whose optimum dives)
-        s = settings.optimizer
-        retry = ManeuverOptimizer(replace(s, rate_weight=10 * s.rate_weight,
-                                          max_iter=s.max_iter), params).solve(
-            replace(problem, duration_guess=0.6 * problem.duration_guess))
+        # second try, time-weighted, from a shorter first guess (the failures seen are speed
+        # changes, whose optimum dives)
+        retry = second.solve(replace(problem, duration_guess=0.6 * problem.duration_guess))
         if retry.success:
             solution = retry
     base = dict(name=problem.name, ipopt_status=solution.status,
@@ -333,9 +346,17 @@ def _load_result(path: Path, design: AgileDesign) -> tuple[AgileReport, Maneuver
         return None  # unreadable cache entry: build it again
 
 
+# Per worker process: the optimisers with their NLPs (the process pool's initializer fills it).
+_WORKER: dict = {}
+
+
+def _init_worker(settings: AgileSettings, params: DriftParams) -> None:
+    _WORKER['solvers'] = optimizers(settings, params)
+
+
 def _worker(design: AgileDesign, settings: AgileSettings, params: DriftParams,
             path: Path) -> tuple[AgileReport, Maneuver | None]:
-    report, maneuver = build_design(design, settings, params)
+    report, maneuver = build_design(design, settings, params, _WORKER.get('solvers'))
     _save_result(path, report, maneuver)
     return report, maneuver
 
@@ -372,7 +393,8 @@ def build_agile_library(cache_root: Path, settings: AgileSettings = AgileSetting
         progress(len(results), total, f'{len(results)} cached')
     if todo:
         os.environ.setdefault('OMP_NUM_THREADS', '1')
-        with ProcessPoolExecutor(max_workers=max(1, workers)) as pool:
+        with ProcessPoolExecutor(max_workers=max(1, workers), initializer=_init_worker,
+                                 initargs=(settings, params)) as pool:
             futures = {pool.submit(_worker, d, settings, params,
                                    _cache_file(cache_dir, d)): d for d in todo}
             for future in as_completed(futures):

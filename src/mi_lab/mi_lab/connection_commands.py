@@ -6,7 +6,7 @@ from pathlib import Path
 
 from mi_common.fileio import FileExistsRefusedError
 from mi_planner.connections import MAX_CONNECTIONS, ConnectionSettings, load_connections
-from mi_planner.library import load_library
+from mi_planner.library import load_library, resolve_library
 
 DEFAULTS = ConnectionSettings()
 
@@ -17,7 +17,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     commands = group.add_subparsers(dest='command', required=True)
 
     build = commands.add_parser('build', help='naive search of every connection (eq. 1)')
-    build.add_argument('library', type=Path, help='primitive library file (mi library build)')
+    build.add_argument('library', type=resolve_library,
+                       help='primitive library: gentle, agile or a file (mi library build)')
     build.add_argument('--out', type=Path, required=True, help='connection file to write')
     build.add_argument('--threshold', type=float, default=DEFAULTS.threshold,
                        help=f'[s] connect when t_ab < threshold (default {DEFAULTS.threshold})')
@@ -35,7 +36,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     build.set_defaults(handler=_build)
 
     count = commands.add_parser('count', help='connections per threshold, without a search')
-    count.add_argument('library', type=Path, help='primitive library file')
+    count.add_argument('library', type=resolve_library,
+                       help='primitive library: gentle, agile or a file')
     count.add_argument('--thresholds', type=float, nargs='+',
                        default=[0.05, 0.1, 0.25, 0.5, 1.0, 1.5, 2.0, 2.5], help='[s]')
     count.add_argument('--stride', type=int, default=DEFAULTS.stride)
@@ -46,7 +48,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
     info = commands.add_parser('info', help='counts, settings, weights of a connection file')
     info.add_argument('file', type=Path)
-    info.add_argument('--library', type=Path, default=None,
+    info.add_argument('--library', type=resolve_library, default=None,
                       help='also check that the file belongs to this primitive library')
     info.set_defaults(handler=_info)
 

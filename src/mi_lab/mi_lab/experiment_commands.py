@@ -17,7 +17,12 @@ import sys
 from pathlib import Path
 
 from mi_lab.experiment_report import DEVELOPMENT_SEEDS, REPORT_SEED_BASE, overlaps_development
-from mi_planner.library import DEFAULT_CONNECTIONS, DEFAULT_LIBRARY
+from mi_planner.library import (
+    DEFAULT_CONNECTIONS,
+    DEFAULT_LIBRARY,
+    resolve_connections,
+    resolve_library,
+)
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -94,9 +99,10 @@ def _matrix(args: argparse.Namespace) -> int:
 
 
 def _library_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument('--library', type=Path, default=DEFAULT_LIBRARY,
+    parser.add_argument('--library', type=resolve_library, default=DEFAULT_LIBRARY,
                         help=f'primitive library (default {DEFAULT_LIBRARY})')
-    parser.add_argument('--connections', type=Path, default=DEFAULT_CONNECTIONS,
+    parser.add_argument('--connections', type=resolve_connections,
+                        default=DEFAULT_CONNECTIONS,
                         help=f'its connection library (default {DEFAULT_CONNECTIONS}, built by '
                              '`make setup`)')
 

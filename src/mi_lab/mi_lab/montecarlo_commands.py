@@ -18,7 +18,12 @@ import numpy as np
 from mi_common.fileio import FileExistsRefusedError
 from mi_lab.montecarlo import MonteCarloSettings
 from mi_lab.pruning_experiment import PruningExperimentSettings
-from mi_planner.library import DEFAULT_CONNECTIONS, DEFAULT_LIBRARY
+from mi_planner.library import (
+    DEFAULT_CONNECTIONS,
+    DEFAULT_LIBRARY,
+    resolve_connections,
+    resolve_library,
+)
 
 MC = MonteCarloSettings()
 EXP = PruningExperimentSettings()
@@ -88,9 +93,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def _library_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument('--library', type=Path, default=DEFAULT_LIBRARY,
+    parser.add_argument('--library', type=resolve_library, default=DEFAULT_LIBRARY,
                         help=f'primitive library (default {DEFAULT_LIBRARY})')
-    parser.add_argument('--connections', type=Path, default=DEFAULT_CONNECTIONS,
+    parser.add_argument('--connections', type=resolve_connections,
+                        default=DEFAULT_CONNECTIONS,
                         help=f'full connection library (default {DEFAULT_CONNECTIONS})')
 
 

@@ -11,7 +11,12 @@ from pathlib import Path
 import numpy as np
 
 from mi_planner.errors import LibraryError
-from mi_planner.library import DEFAULT_CONNECTIONS, DEFAULT_LIBRARY
+from mi_planner.library import (
+    DEFAULT_CONNECTIONS,
+    DEFAULT_LIBRARY,
+    resolve_connections,
+    resolve_library,
+)
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -23,9 +28,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     source.add_argument('--field', type=Path, help='field YAML file (mi field ...)')
     fly.add_argument('--no-interruption', action='store_true',
                      help='baseline Maneuver Automaton: re-plan only from trims')
-    fly.add_argument('--library', type=Path, default=DEFAULT_LIBRARY,
+    fly.add_argument('--library', type=resolve_library, default=DEFAULT_LIBRARY,
                      help=f'primitive library (default {DEFAULT_LIBRARY})')
-    fly.add_argument('--connections', type=Path, default=DEFAULT_CONNECTIONS,
+    fly.add_argument('--connections', type=resolve_connections,
+                     default=DEFAULT_CONNECTIONS,
                      help='connection library of --library (default the full library '
                           f'{DEFAULT_CONNECTIONS} that `make setup` builds)')
     fly.add_argument('--out', type=Path, required=True, help='PNG to write')

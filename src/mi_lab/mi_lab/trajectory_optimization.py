@@ -61,7 +61,7 @@ class LoadLimits:
 class OptimizerSettings:
     """Transcription, limits and solver settings (angles [rad], speeds [m/s], times [s])."""
 
-    intervals: int = 24
+    intervals: int = 12
     degree: int = 3
     load: LoadLimits = field(default_factory=LoadLimits)
     alpha_margin: float = math.radians(3.0)  # below the stall angle, both signs
@@ -72,7 +72,7 @@ class OptimizerSettings:
     time_min: float = 0.4
     time_max: float = 25.0
     rate_weight: float = 0.02  # actuator-rate penalty relative to the time
-    max_iter: int = 400
+    max_iter: int = 200
     tolerance: float = 1e-6
     max_cpu_time: float = 300.0  # [s] per solve, a safety net only: max_iter decides
 
@@ -190,6 +190,7 @@ class ManeuverOptimizer:
                                                        turn_rate)])
         self._n = ca.Function('n', [z], [self.model.load_factor(x, act)])
         self._tau = [0.0] + ca.collocation_points(settings.degree, 'radau')
+        self._solvers: dict[tuple, ca.Function] = {}  # one NLP per problem structure
 
     def solve(self, problem: ManeuverProblem) -> OptimizedTrajectory:
         """Optimise `problem`; never raises for a failed solve (success False, IPOPT status)."""
@@ -208,7 +209,12 @@ class ManeuverOptimizer:
             for r in range(d + 1):
                 C[j, r] = deriv(tau[r])
         scale = self.scale
-        h0 = -problem.start.state[2]
+        # the trims enter as parameters, so problems of one structure share one solver
+        prm = ca.SX.sym('p', 15)
+        h0 = prm[0]
+        end = problem.end
+        p_value = np.concatenate([[-problem.start.state[2]], end.state[3:6], end.state[10:13],
+                                  end.controls, end.state[6:10]])
 
         w, lbw, ubw, w0 = [], [], [], []
         g, lbg, ubg = [], [], []
@@ -278,12 +284,11 @@ class ManeuverOptimizer:
             con(-zz[2] - h0, -s.altitude_loss_max, np.inf)
 
         zf = nodes[-1] * scale
-        end = problem.end
-        con(zf[3:6] - end.state[3:6], 0.0, 0.0)
-        con(zf[10:13] - end.state[10:13], 0.0, 0.0)
-        con(zf[N_RIGID:N_RIGID + N_ACT] - end.controls, 0.0, 0.0)
+        con(zf[3:6] - prm[1:4], 0.0, 0.0)
+        con(zf[10:13] - prm[4:7], 0.0, 0.0)
+        con(zf[N_RIGID:N_RIGID + N_ACT] - prm[7:11], 0.0, 0.0)
         half = 0.5 * psi_f
-        target = _quat_mul_sx(ca.vertcat(ca.cos(half), 0, 0, ca.sin(half)), end.state[6:10])
+        target = _quat_mul_sx(ca.vertcat(ca.cos(half), 0, 0, ca.sin(half)), prm[11:15])
         error = _quat_mul_sx(ca.vertcat(target[0], -target[1], -target[2], -target[3]),
                              zf[6:10])
         con(error[1:4], 0.0, 0.0)
@@ -315,14 +320,18 @@ class ManeuverOptimizer:
                 raise ValueError(f'unknown waypoint kind {kind!r}')
 
         cost = T * (1.0 + s.rate_weight * cost_rates / N)
-        nlp = {'x': ca.vertcat(*w), 'f': cost, 'g': ca.vertcat(*g)}
-        options = {'ipopt.print_level': 0, 'print_time': False, 'ipopt.sb': 'yes',
-                   'ipopt.max_iter': s.max_iter, 'ipopt.tol': s.tolerance,
-                   'ipopt.max_cpu_time': s.max_cpu_time, 'ipopt.mu_strategy': 'adaptive'}
-        solver = ca.nlpsol('maneuver', 'ipopt', nlp, options)
+        key = (problem.heading, problem.end_east, problem.end_up_min, problem.end_up_max,
+               problem.waypoints, problem.turned_tolerance)
+        solver = self._solvers.get(key)
+        if solver is None:
+            nlp = {'x': ca.vertcat(*w), 'f': cost, 'g': ca.vertcat(*g), 'p': prm}
+            options = {'ipopt.print_level': 0, 'print_time': False, 'ipopt.sb': 'yes',
+                       'ipopt.max_iter': s.max_iter, 'ipopt.tol': s.tolerance,
+                       'ipopt.max_cpu_time': s.max_cpu_time, 'ipopt.mu_strategy': 'adaptive'}
+            solver = self._solvers[key] = ca.nlpsol('maneuver', 'ipopt', nlp, options)
         started = _time.process_time()
         result = solver(x0=np.array(w0), lbx=np.array(lbw), ubx=np.array(ubw),
-                        lbg=np.array(lbg), ubg=np.array(ubg))
+                        lbg=np.array(lbg), ubg=np.array(ubg), p=p_value)
         seconds = _time.process_time() - started
         stats = solver.stats()
         sol = np.asarray(result['x']).ravel()
