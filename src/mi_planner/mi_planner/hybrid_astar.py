@@ -29,7 +29,6 @@ budget, or the cancel callable). The clock comes in as an argument.
 """
 
 import functools
-import heapq
 import math
 import time
 from collections.abc import Callable
@@ -247,6 +246,9 @@ class PrimitiveTable:
                          float(self._rest_reach[maneuver][sample]))
 
 
+_ROOT, _FORCED = -1, -2  # links[:, 2] of the root (no edge) and of the forced first edge
+
+
 def _wrap(angle):
     return np.mod(angle + np.pi, 2 * np.pi) - np.pi
 
@@ -263,40 +265,164 @@ def _cell_key(x, y, z, psi, trim, cell_xy, cell_z, heading_bins, n_trims):
 
 
 @njit(cache=True)
-def _expand(rel, first, bound, table, x, y, z, psi, c, s, g_node, circles, walls, params, out,
-            out_keys):
-    """One expansion of the node at (x, y, z, psi) [m, rad] with cost g_node [s]: the valid
-    edges (collision.mark_invalid) and, per valid edge k < n (returned), out[k] = its end pose
-    in the world [x, y, z, psi], cost g and priority f = g + heuristic, out_keys[k] = [edge,
-    grid cell] (the module docstring's formulas). rel, first, bound, table: the EdgeSet's
-    samples, bounds and table; c, s: cos psi and sin psi as the caller computes them; params:
-    [bumper, y_min, y_max, x_min, z_min, z_max, centre, half_width, centreline_weight,
+def _less(heap, a, b):
+    """Heap order of entries a, b: (f, -g, node) lexicographic, as heapq orders the tuples."""
+    if heap[a, 0] != heap[b, 0]:
+        return heap[a, 0] < heap[b, 0]
+    if heap[a, 1] != heap[b, 1]:
+        return heap[a, 1] < heap[b, 1]
+    return heap[a, 2] < heap[b, 2]
+
+
+@njit(cache=True)
+def _heap_push(heap, size, f, neg_g, node):
+    k = size
+    heap[k, 0], heap[k, 1], heap[k, 2] = f, neg_g, node
+    while k > 0:
+        parent = (k - 1) >> 1
+        if not _less(heap, k, parent):
+            break
+        for j in range(3):
+            heap[k, j], heap[parent, j] = heap[parent, j], heap[k, j]
+        k = parent
+
+
+@njit(cache=True)
+def _heap_pop(heap, size):
+    """Remove the least entry of a heap of `size` entries; returns its node."""
+    node = np.int64(heap[0, 2])
+    size -= 1
+    for j in range(3):
+        heap[0, j] = heap[size, j]
+    k = 0
+    while True:
+        least, left = k, 2 * k + 1
+        if left < size and _less(heap, left, least):
+            least = left
+        if left + 1 < size and _less(heap, left + 1, least):
+            least = left + 1
+        if least == k:
+            return node
+        for j in range(3):
+            heap[k, j], heap[least, j] = heap[least, j], heap[k, j]
+        k = least
+
+
+@njit(cache=True)
+def _slot(keys, stamps, stamp, key):
+    """Slot of `key` in the open-addressing table (keys, stamps; a slot is in use when its
+    stamp is this search's), or of the free slot where it would go."""
+    mask = keys.shape[0] - 1
+    slot = (key * np.int64(-7046029254386353131)) & mask
+    while stamps[slot] == stamp and keys[slot] != key:
+        slot = (slot + 1) & mask
+    return slot
+
+
+@njit(cache=True)
+def _advance(node, rel, first, bound, table, c, s, circles, walls, params, nodes, links,
+             heap, count, keys, best, stamps, stamp):
+    """Expand `node` (if >= 0) and pop the next node whose cell is not closed; returns it, or -1
+    when the open list is empty. The search's lists live in arrays: nodes (N, 5) [x, y, z, psi,
+    g], links (N, 4) [trim, parent, edge, cell], heap (N, 3) [f, -g, node], count [nodes, heap
+    entries]; the cells' best g in the table (keys, best, stamps; -inf: closed).
+
+    Expansion: the valid edges of the node (collision.mark_invalid; rel, first, bound, table:
+    the EdgeSet of its trim, c and s: cos psi and sin psi as the caller computes them) give end
+    poses in the world, cost g, priority f = g + heuristic and grid cell by the module
+    docstring's formulas; a child enters unless its cell is closed or holds a g as small.
+    params: [bumper, y_min, y_max, x_min, z_min, z_max, centre, half_width, centreline_weight,
     maneuver_penalty, h_scale, x_goal, cell_xy, cell_z, heading_bins, n_trims]."""
-    n_edges = table.shape[0]
-    bad = np.empty(n_edges, np.bool_)
-    mark_invalid(bad, rel, first, bound, x, y, z, psi, circles, walls, params)
-    centre, half_width, centreline_weight = params[6], params[7], params[8]
-    maneuver_penalty, h_scale, x_goal = params[9], params[10], params[11]
-    heading_bins, n_trims = np.int64(params[14]), np.int64(params[15])
-    n = 0
-    for e in range(n_edges):
-        if bad[e]:
+    if node >= 0:
+        x, y, z, psi, g_node = nodes[node, 0], nodes[node, 1], nodes[node, 2], nodes[node, 3], \
+            nodes[node, 4]
+        n_edges = table.shape[0]
+        bad = np.empty(n_edges, np.bool_)
+        mark_invalid(bad, rel, first, bound, x, y, z, psi, circles, walls, params)
+        centre, half_width, centreline_weight = params[6], params[7], params[8]
+        maneuver_penalty, h_scale, x_goal = params[9], params[10], params[11]
+        heading_bins, n_trims = np.int64(params[14]), np.int64(params[15])
+        for e in range(n_edges):
+            if bad[e]:
+                continue
+            ex = x + c * table[e, 0] - s * table[e, 1]
+            ey = y + s * table[e, 0] + c * table[e, 1]
+            ez = z + table[e, 2]
+            epsi = np.mod(psi + table[e, 3] + np.pi, 2 * np.pi) - np.pi
+            cost = table[e, 4] * (1 + centreline_weight * abs(ey - centre) / half_width)
+            if table[e, 5] != 0.0:
+                cost += maneuver_penalty
+            g = g_node + cost
+            trim = np.int64(table[e, 6])
+            key = _cell_key(ex, ey, ez, epsi, trim, params[12], params[13], heading_bins,
+                            n_trims)
+            slot = _slot(keys, stamps, stamp, key)
+            if stamps[slot] == stamp and g >= best[slot]:
+                continue  # closed (-inf) or reached as cheaply before
+            keys[slot], best[slot], stamps[slot] = key, g, stamp
+            child = count[0]
+            count[0] += 1
+            nodes[child, 0], nodes[child, 1], nodes[child, 2] = ex, ey, ez
+            nodes[child, 3], nodes[child, 4] = epsi, g
+            links[child, 0], links[child, 1], links[child, 2], links[child, 3] = \
+                trim, node, e, key
+            _heap_push(heap, count[1], g + h_scale * max(0.0, x_goal - ex), -g, child)
+            count[1] += 1
+    while count[1] > 0:
+        popped = _heap_pop(heap, count[1])
+        count[1] -= 1
+        slot = _slot(keys, stamps, stamp, links[popped, 3])
+        if stamps[slot] == stamp and best[slot] == -np.inf:
             continue
-        ex = x + c * table[e, 0] - s * table[e, 1]
-        ey = y + s * table[e, 0] + c * table[e, 1]
-        ez = z + table[e, 2]
-        epsi = np.mod(psi + table[e, 3] + np.pi, 2 * np.pi) - np.pi
-        cost = table[e, 4] * (1 + centreline_weight * abs(ey - centre) / half_width)
-        if table[e, 5] != 0.0:
-            cost += maneuver_penalty
-        g = g_node + cost
-        out[n, 0], out[n, 1], out[n, 2], out[n, 3] = ex, ey, ez, epsi
-        out[n, 4], out[n, 5] = g, g + h_scale * max(0.0, x_goal - ex)
-        out_keys[n, 0] = e
-        out_keys[n, 1] = _cell_key(ex, ey, ez, epsi, np.int64(table[e, 6]), params[12],
-                                   params[13], heading_bins, n_trims)
-        n += 1
-    return n
+        keys[slot], best[slot], stamps[slot] = links[popped, 3], -np.inf, stamp
+        return popped
+    return -1
+
+
+@njit(cache=True)
+def _rehash(keys, best, stamps, stamp, new_keys, new_best, new_stamps):
+    """Move this search's entries of a cell table into a larger one."""
+    for i in range(keys.shape[0]):
+        if stamps[i] == stamp:
+            slot = _slot(new_keys, new_stamps, stamp, keys[i])
+            new_keys[slot], new_best[slot], new_stamps[slot] = keys[i], best[i], stamp
+
+
+class _SearchArrays:
+    """The search's node list, open list and cell table as arrays (see _advance), kept by a
+    HybridAStar between searches; `reserve` grows them, `begin` starts a search (a new stamp
+    empties the cell table without touching it)."""
+
+    def __init__(self, nodes: int = 4096) -> None:
+        self.nodes = np.empty((nodes, 5))
+        self.links = np.empty((nodes, 4), np.int64)
+        self.heap = np.empty((nodes, 3))
+        self.count = np.zeros(2, np.int64)
+        self.keys = np.empty(4 * nodes, np.int64)
+        self.best = np.empty(4 * nodes)
+        self.stamps = np.zeros(4 * nodes, np.int64)
+        self.stamp = 0
+        self.busy = False
+
+    def begin(self) -> None:
+        self.stamp += 1
+        self.count[:] = 0
+
+    def reserve(self, more: int) -> None:
+        """Room for `more` nodes beyond those in use (the cell table stays at most half full)."""
+        need = int(self.count[0]) + more
+        if need <= len(self.nodes):
+            return
+        size = max(2 * len(self.nodes), need)
+        for name in ('nodes', 'links', 'heap'):
+            old = getattr(self, name)
+            new = np.empty((size, old.shape[1]), old.dtype)
+            new[:len(old)] = old
+            setattr(self, name, new)
+        keys, best = np.empty(4 * size, np.int64), np.empty(4 * size)
+        stamps = np.zeros(4 * size, np.int64)
+        _rehash(self.keys, self.best, self.stamps, self.stamp, keys, best, stamps)
+        self.keys, self.best, self.stamps = keys, best, stamps
 
 
 class HybridAStar:
@@ -314,10 +440,12 @@ class HybridAStar:
         self._invalid(table.edges[0], empty, Workspace(ObstacleSet(), 0.0, -1.0, 1.0, 0.0, -1.0,
                                                        1.0), 0.0, 0.0, 0.0, 0.0)
         first_hit(np.zeros((1, 2)), empty.centers, empty.radii, empty.starts, empty.ends, 0.0)
-        e = table.edges[0]
-        _expand(e.samples, *e.bounds, e.table, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0,
-                empty.circle_table, empty.wall_table, np.zeros(16) + 1.0,
-                np.empty((len(e.kind), 6)), np.empty((len(e.kind), 2), np.int64))
+        self._arrays = _SearchArrays()
+        try:
+            self.search(TrimStart(0, np.zeros(3), 0.0),
+                        Workspace(ObstacleSet(), 0.0, -1.0, 1.0, 0.0, -1.0, 1.0), 1e-3)
+        except PlanningError:
+            pass  # the corridor is 2 m wide: only the kernels mattered
 
     @staticmethod
     def _point_valid(point: np.ndarray, obstacles: PackedObstacles, space: Workspace) -> bool:
@@ -355,16 +483,11 @@ class HybridAStar:
         half_width = max(0.5 * (workspace.y_max - workspace.y_min), 1e-9)
         h_scale = st.heuristic_weight / self.table.v_max
         n_trims = len(self.library.trims)
-        # Nodes: (x, y, z, psi, trim, g, parent, edge, key); edge is None at the root, the
-        # forced edge's tuple, or the index of the edge in the parent trim's EdgeSet.
-        nodes: list[tuple] = []
-
         if isinstance(start, TrimStart):
             pos = np.asarray(start.position, float)
             first_point = pos
-            x, y, z, psi = float(pos[0]), float(pos[1]), float(pos[2]), float(start.heading)
-            nodes.append((x, y, z, psi, start.trim, 0.0, -1, None,
-                          self._key(x, y, z, psi, start.trim)))
+            root = (float(pos[0]), float(pos[1]), float(pos[2]), float(start.heading), 0.0,
+                    start.trim, -1)
             forced = None
         else:
             forced = self.table.rest_of_maneuver(start.maneuver, start.sample)
@@ -387,67 +510,81 @@ class HybridAStar:
             end_y = o[1] + s * dx + c * dy
             g = float(forced.duration[0]) * (1 + st.centreline_weight * abs(end_y - centre)
                                              / half_width)
-            x, y, z = float(o[0] + c * dx - s * dy), float(end_y), float(o[2] + dz)
-            psi, trim = float(_wrap(start.heading + dpsi)), int(forced.end_trim[0])
-            nodes.append((x, y, z, psi, trim, g, -1,
-                          ('forced', start.maneuver, start.sample, int(forced.last[0]), start),
-                          self._key(x, y, z, psi, trim)))
-        root = nodes[0]
-        heap = [(root[5] + h_scale * max(0.0, x_goal - root[0]), -root[5], 0)]
-        best_g: dict[int, float] = {}
-        closed: set[int] = set()
-        expansions = 0
-        push, pop, inf = heapq.heappush, heapq.heappop, math.inf
-        circles, walls = obstacles.circle_table, obstacles.wall_table
+            root = (float(o[0] + c * dx - s * dy), float(end_y), float(o[2] + dz),
+                    float(_wrap(start.heading + dpsi)), g, int(forced.end_trim[0]), _FORCED)
         params = np.array([workspace.bumper, workspace.y_min, workspace.y_max, workspace.x_min,
                            workspace.z_min, workspace.z_max, centre, half_width,
                            st.centreline_weight, st.maneuver_penalty, h_scale, x_goal,
                            st.cell_xy, st.cell_z, st.heading_bins, n_trims], float)
-        out = np.empty((self.table.max_edges, 6))
-        out_keys = np.empty((self.table.max_edges, 2), np.int64)
-        while heap:
-            node = pop(heap)[2]
-            x, y, z, psi, trim, g_node, _, edge, key = nodes[node]
-            if key in closed:
-                continue
-            closed.add(key)
-            if x >= x_goal and edge is not None:
-                return self._result(node, nodes, start_time, expansions, clock() - t0)
+        arrays = self._arrays if not self._arrays.busy else _SearchArrays()
+        arrays.busy = True
+        try:
+            arrays.begin()
+            return self._run(arrays, root, None if forced is None else start, params,
+                             obstacles, x_goal, start_time, clock, cancel, t0, deadline)
+        finally:
+            arrays.busy = False
+
+    def _run(self, arrays: '_SearchArrays', root: tuple, forced: ManeuverStart | None,
+             params: np.ndarray, obstacles: PackedObstacles, x_goal: float, start_time: float,
+             clock: Callable[[], float], cancel: Callable[[], bool] | None, t0: float,
+             deadline: float) -> SearchResult:
+        """The A* loop from the root node (x, y, z, psi, g, trim, edge): the kernel expands
+        and pops (_advance), the budgets are checked here, on the caller's clock."""
+        st = self.settings
+        x, y, z, psi, g, trim, edge = root
+        arrays.nodes[0] = x, y, z, psi, g
+        arrays.links[0] = trim, -1, edge, self._key(x, y, z, psi, trim)
+        arrays.heap[0] = g + params[10] * max(0.0, x_goal - x), -g, 0
+        arrays.count[:] = 1
+        edge_sets, max_edges = self.table.edges, self.table.max_edges
+        circles, walls = obstacles.circle_table, obstacles.wall_table
+        expansions = 0
+        e0 = edge_sets[0]  # not expanded: only pops
+        node = _advance(-1, e0.samples, *e0.bounds, e0.table, 1.0, 0.0, circles, walls, params,
+                        arrays.nodes,
+                        arrays.links, arrays.heap, arrays.count, arrays.keys, arrays.best,
+                        arrays.stamps, arrays.stamp)
+        while node >= 0:
+            nodes, links = arrays.nodes, arrays.links
+            if nodes[node, 0] >= x_goal and links[node, 2] != _ROOT:
+                return self._result(node, arrays, forced, start_time, expansions,
+                                    clock() - t0)
             if clock() > deadline or (cancel is not None and cancel()):
                 raise SearchTimeoutError(f'search stopped after {expansions} expansions '
                                          f'({clock() - t0:.3f} s)')
             if expansions >= st.max_expansions:
                 raise SearchTimeoutError(f'expansion budget of {st.max_expansions} exhausted')
             expansions += 1
-            edges = self.table.edges[trim]
-            # Valid edges and their end nodes (pose, cost, f, cell) in one kernel call.
-            n = _expand(edges.samples, *edges.bounds, edges.table, x, y, z, psi, math.cos(psi),
-                        math.sin(psi), g_node, circles, walls, params, out, out_keys)
-            end_trim = edges.end_trim_list
-            for (cx, cy, cz, cpsi, gk, fk), (e, key) in zip(out[:n].tolist(),
-                                                            out_keys[:n].tolist(), strict=True):
-                if key in closed or gk >= best_g.get(key, inf):
-                    continue
-                best_g[key] = gk
-                nodes.append((cx, cy, cz, cpsi, end_trim[e], gk, node, e, key))
-                push(heap, (fk, -gk, len(nodes) - 1))
+            edges = edge_sets[links[node, 0]]
+            psi = float(nodes[node, 3])
+            arrays.reserve(max_edges)
+            node = _advance(node, edges.samples, *edges.bounds, edges.table, math.cos(psi),
+                            math.sin(psi), circles, walls, params, arrays.nodes, arrays.links,
+                            arrays.heap, arrays.count, arrays.keys, arrays.best, arrays.stamps,
+                            arrays.stamp)
         raise NoPathError(f'no path to x = {x_goal:.1f} m: all {expansions} reachable nodes '
                           'expanded')
 
-    def _result(self, node: int, nodes: list[tuple], start_time: float, expansions: int,
-                elapsed: float) -> SearchResult:
+    def _result(self, node: int, arrays: '_SearchArrays', forced: ManeuverStart | None,
+                start_time: float, expansions: int, elapsed: float) -> SearchResult:
+        used = int(arrays.count[0])
+        nodes, links = arrays.nodes[:used].tolist(), arrays.links[:used].tolist()
         chain = []
-        while node >= 0 and nodes[node][7] is not None:
+        while node >= 0 and links[node][2] != _ROOT:
             chain.append(node)
-            node = nodes[node][6]
+            node = links[node][1]
         chain.reverse()
         segments: list[PlanSegment] = []
         t = start_time
         for child in chain:
-            par = nodes[child][6]
-            e = nodes[child][7]
-            if not isinstance(e, tuple):
-                e = self.table.edges[nodes[par][4]].rows[e]
+            par = links[child][1]
+            if links[child][2] == _FORCED:
+                e = ('forced', forced.maneuver, forced.sample,
+                     int(self.table.rest_of_maneuver(forced.maneuver, forced.sample).last[0]),
+                     forced)
+            else:
+                e = self.table.edges[links[par][0]].rows[links[child][2]]
             px, py, pz, ppsi = nodes[par][:4] if par >= 0 else (None,) * 4
             if e[0] == 'forced':
                 s = e[4]
@@ -468,7 +605,7 @@ class HybridAStar:
                                        np.array([px, py, pz]), ppsi)
             segments.append(seg)
             t = seg.end_time
-        x, y, z, psi, _, g = nodes[chain[-1] if chain else node][:6]
+        x, y, z, psi, g = nodes[chain[-1] if chain else node]
         return SearchResult(segments=tuple(segments), end_position=np.array([x, y, z]),
                             end_heading=psi, cost=g, expansions=expansions,
                             planning_time=elapsed)
