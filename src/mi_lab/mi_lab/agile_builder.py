@@ -369,6 +369,8 @@ def build_agile_library(cache_root: Path, settings: AgileSettings = AgileSetting
     """Build (or resume) the agile library; per-design results are cached under `cache_root`.
 
     `select` keeps a subset of the designs (tests, trials); `progress(done, total, name)`.
+    `workers` 0 builds nothing new: the library is assembled from the cache and the designs
+    not in it are reported as not built (for a build stopped early; rerun to finish it).
     """
     if params is not DRIFT:
         raise LibraryError('the builder flies the default Drift model only')
@@ -391,7 +393,13 @@ def build_agile_library(cache_root: Path, settings: AgileSettings = AgileSetting
     total = len(designs)
     if progress:
         progress(len(results), total, f'{len(results)} cached')
-    if todo:
+    if todo and workers == 0:
+        for design in todo:
+            results[design.problem.name] = AgileReport(
+                name=design.problem.name, kept=False, reason='not built (build stopped early)',
+                ipopt_status='', iterations=0, solve_seconds=math.nan, optimal_time=math.nan,
+                duration=math.nan, refly_mean_error=math.nan, refly_max_error=math.nan), None
+    elif todo:
         os.environ.setdefault('OMP_NUM_THREADS', '1')
         with ProcessPoolExecutor(max_workers=max(1, workers), initializer=_init_worker,
                                  initargs=(settings, params)) as pool:

@@ -37,7 +37,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                        help='CSV of every maneuver design: kept, reason, re-fly errors '
                             '(default: beside --out, .csv; agile: <out>_build.csv)')
     build.add_argument('--workers', type=int, default=2,
-                       help='agile: processes optimising maneuvers in parallel (default 2)')
+                       help='agile: processes optimising maneuvers in parallel (default 2; 0: '
+                            'assemble the library from the cache only, list what is missing)')
     build.add_argument('--cache', type=Path, default=AGILE_CACHE,
                        help=f'agile: per-maneuver results, reused by a rerun (default '
                             f'{AGILE_CACHE})')
@@ -73,8 +74,8 @@ def _build(args: argparse.Namespace) -> int:
     agile = args.kind == 'agile'
     out = args.out or (AGILE_LIBRARY if agile else DEFAULT_LIBRARY)
     report_path = args.report or (build_report_path(out) if agile else out.with_suffix('.csv'))
-    if args.workers < 1:
-        raise LibraryError(f'--workers must be at least 1, got {args.workers}')
+    if args.workers < 0:
+        raise LibraryError(f'--workers must be 0 or more, got {args.workers}')
     for path in (out, report_path):
         if path.exists() and not args.overwrite:
             raise FileExistsRefusedError(f'{path} exists; pass --overwrite to replace it')

@@ -4,8 +4,9 @@ Computed from what the library file stores (eq. 1 states, positions and controls
 flown on the FDM), the load factor through the flight model: the sample's 13-state is rebuilt
 (altitude = the build altitude of `info` minus the relative climb) and the normal load factor is
 minus the body-z aerodynamic force over m g0, with the controls the tracker commanded at that
-sample (the servos lag them by at most 8.7 rad/s x 0.01 s). The re-fly errors come from the build
-report beside the library file (`<stem>_build.csv`, columns refly_mean_m, refly_max_m).
+sample (the servos lag them by at most 8.7 rad/s x 0.01 s), through the CasADi twin of the
+model. The re-fly errors come from the build report beside the library file
+(`<stem>_build.csv`, columns refly_mean_m, refly_max_m).
 Angles in degrees, rates in deg/s, times in s, errors in m.
 """
 
@@ -17,8 +18,6 @@ from pathlib import Path
 import numpy as np
 
 from mi_common.frames import euler_to_quat
-from mi_fdm.atmosphere import STANDARD_GRAVITY, gravity
-from mi_fdm.model import forces_and_moments
 from mi_fdm.params import DRIFT, DriftParams
 from mi_planner.library import KIND_FIGHTER, Library, Maneuver
 
@@ -31,24 +30,29 @@ REVERSAL_TOLERANCE = math.radians(10.0)  # a 180 deg heading change within this 
 DEFAULT_ALTITUDE = 150.0  # [m] build altitude when the library's info does not say
 
 
+def load_factor_function(params: DriftParams = DRIFT):
+    """n(x (13,), controls (4,)) [g] of the CasADi twin (build once, call per maneuver)."""
+    from mi_fdm.symbolic_model import SymbolicDrift
+
+    return SymbolicDrift(params).functions()[1]
+
+
 def load_factor(maneuver: Maneuver, altitude: float = DEFAULT_ALTITUDE,
-                params: DriftParams = DRIFT) -> np.ndarray:
-    """Normal load factor [g] at each sample of `maneuver` (positive pulling up)."""
-    n = np.empty(maneuver.samples)
-    for k, (x9, position, controls) in enumerate(zip(maneuver.state, maneuver.position,
-                                                     maneuver.controls, strict=True)):
-        alpha, beta, phi, theta, psi, u, p, q, r = x9
-        speed = u / (math.cos(alpha) * math.cos(beta))
-        x = np.zeros(13)
-        x[2] = -altitude + position[2]
-        x[3:6] = u, speed * math.sin(beta), speed * math.sin(alpha) * math.cos(beta)
-        x[6:10] = euler_to_quat(phi, theta, psi)
-        x[10:13] = p, q, r
-        force, _ = forces_and_moments(x, controls, params)
-        e0, e1, e2, e3 = x[6:10]
-        weight_z = params.mass * gravity(-x[2]) * (e3 * e3 + e0 * e0 - e1 * e1 - e2 * e2)
-        n[k] = -(force[2] - weight_z) / (params.mass * STANDARD_GRAVITY)
-    return n
+                params: DriftParams = DRIFT, function=None) -> np.ndarray:
+    """Normal load factor [g] at each sample of `maneuver` (positive pulling up).
+
+    Evaluated with the CasADi twin of the flight model (mi_fdm.symbolic_model, held to
+    mi_fdm.model at 1e-9 by its test), all samples in one call; `function`:
+    `load_factor_function(params)`, built when None."""
+    alpha, beta, phi, theta, psi, u, p, q, r = maneuver.state.T
+    speed = u / (np.cos(alpha) * np.cos(beta))
+    x = np.zeros((maneuver.samples, 13))
+    x[:, 2] = -altitude + maneuver.position[:, 2]
+    x[:, 3], x[:, 4], x[:, 5] = u, speed * np.sin(beta), speed * np.sin(alpha) * np.cos(beta)
+    x[:, 6:10] = [euler_to_quat(a, b, c) for a, b, c in zip(phi, theta, psi, strict=True)]
+    x[:, 10], x[:, 11], x[:, 12] = p, q, r
+    n = function or load_factor_function(params)
+    return np.asarray(n.map(maneuver.samples)(x.T, maneuver.controls.T)).ravel()
 
 
 def build_report_path(library_path: Path) -> Path:
@@ -76,7 +80,8 @@ def library_figures(lib: Library, library_path: Path | None = None,
     """The `INFO_KEYS` figures of a library, as plain floats and ints (JSON-ready)."""
     altitude = float(lib.info.get('altitude', DEFAULT_ALTITUDE))
     states = np.vstack([m.state for m in lib.maneuvers])
-    peak_n = np.array([load_factor(m, altitude, params).max() for m in lib.maneuvers])
+    n = load_factor_function(params)
+    peak_n = np.array([load_factor(m, altitude, params, n).max() for m in lib.maneuvers])
     peak_bank = np.array([np.abs(m.state[:, 2]).max() for m in lib.maneuvers])
     turned = np.array([abs(m.heading[-1] - m.heading[0]) for m in lib.maneuvers])
     reversals = [m.duration for m, h in zip(lib.maneuvers, turned, strict=True)
@@ -150,6 +155,7 @@ def build_agile_files(out: Path, report_path: Path, cache: Path, workers: int = 
     atomic_write(report_path, lambda f: f.write(text.encode()), overwrite=True)
     dropped = [r for r in reports if not r.kept]
     failed = [r for r in dropped if r.reason.startswith('solve failed')]
+    missing = [r for r in dropped if r.reason.startswith('not built')]
     kept = [r for r in reports if r.kept]
     lines = [f'wrote {out}: {len(library.trims)} trims, {len(library.maneuvers)} maneuvers '
              f'({len(dropped)} of {len(reports)} designs dropped, {len(failed)} of them '
@@ -158,7 +164,10 @@ def build_agile_files(out: Path, report_path: Path, cache: Path, workers: int = 
              f'{np.mean([r.refly_mean_error for r in kept]):.2f} m, worst '
              f'{max(r.refly_max_error for r in kept):.2f} m; per design in {report_path}'
              if kept else 'no maneuver kept']
-    return lines + [f'  dropped {r.name}: {r.reason}' for r in dropped]
+    if missing:
+        lines.append(f'{len(missing)} designs not built yet (build stopped early): rerun '
+                     '`mi library build --kind agile --overwrite` to finish from the cache')
+    return lines + [f'  dropped {r.name}: {r.reason}' for r in dropped if r not in missing]
 
 
 def plot_load_and_bank(lib: Library, path: Path, overwrite: bool = False) -> None:
@@ -171,8 +180,9 @@ def plot_load_and_bank(lib: Library, path: Path, overwrite: bool = False) -> Non
 
     altitude = float(lib.info.get('altitude', DEFAULT_ALTITUDE))
     fig, (top, bottom) = plt.subplots(2, 1, figsize=(11, 8), sharex=True)
+    function = load_factor_function()
     for m in lib.maneuvers:
-        n = load_factor(m, altitude)
+        n = load_factor(m, altitude, function=function)
         bank = np.degrees(m.state[:, 2])
         bold = n.max() >= AGGRESSIVE_LOAD or np.abs(bank).max() >= math.degrees(AGGRESSIVE_BANK)
         style = dict(lw=0.9, alpha=0.6) if bold else dict(lw=0.4, alpha=0.25, color='0.5')
