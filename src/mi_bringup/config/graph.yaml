@@ -38,6 +38,10 @@ mi_fdm:
     checkpoint: ''                # checkpoint file of the flight ('' = none; README "Reliability")
     checkpoint_period: 1          # [steps] between checkpoints (1 = every state)
     resume: false                 # continue the flight of an existing checkpoint
+    wind: [0.0, 0.0, 0.0]         # [m/s] steady wind, ENU (where the air moves to); mi_fdm.air
+    turbulence: none              # Dryden (MIL-F-8785C): none, light, moderate, severe
+    air_seed: 0                   # seed of the turbulence stream (the harness's for a seed)
+    mismatch_seed: -1             # >= 0: fly the Drift perturbed by this seed (-1: nominal)
 
 mi_sensor_node:
   ros__parameters:

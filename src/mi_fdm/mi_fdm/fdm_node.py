@@ -52,12 +52,14 @@ import time
 from dataclasses import dataclass, fields
 from pathlib import Path
 
+import numpy as np
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 
 from mi_common import conversions as codec
 from mi_common.errors import InvalidMessageError, MiError
+from mi_common.frames import enu_to_ned
 from mi_common.ros_runtime import (
     LATCHED,
     STREAM_DEPTH,
@@ -66,12 +68,13 @@ from mi_common.ros_runtime import (
     settings_from_parameters,
 )
 from mi_fdm import conversions
+from mi_fdm.air import Air, AirSettings
 from mi_fdm.backends import check_backend, simulator_factory
 from mi_fdm.checkpoint import load_checkpoint, pending_path, save_checkpoint
 from mi_fdm.errors import FdmError, GroundContactError
 from mi_fdm.failsafe import FailsafePhase
 from mi_fdm.flightgear import FlightGearError, FlightGearSender, FlightGearSettings
-from mi_fdm.params import DRIFT, DriftParams, params_hash
+from mi_fdm.params import DRIFT, DriftParams, params_hash, perturbed_params
 from mi_fdm.session import FlightSession, PhaseChange, SessionSettings, Watch
 from mi_interfaces.msg import AircraftState, ControlSurfaces, FdmStatus, LockstepAck
 
@@ -107,12 +110,49 @@ class FdmNodeSettings:
     checkpoint: str = ''                 # checkpoint file of the flight ('' = none)
     checkpoint_period: int = 1           # [steps] between checkpoints (1 = every state)
     resume: bool = False                 # continue the flight of an existing `checkpoint`
+    wind: tuple[float, ...] = (0.0, 0.0, 0.0)  # [m/s] steady wind, ENU: where the air moves to
+    turbulence: str = 'none'             # Dryden: none, light, moderate, severe (mi_fdm.air)
+    air_seed: int = 0                    # seed of the turbulence stream (as mi_lab's fly_fdm)
+    mismatch_seed: int = -1              # >= 0: fly perturbed_params of this seed (-1: nominal)
 
 
 # The settings a resumed flight must share with its checkpoint (they shape the motion).
 IDENTITY_FIELDS = ('rate_hz', 'initial_airspeed', 'initial_altitude', 'initial_north',
                    'initial_east', 'initial_heading', 'command_timeout', 'failsafe_hold',
-                   'backend', 'jsbsim_aircraft')
+                   'backend', 'jsbsim_aircraft', 'wind', 'turbulence', 'air_seed',
+                   'mismatch_seed')
+
+
+def air_settings(settings: FdmNodeSettings) -> AirSettings:
+    """The air of the flight (mi_fdm.air, at its default formation altitude and airspeed, as
+    the in-process harness takes it); raises FdmError naming a bad value."""
+    if len(settings.wind) != 3:
+        raise FdmError(f'wind must be [east, north, up] in m/s, got {list(settings.wind)}')
+    return AirSettings(wind_ned=tuple(enu_to_ned(np.asarray(settings.wind, float))),
+                       turbulence=settings.turbulence)
+
+
+def flown_params(settings: FdmNodeSettings) -> DriftParams:
+    """The Drift parameters the FDM flies: nominal, or perturbed by `mismatch_seed`."""
+    if settings.mismatch_seed < 0:
+        return DRIFT
+    return perturbed_params(DRIFT, np.random.default_rng(settings.mismatch_seed))
+
+
+def make_simulator(settings: FdmNodeSettings):
+    """The node's simulator factory: the backend's engine, in the flight's air, flying
+    `flown_params`; `make_simulator(dt=...)` as FlightSession calls it."""
+    air = air_settings(settings)
+    if settings.backend != 'mi_fdm' and not air.calm:
+        raise FdmError(f'backend {settings.backend} flies in still air only: wind '
+                       f'{list(settings.wind)}, turbulence {settings.turbulence!r}')
+    factory = simulator_factory(settings.backend, settings.jsbsim_aircraft)
+
+    def build(dt: float):
+        return factory(params=flown_params(settings), dt=dt,
+                       air=None if air.calm else Air.from_seed(air, dt, settings.air_seed))
+
+    return build
 
 
 def session_settings(settings: FdmNodeSettings) -> SessionSettings:
@@ -124,6 +164,7 @@ def validate(settings: FdmNodeSettings) -> None:
     """Raise FdmError naming the first bad parameter."""
     session_settings(settings)
     check_backend(settings.backend, settings.jsbsim_aircraft)
+    air_settings(settings)
     if settings.clock_period < 1:
         raise FdmError(f'clock_period must be >= 1, got {settings.clock_period}')
     if settings.checkpoint_period < 1:
@@ -131,10 +172,11 @@ def validate(settings: FdmNodeSettings) -> None:
 
 
 def flight_identity(settings: FdmNodeSettings, params: DriftParams = DRIFT) -> dict:
-    """What a checkpoint of the flight must match to be resumed: the Drift parameter hash and
-    the settings of IDENTITY_FIELDS."""
+    """What a checkpoint of the flight must match to be resumed: the hash of the Drift
+    parameters flown and the settings of IDENTITY_FIELDS."""
     return {'fdm_hash': params_hash(params),
-            **{name: getattr(settings, name) for name in IDENTITY_FIELDS}}
+            **{name: list(value) if isinstance(value := getattr(settings, name), tuple)
+               else value for name in IDENTITY_FIELDS}}
 
 
 class FdmNode(Node):
@@ -146,8 +188,7 @@ class FdmNode(Node):
         validate(self.settings)
         s = self.settings
         self.session = FlightSession(  # JSBSim: JsbsimLoadError (one line) for a bad file
-            session_settings(s), simulator_factory(s.backend, s.jsbsim_aircraft),
-            wall_clock=time.monotonic)
+            session_settings(s), make_simulator(s), wall_clock=time.monotonic)
         self.checkpoint_path = Path(s.checkpoint) if s.checkpoint else None
         self.identity = flight_identity(s, self.session.sim.params)
         resumed = self.resume_or_start()
@@ -187,9 +228,16 @@ class FdmNode(Node):
             self.publish_status(FdmStatus.RUNNING, 'running')
         engine = ('' if s.backend == 'mi_fdm' else
                   f' on JSBSim ({s.jsbsim_aircraft or "the exported Drift"})')
+        air = air_settings(s)
+        world = ('still air' if air.calm else f'wind ENU {list(s.wind)} m/s, turbulence '
+                 f'{s.turbulence} (air seed {s.air_seed})')
+        model = (f'nominal parameters {params_hash(DRIFT)[:16]}' if s.mismatch_seed < 0 else
+                 f'parameters perturbed by seed {s.mismatch_seed}: '
+                 f'{params_hash(self.session.sim.params)[:16]} (nominal '
+                 f'{params_hash(DRIFT)[:16]})')
         self.get_logger().info(
             f'Drift FDM{engine} at {s.rate_hz:g} Hz, pacing {s.pacing}, level trim '
-            f'{s.initial_airspeed:g} m/s at {s.initial_altitude:g} m')
+            f'{s.initial_airspeed:g} m/s at {s.initial_altitude:g} m; {world}; {model}')
 
     @property
     def status(self) -> int:
@@ -328,7 +376,8 @@ class FdmNode(Node):
             self.health.count_published('aircraft/odom')
         if self.flightgear is not None:
             try:
-                self.flightgear.update(stamp_ns * 1e-9, state, sim.controls)
+                self.flightgear.update(stamp_ns * 1e-9, state, sim.controls,
+                                       air=sim.air_row())
             except FlightGearError as error:
                 self.warn('flightgear', str(error))
         self.session.state_published(self.subscribers_ready)

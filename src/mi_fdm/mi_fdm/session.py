@@ -37,7 +37,7 @@ from mi_common.frames import euler_to_quat
 from mi_fdm.checkpoint import COUNTERS, FdmCheckpoint
 from mi_fdm.errors import FdmError
 from mi_fdm.failsafe import FailsafePhase, FailsafeSettings, failsafe_phase, safe_trim_controls
-from mi_fdm.simulator import Simulator
+from mi_fdm.simulator import Simulator, body_to_ned
 from mi_fdm.trim import trim
 
 PACINGS = ('realtime', 'lockstep')
@@ -132,7 +132,8 @@ class FlightSession:
     `make_simulator(dt=...)` builds the Simulator at the session's step dt [s] (e.g.
     `functools.partial(Simulator, air=...)` for a flight in wind); `wall_clock` [s] times the
     lockstep watchdog. The simulator starts in level trim at `initial_airspeed` and
-    `initial_altitude`, wings level, at the initial position and heading; the start trim's
+    `initial_altitude`, wings level, at the initial position and heading (in wind: that trim
+relative to the air mass, its ground velocity the trim's plus the wind); the start trim's
     controls are the command until one is accepted.
     """
 
@@ -147,6 +148,8 @@ class FlightSession:
         state = start.state.copy()
         state[0:3] = [s.initial_north, s.initial_east, -s.initial_altitude]
         state[6:10] = euler_to_quat(start.phi, start.theta, s.initial_heading)
+        if self.sim.air is not None:  # the trim relative to the air mass: ground = air + wind
+            state[3:6] += body_to_ned(state).T @ np.array(self.sim.air.settings.wind_ned)
         self.sim.reset(state, start.controls)
         self.trim = start
         self.failsafe = FailsafeSettings(command_timeout=s.command_timeout, hold=s.failsafe_hold)
