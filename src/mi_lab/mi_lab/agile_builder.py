@@ -232,7 +232,14 @@ def agile_designs(trims: dict[str, FdmTrim]) -> list[AgileDesign]:
     names = [s.name for s in AGILE_TRIMS]
     ids = {name: i for i, name in enumerate(names)}
     by_state = {id(trims[n]): n for n in names}
-    problems = aggressive_problems(trims) + transition_problems(trims, names)
+    # the cycle of transitions k -> k+1 first (it links every trim), then the aggressive
+    # maneuvers and the other transitions taken in turn, so a build stopped early holds some
+    # of both
+    transitions = transition_problems(trims, names)
+    cycle, rest = transitions[:len(names)], transitions[len(names):]
+    aggressive = aggressive_problems(trims)
+    mixed = [p for pair in zip(aggressive, rest, strict=False) for p in pair]
+    problems = cycle + mixed + aggressive[len(mixed) // 2:] + rest[len(mixed) // 2:]
     return [AgileDesign(p, (ids[by_state[id(p.start)]], ids[by_state[id(p.end)]]))
             for p in problems]
 

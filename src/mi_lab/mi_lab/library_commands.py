@@ -128,7 +128,8 @@ def _info(args: argparse.Namespace) -> int:
     if len(libraries) == 1:
         (name, lib), = libraries.items()
         print('\n'.join(describe_library(lib, files[name])))
-    figures = {name: library_figures(lib, files[name]) for name, lib in libraries.items()}
+    figures = {(name if name in LIBRARY_NAMES else Path(name).stem):
+               library_figures(lib, files[name]) for name, lib in libraries.items()}
     print('\n'.join(figures_table(figures)))
     return 0
 
