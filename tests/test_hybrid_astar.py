@@ -10,7 +10,7 @@ from hypothesis import strategies as st
 from support.synthetic_library import STRAIGHT, synthetic_library
 
 from mi_controller.reference import Reference
-from mi_planner.collision import PackedObstacles, edges_invalid
+from mi_planner.collision import PackedObstacles, edge_bounds, edges_invalid, mark_invalid
 from mi_planner.hybrid_astar import (
     HybridAStar,
     ManeuverStart,
@@ -208,3 +208,32 @@ def test_collision_kernel_matches_brute_force(seed, psi):
     near = obstacles.clearance(world).min(axis=0) <= 2.0  # a sample close to it, or
     crossed = [o.id for o in obstacles if ObstacleSet([o]).swept_collides(world, 2.0).any()]
     assert set(ids) == set(obstacles.ids[near].tolist()) | set(crossed)
+
+
+@settings(max_examples=150, deadline=None)
+@given(seed=st.integers(0, 10**6), psi=st.floats(-math.pi, math.pi),
+       width=st.floats(20.0, 400.0), bumper=st.floats(0.0, 15.0))
+def test_bounded_kernel_matches_the_sample_kernel(seed, psi, width, bumper):
+    """mark_invalid (bounding circles first) gives edges_invalid's answer, edge by edge, with
+    obstacles near, far and crossing, and corridors and bands that cut some edges."""
+    rng = np.random.default_rng(seed)
+    n_edges = 6
+    lengths = rng.integers(1, 30, n_edges)
+    rel = np.concatenate([np.cumsum(rng.normal(0, 4, (n, 3)), axis=0) for n in lengths])
+    sample_edge = np.repeat(np.arange(n_edges), lengths)
+    obstacles = ObstacleSet(
+        [Circle(i, *rng.uniform(-150, 150, 2), rng.uniform(1, 40)) for i in range(3)]
+        + [Segment(3 + i, *rng.uniform(-150, 150, 4)) for i in range(4)])
+    packed = PackedObstacles(obstacles)
+    x, y, z = rng.uniform(-20, 20, 3)
+    y_min, y_max, x_min = -width / 2, width / 2, -rng.uniform(0, 100)
+    z_min, z_max = z - rng.uniform(0, 60), z + rng.uniform(0, 60)
+    reach = float(np.hypot(rel[:, 0], rel[:, 1]).max())
+    expected = edges_invalid(rel, sample_edge, n_edges, reach, x, y, z, psi, packed.centers,
+                             packed.radii, packed.starts, packed.ends, bumper, y_min, y_max,
+                             x_min, z_min, z_max)
+    bad = np.ones(n_edges, bool)
+    mark_invalid(bad, rel, *edge_bounds(rel, sample_edge, n_edges), x, y, z, psi,
+                 packed.circle_table, packed.wall_table,
+                 np.array([bumper, y_min, y_max, x_min, z_min, z_max]))
+    assert bad.tolist() == expected.tolist()

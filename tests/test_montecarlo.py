@@ -1,6 +1,7 @@
 """Monte Carlo tallies (mi_lab.montecarlo): determinism over workers and resumes, pruning."""
 
 import csv
+import hashlib
 
 import numpy as np
 import pytest
@@ -13,6 +14,7 @@ from mi_lab.montecarlo import (
     LibraryFiles,
     MonteCarloError,
     MonteCarloSettings,
+    code_version,
     fly_counted,
     is_replanning_decision,
     load_tally,
@@ -25,8 +27,9 @@ from mi_lab.montecarlo import (
 )
 from mi_planner.clock import CountingClock
 from mi_planner.connections import load_connections, save_connections
+from mi_planner.hybrid_astar import HybridAStar
 from mi_planner.interruption import DecisionKind
-from mi_planner.library import save_library
+from mi_planner.library import DEFAULT_CONNECTIONS, DEFAULT_LIBRARY, load_library, save_library
 from mi_planner.profile import MONTECARLO
 from mi_sensor.field import field_from_seed
 
@@ -145,6 +148,61 @@ def test_checkpoint_of_another_run_is_refused(files, library, connections, tmp_p
     save_tally(checkpoint, new_tally(SETTINGS, SEED, library.library_id, connections))
     with pytest.raises(MonteCarloError, match=f'checkpoint of another run.*{named}'):
         run_on(1, files, checkpoint, **change)
+
+
+def test_checkpoint_of_other_code_is_refused(files, library, connections, tmp_path):
+    """A checkpoint whose chunks other planner code flew is refused in one line naming why."""
+    checkpoint = tmp_path / 'checkpoint.npz'
+    tally = new_tally(SETTINGS, SEED, library.library_id, connections)
+    assert tally.code_version == code_version() and len(code_version()) == 16
+    tally.code_version = '0123456789abcdef'  # as an older or edited planner would have written
+    save_tally(checkpoint, tally)
+    assert load_tally(checkpoint).code_version == '0123456789abcdef'
+    with pytest.raises(MonteCarloError, match='written by other code') as error:
+        run_on(1, files, checkpoint)
+    assert '\n' not in str(error.value) and '0123456789abcdef' in str(error.value)
+    assert code_version() in str(error.value)
+
+
+def test_skipping_unchanged_retries_is_another_run(library, connections):
+    """The retry option has its own tally (fingerprint) and flies retry_interval = inf."""
+    skip = MonteCarloSettings(decisions=36, chunk_decisions=12, skip_unchanged_retries=True)
+    assert skip.flight_profile.replanner.retry_interval == float('inf')
+    assert SETTINGS.flight_profile == SETTINGS.profile
+    assert new_tally(skip, SEED, library.library_id, connections).fingerprint != \
+        new_tally(SETTINGS, SEED, library.library_id, connections).fingerprint
+    chunk = run_chunk(library, connections, skip, SEED, 0)
+    assert chunk.decisions == 12
+
+
+# sha256 of the tally file's arrays of `mi montecarlo run --decisions 2000 --seed 1` on the
+# default libraries, as the code of issue 15 (before its speed work) wrote them
+PINNED = {
+    'chunk': 'fece8d601cd4c9020e24f9e4a47feedefb2bceff5e9798d8056aea8700052eaa',
+    'offsets': '2ad985dbfd051e64cda6640102b3c30824a8cc6849744eae6d6ac2a532dc9ab6',
+    'rows': '4b022efe52bbdaae5faf4a3683aec6fbe208197269d52f3de5abaaceca731ac1',
+    'counts': '2bdcd2a058313d1e0856afaf5912278e91f419278e8bb1933786d704c9df2b55',
+    'counters': 'be355016403e55907d1abb9d959ef477a7bf280d75aa0ed903951824dd82e589',
+}
+
+
+def test_default_library_tally_is_pinned(tmp_path):
+    """2,000 decisions from seed 1 on the default libraries give the pinned tally bit for bit
+    (the speed work of issue 15 point 3 changed no search)."""
+    if not DEFAULT_CONNECTIONS.is_file():
+        pytest.skip(f'{DEFAULT_CONNECTIONS} missing: run `make setup`')
+    library = load_library(DEFAULT_LIBRARY)
+    connections = load_connections(DEFAULT_CONNECTIONS, library.library_id)
+    settings = MonteCarloSettings(decisions=2000)
+    planner = HybridAStar(library, settings.profile.search)
+    tally = new_tally(settings, 1, library.library_id, connections)
+    for k in range(settings.chunks):
+        tally.add(run_chunk(library, connections, settings, 1, k, planner))
+    save_tally(tmp_path / 'tally.npz', tally)
+    data = np.load(tmp_path / 'tally.npz')
+    digests = {name: hashlib.sha256(np.ascontiguousarray(data[name]).tobytes()).hexdigest()
+               for name in PINNED}
+    assert digests == PINNED
 
 
 def test_prune_top_keeps_the_highest_utility_rows(connections):

@@ -31,7 +31,9 @@ import contextlib
 import dataclasses
 import functools
 import hashlib
+import importlib.util
 import json
+import math
 import os
 import time
 from collections.abc import Callable
@@ -53,6 +55,10 @@ from mi_sensor.field import Field, generate_field
 
 TALLY_FORMAT = 'mi-montecarlo-tally'
 TALLY_VERSION = 3  # 3: settings hold the flight profile (mi_planner.profile)
+# The code a tally depends on (`code_version`): the planner, what it senses and flies through,
+# and the Monte Carlo loop itself. A package stands for every module in it.
+CODE_MODULES = ('mi_planner', 'mi_sensor.geometry', 'mi_sensor.sensor', 'mi_sensor.field',
+                'mi_lab.montecarlo', 'mi_lab.harness')
 
 
 class MonteCarloError(PlanningError):
@@ -64,12 +70,18 @@ class MonteCarloSettings:
     """The Monte Carlo of the module docstring: `decisions` in total (the paper's 400,000),
     `chunk_decisions` per chunk, fields drawn and flights planned with the flight `profile`
     (mi_planner.profile, default `montecarlo`); a chunk flying `max_flights_per_chunk` fields
-    without reaching its quota is an error."""
+    without reaching its quota is an error.
+
+    skip_unchanged_retries: a failed re-plan is retried only when something changed since the
+    failure (the known obstacles, or the plan segment the aircraft is in: the Replanner's
+    retry_interval = inf), instead of every retry_interval on the same obstacles; a step that
+    skips its retry runs no search and is no decision. Off by default (today's tallies)."""
 
     decisions: int = 400_000
     chunk_decisions: int = 250
     profile: FlightProfile = MONTECARLO
     max_flights_per_chunk: int = 10_000
+    skip_unchanged_retries: bool = False
 
     def __post_init__(self) -> None:
         for name in ('decisions', 'chunk_decisions', 'max_flights_per_chunk'):
@@ -82,6 +94,15 @@ class MonteCarloSettings:
     @property
     def chunks(self) -> int:
         return -(-self.decisions // self.chunk_decisions)
+
+    @property
+    def flight_profile(self) -> FlightProfile:
+        """The profile the flights use: `profile`, with retry_interval = inf when
+        skip_unchanged_retries."""
+        if not self.skip_unchanged_retries:
+            return self.profile
+        return dataclasses.replace(self.profile, replanner=dataclasses.replace(
+            self.profile.replanner, retry_interval=math.inf))
 
     def quota(self, chunk: int) -> int:
         """Decisions chunk `chunk` counts."""
@@ -125,7 +146,9 @@ class Tally:
     """The Monte Carlo result (or a checkpoint of one): the done chunks' results by chunk
     index, for a run of `chunks_total` chunks on the connection library `connections_id`.
     `fingerprint` identifies seed, settings (all but the total decisions) and libraries, so a
-    checkpoint of a longer run serves a shorter one: its first chunks are the same."""
+    checkpoint of a longer run serves a shorter one: its first chunks are the same;
+    `code_version` the code that flew the chunks (`code_version()`; None in files written
+    before it was recorded)."""
 
     fingerprint: str
     seed: int
@@ -135,6 +158,7 @@ class Tally:
     connection_count: int
     chunks_total: int
     chunks: dict[int, ChunkTally]
+    code_version: str | None = None
 
     @property
     def complete(self) -> bool:
@@ -172,6 +196,22 @@ def connections_id(connections: ConnectionLibrary) -> str:
     return h.hexdigest()[:16]
 
 
+@functools.lru_cache(maxsize=1)
+def code_version() -> str:
+    """Hash (16 hex digits) of the source of CODE_MODULES (every .py file of a package), so
+    a checkpoint flown by other code is told apart from this code's."""
+    h = hashlib.sha256()
+    for name in CODE_MODULES:
+        spec = importlib.util.find_spec(name)
+        origin = Path(spec.origin)
+        files = (sorted(origin.parent.glob('*.py')) if spec.submodule_search_locations
+                 else [origin])
+        for path in files:
+            h.update(f'{name}:{path.name}:'.encode())
+            h.update(path.read_bytes())
+    return h.hexdigest()[:16]
+
+
 def settings_dict(settings: MonteCarloSettings) -> dict:
     """The settings as plain JSON-able values."""
     return json.loads(json.dumps(dataclasses.asdict(settings)))
@@ -187,7 +227,8 @@ def new_tally(settings: MonteCarloSettings, seed: int, library_id: str,
                       'connections_id': cid}, sort_keys=True)
     return Tally(fingerprint=hashlib.sha256(key.encode()).hexdigest()[:16], seed=seed,
                  settings=plain, library_id=library_id, connections_id=cid,
-                 connection_count=len(connections), chunks_total=settings.chunks, chunks={})
+                 connection_count=len(connections), chunks_total=settings.chunks, chunks={},
+                 code_version=code_version())
 
 
 def save_tally(path: Path, tally: Tally, overwrite: bool = True) -> None:
@@ -204,7 +245,8 @@ def save_tally(path: Path, tally: Tally, overwrite: bool = True) -> None:
     meta = {'fingerprint': tally.fingerprint, 'seed': tally.seed, 'settings': tally.settings,
             'library_id': tally.library_id, 'connections_id': tally.connections_id,
             'connections': tally.connection_count, 'chunks_total': tally.chunks_total,
-            'counters_columns': list(_COUNTERS), 'totals': tally.counters}
+            'counters_columns': list(_COUNTERS), 'totals': tally.counters,
+            'code_version': tally.code_version}
     write_npz(path, TALLY_FORMAT, TALLY_VERSION, arrays, meta, overwrite)
 
 
@@ -226,7 +268,8 @@ def load_tally(path: Path) -> Tally:
         return Tally(fingerprint=str(meta['fingerprint']), seed=int(meta['seed']),
                      settings=meta['settings'], library_id=str(meta['library_id']),
                      connections_id=str(meta['connections_id']), connection_count=count,
-                     chunks_total=int(meta['chunks_total']), chunks=chunks)
+                     chunks_total=int(meta['chunks_total']), chunks=chunks,
+                     code_version=meta.get('code_version'))
     except (KeyError, TypeError, ValueError, IndexError) as error:
         raise LibraryError(f'{path}: inconsistent Monte Carlo tally ({error!r})') from None
 
@@ -265,7 +308,7 @@ def run_chunk(library: Library, connections: ConnectionLibrary, settings: MonteC
             raise MonteCarloError(f'chunk {chunk}: {flights} fields gave only {counted} of '
                                   f'{quota} re-planning decisions (fields too sparse?)')
         outcome = fly_counted(generate_field(rng, settings.profile.field), library,
-                              connections, settings.profile, planner)
+                              connections, settings.flight_profile, planner)
         flights += 1
         crossed += outcome.success
         for decision in outcome.decisions[1:]:
@@ -321,13 +364,19 @@ def open_tally(settings: MonteCarloSettings, seed: int, library: Library,
                connections: ConnectionLibrary, checkpoint: Path | None) -> Tally:
     """The tally of this run holding the chunks `checkpoint` has of it, if any.
 
-    The checkpoint must be of the same seed, settings and libraries; the total number of
-    decisions may differ: its chunks that this run has too (same index, same quota) are kept.
+    The checkpoint must be of the same code (`code_version`), seed, settings and libraries;
+    the total number of decisions may differ: its chunks that this run has too (same index,
+    same quota) are kept.
     """
     tally = new_tally(settings, seed, library.library_id, connections)
     if checkpoint is None or not Path(checkpoint).exists():
         return tally
     found = load_tally(checkpoint)
+    if found.code_version != tally.code_version:
+        raise MonteCarloError(f'{checkpoint}: checkpoint written by other code (code version '
+                              f'{found.code_version or "not recorded"}, this code is '
+                              f'{tally.code_version}: {", ".join(CODE_MODULES)}); delete it '
+                              'or pass another --checkpoint')
     if found.fingerprint != tally.fingerprint:
         differ = [k for k in ('seed', 'library_id', 'connections_id')
                   if getattr(found, k) != getattr(tally, k)]

@@ -55,7 +55,8 @@ has none) the reference is used.
 
 Plans are searched to x_goal = min(goal line, aircraft x + horizon); unknown space is free. Times
 are sim times [s]; a new plan starts (plan time 0) at the decision time. A failed re-plan is
-retried when the known obstacles change or after `retry_interval`.
+retried when the known obstacles change or after `retry_interval`; with retry_interval = inf
+only when something changed: the known obstacles, or the plan segment the aircraft is in.
 """
 
 import enum
@@ -259,7 +260,8 @@ class Replanner:
         self._next_id = 1
         self._last_switch = -math.inf
         self._cut_cache: tuple | None = None
-        self._failed: tuple[float, int | None] | None = None
+        self._failed: tuple[float, int | None, tuple[int, int]] | None = None
+        self._where = (0, 0)  # (plan id, segment index) of the step being decided
         self._searches = 0
         if weights is None and connections is not None and connections.weights is not None:
             weights = connections.weights.w
@@ -360,8 +362,11 @@ class Replanner:
         if cut is None and not short:
             return Decision(DecisionKind.KEPT, reason='plan clear', **base)
         literal = self.settings.trigger == TRIGGER_LITERAL
+        self._where = (plan.plan_id, int(traj.segment[k]))
         if self._failed is not None and self._failed[1] == revision and revision is not None \
                 and now - self._failed[0] < self.settings.retry_interval \
+                and (math.isfinite(self.settings.retry_interval)
+                     or self._failed[2] == self._where) \
                 and not (literal and not segment.is_trim):
             return Decision(DecisionKind.KEPT, reason='re-plan failed recently; retrying later',
                             **base)
@@ -529,7 +534,7 @@ class Replanner:
 
     def _fail(self, base: dict, t0: float, revision: int | None, reason: str, tried: int = 0,
               segment: PlanSegment | None = None, sample: int | None = None) -> Decision:
-        self._failed = (base['time'], revision)
+        self._failed = (base['time'], revision, self._where)
         extra = {}
         if tried and segment is not None:
             extra = dict(from_maneuver=segment.primitive_id, from_sample=sample)

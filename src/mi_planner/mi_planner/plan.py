@@ -200,10 +200,13 @@ def reference_pose(trajectory: Trajectory, plan_time: float) -> AircraftPose:
     if plan_time <= t[0] or plan_time >= t[-1] or len(t) < 2:
         k = 0 if plan_time <= t[0] else len(t) - 1
         return AircraftPose(trajectory.position[k].copy(), float(trajectory.heading[k]))
-    # np.interp's formula on the bracketing samples, for the four columns at once
+    # np.interp's formula on the bracketing samples, column by column in Python floats (the
+    # same IEEE operations as on arrays, without their overhead: the harness calls this twice
+    # a step)
     k = min(int(np.searchsorted(t, plan_time, side='right')) - 1, len(t) - 2)
-    ends = np.empty((2, 4))
-    ends[:, :3] = trajectory.position[k:k + 2]
-    ends[:, 3] = trajectory.heading[k:k + 2]
-    value = (ends[1] - ends[0]) / (t[k + 1] - t[k]) * (plan_time - t[k]) + ends[0]
-    return AircraftPose(value[:3], float(value[3]))
+    t0, t1 = t[k:k + 2].tolist()
+    (x0, y0, z0), (x1, y1, z1) = trajectory.position[k:k + 2].tolist()
+    h0, h1 = trajectory.heading[k:k + 2].tolist()
+    dt, since = t1 - t0, plan_time - t0
+    return AircraftPose(np.array([(x1 - x0) / dt * since + x0, (y1 - y0) / dt * since + y0,
+                                  (z1 - z0) / dt * since + z0]), (h1 - h0) / dt * since + h0)
