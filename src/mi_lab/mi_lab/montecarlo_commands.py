@@ -38,6 +38,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     run.add_argument('--decisions', type=int, default=MC.decisions,
                      help='re-planning decisions in total (default %(default)s, the paper)')
     run.add_argument('--seed', type=int, required=True, help='seed of the random fields')
+    run.add_argument('--skip-unchanged-retries', action='store_true',
+                     help='retry a failed re-plan only when the known obstacles or the plan '
+                          'segment changed (no search on a retry that cannot succeed; its own '
+                          'tally; default: retry every retry_interval, as the reported runs)')
     run.add_argument('--chunk-decisions', type=int, default=MC.chunk_decisions,
                      help='decisions per chunk, the unit of work and of checkpoints '
                           '(default %(default)s; part of the run identity)')
@@ -124,7 +128,8 @@ def _run(args: argparse.Namespace) -> int:
     from mi_lab.montecarlo import default_checkpoint, run_to_file
 
     _refuse_existing(args.out, args.overwrite)
-    settings = MonteCarloSettings(decisions=args.decisions, chunk_decisions=args.chunk_decisions)
+    settings = MonteCarloSettings(decisions=args.decisions, chunk_decisions=args.chunk_decisions,
+                                  skip_unchanged_retries=args.skip_unchanged_retries)
     checkpoint = args.checkpoint or default_checkpoint(args.out)
     bars = []
 
