@@ -124,3 +124,14 @@ def test_fdm_node_refuses_what_jsbsim_cannot_fly_in_one_line(graph, tmp_path):
         assert len(errors) == 1 and 'cannot start' in errors[0], process.describe()
         assert words in errors[0], process.describe()
         assert 'Traceback' not in process.stderr()
+
+
+def test_check_references_keeps_the_graph_section_of_summary_md(tmp_path):
+    from mi_fdm.fdm_check import GRAPH_SECTION, _kept_section
+
+    path = tmp_path / 'summary.md'
+    assert _kept_section(path) == ''
+    path.write_text(f'# checks\n\ntable\n\n{GRAPH_SECTION}\n\nours beside JSBSim\n')
+    assert _kept_section(path) == f'\n{GRAPH_SECTION}\n\nours beside JSBSim\n'
+    path.write_text('# checks only\n')
+    assert _kept_section(path) == ''

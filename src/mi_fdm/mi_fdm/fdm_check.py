@@ -266,6 +266,21 @@ def print_references(refs: References) -> None:
     print(f'references: {passed} of {len(refs.checks)} within tolerance')
 
 
+# summary.md's section of the graph's Sec. IV.D experiment flown on JSBSim (issue 17 point 3):
+# written by hand from docs/results/fdm_check/compare_fields.py, kept when the checks rewrite it.
+GRAPH_SECTION = "## The graph's experiment on JSBSim"
+
+
+def _kept_section(path) -> str:
+    """GRAPH_SECTION to the end of an existing summary.md at `path`, or ''."""
+    try:
+        text = path.read_text()
+    except OSError:
+        return ''
+    start = text.find('\n' + GRAPH_SECTION)
+    return '' if start < 0 else '\n' + text[start:].strip('\n') + '\n'
+
+
 def write_references(refs: References, directory, overwrite: bool = False) -> None:
     """summary.md, fdm_check.csv and the overlay PNGs into `directory` (atomic writes)."""
     import csv
@@ -288,7 +303,8 @@ def write_references(refs: References, directory, overwrite: bool = False) -> No
         writer.writerow([c.group, c.case, c.signal, f'{c.ours:.6g}', f'{c.reference:.6g}',
                          f'{c.difference:.6g}', f'{c.tolerance:.6g}', c.unit, int(c.passed)])
     atomic_write(out / 'fdm_check.csv', lambda f: f.write(text.getvalue().encode()), overwrite)
-    atomic_write(out / 'summary.md', lambda f: f.write(_summary(refs).encode()), overwrite)
+    summary = _summary(refs) + _kept_section(out / 'summary.md')
+    atomic_write(out / 'summary.md', lambda f: f.write(summary.encode()), overwrite)
 
     deg = math.degrees(1.0)
     for result in refs.nesc:
