@@ -15,12 +15,25 @@ Weights: measured by closed-loop settling (mi_controller, default) or the test s
 times (--weights stand-in). The default stride is 4: at stride 1 the measured weights connect
 about 64 % of all sample pairs of the default library (about 183 million connections).
 
+With --bound (issue 15 point 5) it measures instead the search against its real limit, writing
+its output: on each library present (gentle, src/mi_planner/mi_planner/data/library.npz, and
+agile, library_agile.npz, each with the weights stored in its connection library), at
+--bound-stride (default 1), the CPU time of `streamed_pairs` (two passes: count the pairs per
+source, then write them at their offsets; the memory beyond the result is O(samples)) beside
+the CPU time to allocate and fill arrays of the same size and dtypes in memory (source and
+target int64, t_ab float64; in a fresh process, so on fresh pages as the search's), pairs per
+second of both, their ratio (target <= 2) and the
+process's peak RSS (target <= 8 GB). It first checks at stride 10 that `streamed_pairs` finds
+the same pairs with the same t_ab as `indexed_pairs`.
+
     .venv/bin/python bench/connections.py [--synthetic] [--weights measured|stand-in]
         [--threshold S] [--stride K] [--sources N] [--sweep S S ...]
+    .venv/bin/python bench/connections.py --bound [--bound-stride 1]
 """
 
 import argparse
 import resource
+import subprocess
 import sys
 import time
 from dataclasses import replace
@@ -39,6 +52,7 @@ from mi_lab.connection_search import (  # noqa: E402
     find_connections,
     indexed_pairs,
     sample_points,
+    streamed_pairs,
 )
 from mi_lab.weights import measure_weights  # noqa: E402
 from mi_planner.connections import (  # noqa: E402
@@ -46,8 +60,14 @@ from mi_planner.connections import (  # noqa: E402
     ROW_BYTES,
     ConnectionLibrary,
     ConnectionSettings,
+    load_connections,
 )
-from mi_planner.library import load_library  # noqa: E402
+from mi_planner.library import (  # noqa: E402
+    AGILE_CONNECTIONS,
+    AGILE_LIBRARY,
+    DEFAULT_CONNECTIONS,
+    load_library,
+)
 
 DEFAULT_LIBRARY = ROOT / 'src' / 'mi_planner' / 'mi_planner' / 'data' / 'library.npz'
 
@@ -71,7 +91,12 @@ def main() -> int:
     parser.add_argument('--seed', type=int, default=0)
     parser.add_argument('--sweep', type=float, nargs='*', default=[1.0, 0.5, 0.25, 0.1],
                         help='thresholds [s] at which to time both pair searches again')
+    parser.add_argument('--bound', action='store_true',
+                        help='the streamed search against the time to write its output')
+    parser.add_argument('--bound-stride', type=int, default=1)
     args = parser.parse_args()
+    if args.bound:
+        return _bound(args)
 
     if args.library.is_file() and not args.synthetic:
         library = load_library(args.library)
@@ -173,6 +198,70 @@ def _sweep(args, points, weights, settings: ConnectionSettings) -> None:
         print(f'  t_ab < {threshold:<5g} s: {len(indexed):>10} pairs '
               f'({100 * len(indexed) / total:5.2f} % of all), cKDTree {t_index:7.3f} s, '
               f'brute force {t_brute:7.3f} s, speed-up {t_brute / t_index:6.1f} x')
+
+
+def _bound(args) -> int:
+    """--bound: the streamed search beside writing its output (module docstring)."""
+    libraries = [('gentle', DEFAULT_LIBRARY, DEFAULT_CONNECTIONS),
+                 ('agile', AGILE_LIBRARY, AGILE_CONNECTIONS)]
+    for name, library_path, connections_path in libraries:
+        if not (library_path.is_file() and connections_path.is_file()):
+            print(f'{name}: {library_path} or {connections_path} missing, skipped')
+            continue
+        library = load_library(library_path)
+        stored = load_connections(connections_path, library.library_id)
+        settings = replace(stored.settings, stride=10)
+        check = sample_points(library, 10)
+        a, b = indexed_pairs(check, stored.weights, settings), \
+            streamed_pairs(check, stored.weights, settings)
+        ka, kb = a.keys(check), b.keys(check)
+        oa, ob = np.argsort(ka), np.argsort(kb)
+        same = np.array_equal(ka[oa], kb[ob]) and np.array_equal(a.t_ab[oa], b.t_ab[ob])
+        del a, b
+        settings = replace(stored.settings, stride=args.bound_stride)
+        points = sample_points(library, settings.stride)
+        print(f'{name}: {len(points)} samples at stride {settings.stride}, t_ab < '
+              f'{settings.threshold:g} s, weights of {connections_path.name}; streamed = '
+              f'indexed at stride 10 (pairs and t_ab): {same}')
+        start = time.process_time()
+        pairs = streamed_pairs(points, stored.weights, settings)
+        search = time.process_time() - start
+        count, peak = len(pairs), _peak_rss()
+        sizes = [(a.dtype, len(a)) for a in (pairs.source, pairs.target, pairs.t_ab)]
+        del pairs
+        write = _write_time(sizes)
+        total = len(points) * (len(points) - 1)
+        print(f'  search {search:7.2f} CPU s for {count} directed pairs '
+              f'({100 * count / total:.1f} % of all, {count / search / 1e6:6.1f} M pairs/s); '
+              'writing the same arrays '
+              f'({sum(np.dtype(d).itemsize * n for d, n in sizes) / 1e9:.2f} GB: allocate and '
+              f'fill) {write:6.2f} CPU s ({count / write / 1e6:6.1f} M pairs/s)')
+        ratio = search / write
+        print(f'  search / write bound: {ratio:.2f}x (target <= 2x: '
+              f'{"met" if ratio <= 2 else "NOT met"}); peak RSS {peak / 1e9:.2f} GB '
+              f'(target <= 8 GB: {"met" if peak <= 8e9 else "NOT met"})')
+    return 0
+
+
+_WRITE_CODE = """
+import sys, time
+import numpy as np
+sizes = [(s.split(':')[0], int(s.split(':')[1])) for s in sys.argv[1:]]
+start = time.process_time()
+arrays = [np.empty(n, dtype) for dtype, n in sizes]
+for array in arrays:
+    array.fill(1)
+print(time.process_time() - start)
+"""
+
+
+def _write_time(sizes: list) -> float:
+    """CPU seconds to allocate and fill arrays of (dtype, length) in a fresh process (fresh
+    pages, as the search's output gets them)."""
+    done = subprocess.run([sys.executable, '-c', _WRITE_CODE,
+                           *(f'{np.dtype(d).name}:{n}' for d, n in sizes)],
+                          check=True, capture_output=True, text=True)
+    return float(done.stdout.strip())
 
 
 def _best(repeat: int, run) -> float:
