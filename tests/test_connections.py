@@ -19,6 +19,7 @@ from mi_lab.connection_search import (
     find_connections,
     indexed_pairs,
     sample_points,
+    streamed_pairs,
 )
 from mi_lab.weights import measure_weights
 from mi_planner.connections import (
@@ -99,6 +100,24 @@ def test_indexed_search_equals_brute_force(library, literal):
     assert len(np.unique(a)) == len(a)
     assert set(a.tolist()) == set(b.tolist())
     np.testing.assert_array_equal(indexed.t_ab[np.argsort(a)], brute.t_ab[np.argsort(b)])
+
+
+@pytest.mark.parametrize('threshold', [2.5, 0.5])
+def test_streamed_search_equals_the_indexed_one(library, threshold):
+    """Same pairs, same t_ab bit for bit, same layout (p -> q half, then q -> p)."""
+    s = ConnectionSettings(threshold=threshold)
+    points = sample_points(library, s.stride)
+    indexed = indexed_pairs(points, WEIGHTS, s)
+    streamed = streamed_pairs(points, WEIGHTS, s)
+    assert len(streamed) == len(indexed) > 100
+    a, b = indexed.keys(points), streamed.keys(points)
+    np.testing.assert_array_equal(np.sort(a), np.sort(b))
+    np.testing.assert_array_equal(indexed.t_ab[np.argsort(a)], streamed.t_ab[np.argsort(b)])
+    half = len(streamed) // 2
+    np.testing.assert_array_equal(streamed.source[:half], streamed.target[half:])
+    assert (streamed.source[:half] < streamed.target[:half]).all()
+    with pytest.raises(LibraryError, match='literal'):
+        streamed_pairs(points, WEIGHTS, ConnectionSettings(literal=True))
 
 
 @pytest.mark.parametrize('literal', [False, True])
