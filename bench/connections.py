@@ -223,10 +223,15 @@ def _bound(args) -> int:
         print(f'{name}: {len(points)} samples at stride {settings.stride}, t_ab < '
               f'{settings.threshold:g} s, weights of {connections_path.name}; streamed = '
               f'indexed at stride 10 (pairs and t_ab): {same}')
+        # the output's size, counted beforehand (t_ab at the threshold counted in: an upper bound)
+        expected = int(connection_counts(points, stored.weights,
+                                         np.array([settings.threshold]))[0])
+        here = _fill([(np.int64, expected), (np.int64, expected), (np.float64, expected)])
         start = time.process_time()
         pairs = streamed_pairs(points, stored.weights, settings)
         search = time.process_time() - start
         count, peak = len(pairs), _peak_rss()
+
         sizes = [(a.dtype, len(a)) for a in (pairs.source, pairs.target, pairs.t_ab)]
         del pairs
         write = _write_time(sizes)
@@ -236,9 +241,12 @@ def _bound(args) -> int:
               'writing the same arrays '
               f'({sum(np.dtype(d).itemsize * n for d, n in sizes) / 1e9:.2f} GB: allocate and '
               f'fill) {write:6.2f} CPU s ({count / write / 1e6:6.1f} M pairs/s)')
-        ratio = search / write
-        print(f'  search / write bound: {ratio:.2f}x (target <= 2x: '
-              f'{"met" if ratio <= 2 else "NOT met"}); peak RSS {peak / 1e9:.2f} GB '
+        print(f'  the same arrays allocated and filled in this process just before the search: '
+              f'{here:6.2f} CPU s ({count / here / 1e6:6.1f} M pairs/s)')
+        ratio = search / min(write, here)
+        print(f'  search / write bound (the faster of the two): {ratio:.2f}x (target <= 2x: '
+              f'{"met" if ratio <= 2 else "NOT met"}); against this process\'s: '
+              f'{search / here:.2f}x; peak RSS {peak / 1e9:.2f} GB '
               f'(target <= 8 GB: {"met" if peak <= 8e9 else "NOT met"})')
     return 0
 
@@ -253,6 +261,15 @@ for array in arrays:
     array.fill(1)
 print(time.process_time() - start)
 """
+
+
+def _fill(sizes: list) -> float:
+    """CPU seconds to allocate and fill arrays of (dtype, length) here (then freed)."""
+    start = time.process_time()
+    arrays = [np.empty(n, dtype) for dtype, n in sizes]
+    for array in arrays:
+        array.fill(1)
+    return time.process_time() - start
 
 
 def _write_time(sizes: list) -> float:

@@ -56,7 +56,9 @@ has none) the reference is used.
 Plans are searched to x_goal = min(goal line, aircraft x + horizon); unknown space is free. Times
 are sim times [s]; a new plan starts (plan time 0) at the decision time. A failed re-plan is
 retried when the known obstacles change or after `retry_interval`; with retry_interval = inf
-only when something changed: the known obstacles, or the plan segment the aircraft is in.
+only when a retry could succeed: in a maneuver once the aircraft is in another segment of the
+plan (the known obstacles only grow, and the maneuver's connections start where they did), in a
+trim also when the known obstacles change.
 """
 
 import enum
@@ -363,11 +365,8 @@ class Replanner:
             return Decision(DecisionKind.KEPT, reason='plan clear', **base)
         literal = self.settings.trigger == TRIGGER_LITERAL
         self._where = (plan.plan_id, int(traj.segment[k]))
-        if self._failed is not None and self._failed[1] == revision and revision is not None \
-                and now - self._failed[0] < self.settings.retry_interval \
-                and (math.isfinite(self.settings.retry_interval)
-                     or self._failed[2] == self._where) \
-                and not (literal and not segment.is_trim):
+        if self._failed is not None and revision is not None \
+                and not (literal and not segment.is_trim) and self._wait(now, revision, segment):
             return Decision(DecisionKind.KEPT, reason='re-plan failed recently; retrying later',
                             **base)
         t0 = self.clock()
@@ -531,6 +530,18 @@ class Replanner:
         return Decision(kind, reason=reason, planning_time=self.clock() - t0,
                         searches=self._searches,
                         **{**base, 'plan': plan, 'plan_id_after': plan.plan_id}, **fields)
+
+    def _wait(self, now: float, revision: int, segment: PlanSegment) -> bool:
+        """Whether to keep the plan instead of retrying the failed re-plan (module docstring).
+
+        retry_interval = inf: the known obstacles only grow (the sensor forgets nothing), so in
+        the same maneuver segment of the same plan a retry meets the same starts with more
+        obstacles and waits for the next segment; in a trim it waits while the known obstacles
+        are the same."""
+        when, failed_revision, where = self._failed
+        if math.isinf(self.settings.retry_interval):
+            return where == self._where and (failed_revision == revision or not segment.is_trim)
+        return failed_revision == revision and now - when < self.settings.retry_interval
 
     def _fail(self, base: dict, t0: float, revision: int | None, reason: str, tried: int = 0,
               segment: PlanSegment | None = None, sample: int | None = None) -> Decision:
