@@ -198,7 +198,8 @@ def wilson(successes: int, n: int, z: float = Z95) -> tuple[float, float]:
     p = successes / n
     centre = (p + z * z / (2 * n)) / (1 + z * z / n)
     half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
-    return max(0.0, centre - half), min(1.0, centre + half)
+    # rounding can put an end a hair past p at p = 0 or 1
+    return min(p, max(0.0, centre - half)), max(p, min(1.0, centre + half))
 
 
 def matrix_cells(libraries: Iterable[str] = LIBRARIES, airs: Iterable[str] = AIRS,
@@ -491,7 +492,8 @@ def plot_cells(path: Path, summaries: list[CellSummary], labels: list[str], titl
     low = np.array([s.success_low for s in summaries]) * 100
     high = np.array([s.success_high for s in summaries]) * 100
     top.bar(x, success, color='tab:blue', alpha=0.7)
-    top.errorbar(x, success, yerr=[success - low, high - success], fmt='none', ecolor='k',
+    top.errorbar(x, success, yerr=np.clip([success - low, high - success], 0, None),
+                 fmt='none', ecolor='k',
                  capsize=3)
     top.set_ylabel('success [%] (Wilson 95 %)')
     top.set_ylim(0, 105)
@@ -549,7 +551,8 @@ def run_matrix(cells: list[Cell], sweep: list[Cell], settings: MatrixSettings, o
         plot_cells(out / 'matrix.png', matrix, [c.cell.key for c in matrix],
                    f'robustness matrix, {settings.fields} fields per cell')
         text = ['# Robustness matrix: Sec. IV.D in moving air on a wrong model (issue 14)', '',
-                *notes, *head, '', *matrix_table(matrix), '', '![matrix](matrix.png)', '',
+                *_paragraphs(notes), *head, '', *matrix_table(matrix), '',
+                '![matrix](matrix.png)', '',
                 '## Targets (issue 14 point 8), as measured on this run', '',
                 *target_lines(matrix), '', '## Wall time', '',
                 *wall_lines(matrix + swept, per_flight, workers, wall), '']
@@ -562,12 +565,16 @@ def run_matrix(cells: list[Cell], sweep: list[Cell], settings: MatrixSettings, o
         plot_cells(out / 'sweep.png', swept, [f't_ab {c.cell.t_ab:g} s' for c in swept],
                    f'{sweep[0].library} / {sweep[0].air} / {sweep[0].planner}: t_ab sweep')
         text = [f'# t_ab sweep: {sweep[0].library} / {sweep[0].air} / {sweep[0].planner}', '',
-                *sweep_notes, *head, '',
+                *_paragraphs(sweep_notes), *head, '',
                 'Connections: the full connection library cut to t_ab < threshold.', '',
                 *sweep_table(swept), '', '![sweep](sweep.png)', '', '## Wall time', '',
                 *wall_lines(swept, per_flight, workers, wall), '']
         _write_text(out / 'sweep.md', '\n'.join(text))
     return {'matrix': matrix, 'sweep': swept, 'wall': wall, 'per_flight': per_flight}
+
+
+def _paragraphs(lines: Iterable[str]) -> list[str]:
+    return [part for line in lines for part in (line, '')]
 
 
 PAPER_GENTLE_CALM = 0.935  # today's gentle / calm / mi_extended success (docs/results/fields)
