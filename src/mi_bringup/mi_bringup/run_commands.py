@@ -45,6 +45,7 @@ from mi_common.errors import MiError
 DEFAULT_SEED = 3          # a field that needs an interruption (tests/test_graph_flight.py)
 DEFAULT_MAX_TIME = 90.0   # [s] sim time
 RATE_HZ = 100.0           # [Hz] FDM rate (graph.yaml default)
+TURBULENCE = ('none', 'light', 'moderate', 'severe')  # mi_fdm.air's intensities
 LOCKSTEP_TIMEOUT = 5.0    # [s] wall: a slow planner decision is waited for, never skipped
 LOCKSTEP_ACKS = ('mi_sensor_node', 'mi_planner')
 STATE_SUBSCRIBERS = 5     # sensor, planner, controller, recorder, the run monitor
@@ -75,6 +76,10 @@ class RunOptions:
     overrides: tuple[str, ...] = ()
     discovery: str = 'localhost'
     respawns: int = 3  # per node: a node that dies is started again (0 = the run fails)
+    wind: tuple[float, float, float] = (0.0, 0.0, 0.0)  # [m/s] steady wind, ENU
+    turbulence: str = 'none'  # Dryden intensity (mi_fdm.air)
+    air_seed: int = 0
+    mismatch_seed: int = -1  # >= 0: the FDM flies the Drift perturbed by this seed
 
     def __post_init__(self) -> None:
         if self.pacing not in ('lockstep', 'realtime'):
@@ -89,6 +94,13 @@ class RunOptions:
             raise RunError(f'--respawns must be >= 0, got {self.respawns}')
         if self.field_seed < 0:
             raise RunError(f'--field-seed must be >= 0, got {self.field_seed}')
+        if len(self.wind) != 3 or not all(math.isfinite(w) for w in self.wind):
+            raise RunError(f'--wind takes E,N,U in m/s, got {",".join(map(str, self.wind))}')
+        if self.turbulence not in TURBULENCE:
+            raise RunError(f'--turbulence must be one of {", ".join(TURBULENCE)}, got '
+                           f'{self.turbulence!r}')
+        if self.air_seed < 0:
+            raise RunError(f'--air-seed must be >= 0, got {self.air_seed}')
         self.flight_profile()  # an unknown name is a usage error before anything starts
         self.override_values()  # so is an unknown node, parameter or a mistyped value
 
@@ -113,7 +125,21 @@ class RunOptions:
                 'interruption': self.interruption, 'pacing': self.pacing,
                 'max_time': self.max_time, 'rate_hz': RATE_HZ,
                 'profile': self.profile, 'name': self.name, 'overrides': list(self.overrides),
-                'discovery': self.discovery, 'max_respawns': self.respawns}
+                'discovery': self.discovery, 'max_respawns': self.respawns,
+                'wind_enu': list(self.wind), 'turbulence': self.turbulence,
+                'air_seed': self.air_seed, 'mismatch_seed': self.mismatch_seed,
+                'fdm_params_hash': self.params_hashes()}
+
+    def params_hashes(self) -> dict:
+        """The Drift parameter hashes: `nominal` (the library, planner and controller) and
+        `flown` (the FDM: the same unless --mismatch-seed)."""
+        import numpy as np
+
+        from mi_fdm.params import DRIFT, params_hash, perturbed_params
+
+        flown = (DRIFT if self.mismatch_seed < 0 else
+                 perturbed_params(DRIFT, np.random.default_rng(self.mismatch_seed)))
+        return {'nominal': params_hash(DRIFT), 'flown': params_hash(flown)}
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -129,7 +155,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     where.add_argument('--field-seed', type=int, default=DEFAULT_SEED, metavar='N',
                        help=f'generated field of seed N (default {DEFAULT_SEED})')
     where.add_argument('--field', metavar='FILE', default='',
-                       help='obstacle field YAML (mi sensor field ...)')
+                       help='obstacle field YAML (mi field generate writes them)')
     run.add_argument('--no-interruption', action='store_true',
                      help='fly the baseline Maneuver Automaton (no switching mid-maneuver)')
     run.add_argument('--pacing', choices=('lockstep', 'realtime'), default='lockstep',
@@ -155,7 +181,19 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                      help='a node that dies is started again, at most N times per node '
                           '(default 3; the FDM resumes from its checkpoint in the run '
                           'directory); 0: a node that dies fails the run')
+    run.add_argument('--wind', type=_wind, default=(0.0, 0.0, 0.0), metavar='E,N,U',
+                     help='steady wind [m/s], where the air moves to, east, north, up '
+                          '(default still air; the planner and controller do not know it)')
+    run.add_argument('--turbulence', default='none', choices=TURBULENCE,
+                     help='Dryden turbulence, MIL-F-8785C low altitude (default none)')
+    run.add_argument('--air-seed', type=int, default=0, metavar='S',
+                     help='seed of the turbulence stream (default 0)')
+    run.add_argument('--mismatch-seed', type=int, default=-1, metavar='S',
+                     help='the FDM flies the Drift perturbed by seed S (aero +-15 %%, mass '
+                          'and inertia +-10 %%, thrust +-10 %%) while the library, planner and '
+                          'controller keep the nominal model (default: nominal)')
     run.set_defaults(handler=_run)
+
 
     replay = subparsers.add_parser(
         'replay-planner', help='replay a bag\'s states and obstacles into a fresh planner and '
@@ -168,6 +206,17 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         help='DDS discovery range (default localhost); a free ROS_DOMAIN_ID is '
                              'taken unless ROS_DOMAIN_ID is set')
     replay.set_defaults(handler=_replay)
+
+
+def _wind(text: str) -> tuple[float, float, float]:
+    """`E,N,U` [m/s] of --wind."""
+    try:
+        values = tuple(float(v) for v in text.split(','))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f'{text!r}: three numbers E,N,U in m/s') from None
+    if len(values) != 3:
+        raise argparse.ArgumentTypeError(f'{text!r}: three numbers E,N,U in m/s')
+    return values
 
 
 def _say(text: str) -> None:
@@ -225,7 +274,9 @@ def node_parameters(options: RunOptions, field,
         'fdm': {'pacing': options.pacing, 'initial_altitude': float(field.start_altitude),
                 'max_steps': options.max_steps, 'lockstep_timeout': LOCKSTEP_TIMEOUT,
                 'lockstep_acks': list(LOCKSTEP_ACKS) if lockstep else [],
-                'wait_for_subscribers': STATE_SUBSCRIBERS if lockstep else 0},
+                'wait_for_subscribers': STATE_SUBSCRIBERS if lockstep else 0,
+                'wind': [float(w) for w in options.wind], 'turbulence': options.turbulence,
+                'air_seed': options.air_seed, 'mismatch_seed': options.mismatch_seed},
         'sensor': sensor,
         'planner': planner,
         'controller': {},
@@ -380,7 +431,9 @@ def _run(args: argparse.Namespace) -> int:
                          interruption=not args.no_interruption, pacing=args.pacing,
                          bags_dir=args.bags_dir, max_time=args.max_time, name=args.name,
                          profile=args.profile, overrides=tuple(args.overrides),
-                         discovery=args.discovery, respawns=args.respawns)
+                         discovery=args.discovery, respawns=args.respawns, wind=args.wind,
+                         turbulence=args.turbulence, air_seed=args.air_seed,
+                         mismatch_seed=args.mismatch_seed)
     field = _load_field(options)
     check_start(options, field)
     with run_domain(options.discovery) as domain:
