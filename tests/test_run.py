@@ -82,6 +82,16 @@ def test_mi_run_exits_0_and_prints_the_outcome_and_paths(flight):
     assert (bag.parent / 'summary.md').read_text().startswith('# Flight ')
 
 
+def test_the_readme_quotes_the_outcome_this_flight_prints(flight):
+    """The README's example output is this code's (issue 16 point 7): its outcome lines are
+    the ones this run printed (lockstep is deterministic; paths, domain and wall time aside)."""
+    readme = (Path(__file__).resolve().parents[1] / 'README.md').read_text()
+    block = readme.split('<!-- mi-run-example')[1].split('```text\n')[1].split('```')[0]
+    quoted = [line for line in block.splitlines() if line.startswith('mi run: crossed')]
+    printed = [line for line in flight['out'].splitlines() if line.startswith('mi run: crossed')]
+    assert len(quoted) == 2 and quoted == printed
+
+
 def test_no_process_is_left_after_the_run(flight):
     assert flight['left'] == []
 
