@@ -39,7 +39,7 @@ from mi_fdm.errors import (
 )
 from mi_fdm.jsbsim_export import CONTROL_PROPERTIES, MODEL_NAME, PLANET_FILE, export, planet_xml
 from mi_fdm.params import DRIFT, DriftParams
-from mi_fdm.simulator import Observation, observe_state
+from mi_fdm.simulator import EngineState, Observation, observe_state
 
 FOOT = 0.3048  # [m]
 ADAMS_BASHFORTH_3 = 4  # JSBSim's eIntegrateType
@@ -127,7 +127,7 @@ def _reason(error: Exception | None, said: list[str]) -> str:
     return f' ({text})' if text else ''
 
 
-class JsbsimSimulator:
+class JsbsimSimulator(EngineState):
     """Fixed-step flight of a JSBSim aircraft with our actuator limits; `Simulator`'s interface.
 
     `air`: None or a calm mi_fdm.air.Air (still air only). `aircraft`: a JSBSim aircraft XML
@@ -269,31 +269,6 @@ class JsbsimSimulator:
         self._x, self._c = x, actual
         self._step_index += 1
         self._clamped_count += clamped
-
-    @property
-    def state(self) -> np.ndarray:
-        """Copy of the 13-state [pn pe pd u v w e0 e1 e2 e3 p q r]."""
-        return self._x.copy()
-
-    @property
-    def controls(self) -> np.ndarray:
-        """Copy of the actual actuator positions (4,) after rate and deflection limits."""
-        return self._c.copy()
-
-    @property
-    def time(self) -> float:
-        """Simulated time since reset [s]."""
-        return self._step_index * self.dt
-
-    @property
-    def step_index(self) -> int:
-        """Steps taken since reset."""
-        return self._step_index
-
-    @property
-    def clamped_count(self) -> int:
-        """Steps since reset whose command was clamped to a deflection or throttle limit."""
-        return self._clamped_count
 
     def air_row(self) -> np.ndarray:
         """Air row (9,) the next step flies in: zeros, still air (mi_fdm.air)."""

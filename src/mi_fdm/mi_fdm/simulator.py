@@ -196,7 +196,44 @@ def body_to_ned(state: np.ndarray) -> np.ndarray:
     ])
 
 
-class Simulator:
+class EngineState:
+    """What every engine that flies the Drift keeps and shows the same way (Simulator, the
+    JSBSim backend): the 13-state `_x`, the actual controls `_c`, the step dt [s], the steps
+    since reset and how many of them were clamped."""
+
+    dt: float
+    _x: np.ndarray
+    _c: np.ndarray
+    _step_index: int
+    _clamped_count: int
+
+    @property
+    def state(self) -> np.ndarray:
+        """Copy of the 13-state [pn pe pd u v w e0 e1 e2 e3 p q r]."""
+        return self._x.copy()
+
+    @property
+    def controls(self) -> np.ndarray:
+        """Copy of the actual actuator positions (4,) after rate and deflection limits."""
+        return self._c.copy()
+
+    @property
+    def time(self) -> float:
+        """Simulated time since reset [s]."""
+        return self._step_index * self.dt
+
+    @property
+    def step_index(self) -> int:
+        """Steps taken since reset."""
+        return self._step_index
+
+    @property
+    def clamped_count(self) -> int:
+        """Steps since reset whose command was clamped to a deflection or throttle limit."""
+        return self._clamped_count
+
+
+class Simulator(EngineState):
     """Deterministic fixed-step RK4 flight of the Drift with actuator limits.
 
     `step(command)` advances one dt [s]; command (4,) = [elevator aileron rudder throttle]
@@ -277,31 +314,6 @@ class Simulator:
         self._c, self._c_next = self._c_next, self._c
         self._step_index += 1
         self._clamped_count += clamped
-
-    @property
-    def state(self) -> np.ndarray:
-        """Copy of the 13-state [pn pe pd u v w e0 e1 e2 e3 p q r]."""
-        return self._x.copy()
-
-    @property
-    def controls(self) -> np.ndarray:
-        """Copy of the actual actuator positions (4,) after rate and deflection limits."""
-        return self._c.copy()
-
-    @property
-    def time(self) -> float:
-        """Simulated time since reset [s]."""
-        return self._step_index * self.dt
-
-    @property
-    def step_index(self) -> int:
-        """Steps taken since reset."""
-        return self._step_index
-
-    @property
-    def clamped_count(self) -> int:
-        """Steps since reset whose command was clamped to a deflection or throttle limit."""
-        return self._clamped_count
 
     def air_row(self) -> np.ndarray:
         """Air row (9,) the next step flies in (mi_fdm.air; zeros in still air), a copy."""
