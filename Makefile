@@ -14,8 +14,10 @@ PY_PACKAGE_META := $(foreach p,$(PY_PACKAGES),src/$(p)/setup.py src/$(p)/setup.c
 
 LIBRARY := src/mi_planner/mi_planner/data/library.npz
 CONNECTIONS := src/mi_planner/mi_planner/data/connections.npz
+AGILE_LIBRARY := src/mi_planner/mi_planner/data/library_agile.npz
+AGILE_CONNECTIONS := src/mi_planner/mi_planner/data/connections_agile.npz
 
-setup: $(STAMPS)/interfaces $(STAMPS)/packages $(CONNECTIONS)
+setup: $(STAMPS)/interfaces $(STAMPS)/packages $(CONNECTIONS) $(AGILE_CONNECTIONS)
 
 $(STAMPS)/deps: requirements.lock tools/system_packages.sh
 	@tools/system_packages.sh $(PYTHON)
@@ -46,6 +48,10 @@ $(STAMPS)/packages: $(STAMPS)/deps $(PY_PACKAGE_META)
 # The full eq. 1 connection library is derived data (deterministic, ~30 s): built here, not committed.
 $(CONNECTIONS): $(LIBRARY) | $(STAMPS)/packages
 	$(VENV)/bin/mi connections build $(LIBRARY) --out $@ --stride 10 --overwrite
+
+# The same for the agile library (issue 13), with the same weights (they come from the aircraft).
+$(AGILE_CONNECTIONS): $(AGILE_LIBRARY) | $(STAMPS)/packages
+	$(VENV)/bin/mi connections build $(AGILE_LIBRARY) --out $@ --stride 10 --overwrite
 
 lint: setup
 	$(PY) -m ruff check src tests bench tools
