@@ -214,7 +214,11 @@ def test_info_lists_topics_types_counts_and_duration(graph, recording):
     lines = [line.split() for line in process.stdout().splitlines()]
     assert ['messages:', str(TOTAL)] in lines
     (duration,) = [float(line[1]) for line in lines if line[0] == 'duration:']
-    assert abs(duration - (N - 1) / RATE) < 0.1  # first to last receive stamp
+    # first to last receive stamp over every topic (the latched messages may come well before
+    # the streams on a loaded machine: the span is the bag's, not the publisher's rate)
+    stamps = [stamp for messages in _rosbags_messages(bag).values() for stamp, _ in messages]
+    assert duration == pytest.approx((max(stamps) - min(stamps)) / 1e9, abs=1e-3)
+    assert duration >= (N - 1) / RATE - 0.1
     listed = {(line[0], line[1], int(line[2])) for line in lines if line[0] in TOPICS}
     assert listed == {(t, y, N if t in dict(STREAMS) else 1) for t, y in TOPICS.items()}
 
