@@ -16,13 +16,8 @@ import os
 import sys
 from pathlib import Path
 
+from mi_lab.arguments import add_library_arguments, connections_of
 from mi_lab.experiment_report import DEVELOPMENT_SEEDS, REPORT_SEED_BASE, overlaps_development
-from mi_planner.library import (
-    DEFAULT_CONNECTIONS,
-    DEFAULT_LIBRARY,
-    resolve_connections,
-    resolve_library,
-)
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -51,13 +46,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     fields.add_argument('--backend', choices=('mi_fdm', 'jsbsim'), default='mi_fdm',
                         help='engine flying the FDM: mi_fdm (RK4) or jsbsim (the Drift '
                              'exported to JSBSim); planner and controller stay on mi_fdm')
-    _library_arguments(fields)
+    add_library_arguments(fields)
     fields.set_defaults(handler=_fields)
     fighter = commands.add_parser('fighter', help='Sec. IV.E: interruption between basic '
                                   'fighter maneuvers on the FDM (Fig. 9)')
     fighter.add_argument('--out', type=Path, default=Path('results/fighter'),
                          help='results folder (default results/fighter)')
-    _library_arguments(fighter)
+    add_library_arguments(fighter)
     fighter.set_defaults(handler=_fighter)
     matrix = commands.add_parser('matrix', help='issue 14: Sec. IV.D per library x air x '
                                  'planner (calm / light / moderate air, model mismatch), FDM '
@@ -98,15 +93,6 @@ def _matrix(args: argparse.Namespace) -> int:
         notes=args.note)
 
 
-def _library_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument('--library', type=resolve_library, default=DEFAULT_LIBRARY,
-                        help=f'primitive library (default {DEFAULT_LIBRARY})')
-    parser.add_argument('--connections', type=resolve_connections,
-                        default=DEFAULT_CONNECTIONS,
-                        help=f'its connection library (default {DEFAULT_CONNECTIONS}, built by '
-                             '`make setup`)')
-
-
 def _field_settings(args: argparse.Namespace):
     from mi_lab.experiments import FieldFlightSettings
     from mi_planner.profile import REPORTED
@@ -132,7 +118,7 @@ def _fields(args: argparse.Namespace) -> int:
         print(f'note: seeds {seeds[0]}-{seeds[-1]} overlap the development seeds '
               f'{DEVELOPMENT_SEEDS[0]}-{DEVELOPMENT_SEEDS[1]}', file=sys.stderr)
     with tqdm(total=2 * len(seeds), unit='flight', desc='fields', file=sys.stderr) as bar:
-        text = fields_experiment(seeds, _field_settings(args), args.library, args.connections,
+        text = fields_experiment(seeds, _field_settings(args), args.library, connections_of(args),
                                  args.out, args.workers, args.plots, _command_line(args),
                                  progress=bar.update)
     print(text)
@@ -157,5 +143,5 @@ def _command_line(args: argparse.Namespace) -> str:
 def _fighter(args: argparse.Namespace) -> int:
     from mi_lab.experiment_report import fighter_experiment
 
-    print(fighter_experiment(args.library, args.connections, args.out))
+    print(fighter_experiment(args.library, connections_of(args), args.out))
     return 0

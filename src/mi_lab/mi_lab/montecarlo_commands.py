@@ -16,14 +16,9 @@ from pathlib import Path
 import numpy as np
 
 from mi_common.fileio import FileExistsRefusedError
+from mi_lab.arguments import add_library_arguments, connections_of
 from mi_lab.montecarlo import MonteCarloSettings
 from mi_lab.pruning_experiment import PruningExperimentSettings
-from mi_planner.library import (
-    DEFAULT_CONNECTIONS,
-    DEFAULT_LIBRARY,
-    resolve_connections,
-    resolve_library,
-)
 
 MC = MonteCarloSettings()
 EXP = PruningExperimentSettings()
@@ -50,7 +45,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                           '.checkpoint.npz)')
     run.add_argument('--out', type=Path, required=True, help='tally file to write')
     run.add_argument('--overwrite', action='store_true', help='replace an existing --out')
-    _library_arguments(run)
+    add_library_arguments(run)
     _dask_arguments(run)
     run.set_defaults(handler=_run)
 
@@ -68,7 +63,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                        help='seed of --random (default %(default)s)')
     prune.add_argument('--out', type=Path, required=True, help='connection file to write')
     prune.add_argument('--overwrite', action='store_true', help='replace an existing --out')
-    _library_arguments(prune)
+    add_library_arguments(prune)
     prune.set_defaults(handler=_prune)
 
     exp = commands.add_parser('experiment',
@@ -91,17 +86,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     exp.add_argument('--out-dir', type=Path, default=Path('results/pruning'),
                      help='folder for CSV, PNG and summary.md (default %(default)s)')
     exp.add_argument('--overwrite', action='store_true', help='replace existing results')
-    _library_arguments(exp)
+    add_library_arguments(exp)
     _dask_arguments(exp)
     exp.set_defaults(handler=_experiment)
-
-
-def _library_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument('--library', type=resolve_library, default=DEFAULT_LIBRARY,
-                        help=f'primitive library (default {DEFAULT_LIBRARY})')
-    parser.add_argument('--connections', type=resolve_connections,
-                        default=DEFAULT_CONNECTIONS,
-                        help=f'full connection library (default {DEFAULT_CONNECTIONS})')
 
 
 def _dask_arguments(parser: argparse.ArgumentParser) -> None:
@@ -114,7 +101,7 @@ def _dask_arguments(parser: argparse.ArgumentParser) -> None:
 def _files(args: argparse.Namespace):
     from mi_lab.montecarlo import library_files
 
-    return library_files(args.library, args.connections)
+    return library_files(args.library, connections_of(args))
 
 
 def _refuse_existing(path: Path, overwrite: bool) -> None:
@@ -176,7 +163,7 @@ def _prune(args: argparse.Namespace) -> int:
     from mi_lab.montecarlo import prune_to_file
 
     _refuse_existing(args.out, args.overwrite)
-    pruned, full = prune_to_file(args.library, args.connections, args.tally, args.fraction,
+    pruned, full = prune_to_file(args.library, connections_of(args), args.tally, args.fraction,
                                  args.out, args.seed if args.random else None, args.overwrite)
     how = f'random (seed {args.seed})' if args.random else 'top Monte Carlo utility'
     extra = '' if args.random else \

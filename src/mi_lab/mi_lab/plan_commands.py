@@ -10,13 +10,8 @@ from pathlib import Path
 
 import numpy as np
 
+from mi_lab.arguments import add_library_arguments, connections_of
 from mi_planner.errors import LibraryError
-from mi_planner.library import (
-    DEFAULT_CONNECTIONS,
-    DEFAULT_LIBRARY,
-    resolve_connections,
-    resolve_library,
-)
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -28,12 +23,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     source.add_argument('--field', type=Path, help='field YAML file (mi field ...)')
     fly.add_argument('--no-interruption', action='store_true',
                      help='baseline Maneuver Automaton: re-plan only from trims')
-    fly.add_argument('--library', type=resolve_library, default=DEFAULT_LIBRARY,
-                     help=f'primitive library (default {DEFAULT_LIBRARY})')
-    fly.add_argument('--connections', type=resolve_connections,
-                     default=DEFAULT_CONNECTIONS,
-                     help='connection library of --library (default the full library '
-                          f'{DEFAULT_CONNECTIONS} that `make setup` builds)')
+    add_library_arguments(fly)
     fly.add_argument('--out', type=Path, required=True, help='PNG to write')
     fly.add_argument('--overwrite', action='store_true', help='replace an existing --out')
     fly.set_defaults(handler=_fly)
@@ -50,11 +40,12 @@ def _fly(args: argparse.Namespace) -> int:
         raise LibraryError(f'{args.library}: no primitive library; build one with '
                            '`mi library build` or pass --library FILE')
     interruption = not args.no_interruption
-    if interruption and not args.connections.is_file():
-        raise LibraryError(f'{args.connections}: no connection library; build it with '
+    connections_file = connections_of(args)
+    if interruption and not connections_file.is_file():
+        raise LibraryError(f'{connections_file}: no connection library; build it with '
                            '`mi connections build` (or `make setup`), or pass --no-interruption')
     library = load_library(args.library)
-    connections = (load_connections(args.connections, library.library_id)
+    connections = (load_connections(connections_file, library.library_id)
                    if interruption else None)
     field = field_from_seed(args.field_seed) if args.field is None else load_field(args.field)
     outcome = fly(field, library, connections, ReplannerSettings(interruption=interruption))
