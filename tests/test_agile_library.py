@@ -11,9 +11,10 @@ import pytest
 
 from mi_common.catalogue import read_catalogue
 from mi_fdm.params import DRIFT, params_hash
-from mi_lab.agile_builder import AGILE_TRIMS, build_agile_library
+from mi_lab.agile_builder import AGILE_TRIMS, build_agile_library, load_violation
 from mi_lab.library_builder import EndTolerance
-from mi_lab.library_figures import INFO_KEYS
+from mi_lab.library_figures import INFO_KEYS, load_factor_function
+from mi_lab.trajectory_optimization import LoadLimits
 from mi_planner.library import (
     AGILE_LIBRARY,
     DEFAULT_CONNECTIONS,
@@ -60,6 +61,20 @@ def test_every_agile_maneuver_starts_and_ends_within_the_trim_tolerance(agile):
             assert tolerance.within(m.state[sample:][:1], target)[0], (m.name, sample)
         assert m.time[0] == 0.0 and np.all(np.diff(m.time) > 0)
         np.testing.assert_allclose(m.position[0], 0.0, atol=1e-9)
+
+
+def test_every_agile_maneuver_flies_within_the_structural_load_limits(agile):
+    """At every stored (flown) sample -1.5 g <= n <= 4 g; the check that drops a maneuver at
+    build time says why when the limits are tighter than what was flown."""
+    limits = LoadLimits()
+    assert agile.info['load_limits_g'] == [limits.negative, limits.positive]
+    n = load_factor_function()
+    altitude = agile.info['altitude']
+    assert [m.name for m in agile.maneuvers
+            if load_violation(m, limits, altitude, load_function=n)] == []
+    turn = next(m for m in agile.maneuvers if m.name.startswith('turn180_'))
+    reason = load_violation(turn, LoadLimits(positive=2.0), altitude, load_function=n)
+    assert reason.startswith('flown load factor ') and reason.endswith(' outside -1.5..2 g')
 
 
 def test_agile_reversals_are_at_least_twice_as_fast_as_the_gentle_ones(agile):

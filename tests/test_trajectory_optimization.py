@@ -48,7 +48,16 @@ def test_the_limits_hold_on_the_collocation_points(roll_in):
     assert np.all(np.abs(solution.controls[:, :3]) <= DRIFT.elevator_limit + 1e-9)
     alpha = np.arctan2(solution.states[:, 5], solution.states[:, 3])
     assert np.all(np.abs(alpha) <= stall_angle() - SETTINGS.alpha_margin + 1e-6)
-    assert np.all(solution.load_factor <= SETTINGS.load.positive + 1e-6)
+    low, high = SETTINGS.load.planned(SETTINGS.load_margin)
+    assert high == SETTINGS.load.positive - SETTINGS.load_margin < SETTINGS.load.positive
+    assert np.all((low - 1e-6 <= solution.load_factor) & (solution.load_factor <= high + 1e-6))
+
+
+def test_a_load_margin_leaving_no_room_for_level_flight_is_refused():
+    with pytest.raises(ValueError, match='load_margin 3 g'):
+        OptimizerSettings(load_margin=3.0)
+    with pytest.raises(ValueError, match='load_margin -0.1 g'):
+        OptimizerSettings(load_margin=-0.1)
 
 
 def test_the_optimal_controls_fly_the_fdm_along_the_optimum(roll_in):

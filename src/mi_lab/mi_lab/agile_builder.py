@@ -8,10 +8,12 @@ tight 360s, wingovers, split-S, climbing and descending turns, jinks, S-turns), 
 `trajectory_optimization.ManeuverOptimizer` on the 6-DOF model within the actuator, stall, load
 and altitude limits. Every optimum is then flown on the FDM from its start trim by the primitive
 tracker (its controls as feed-forward plus the eq. 2 feedback), the end trim held until settled
-(as the gentle library's), stored as flown and re-flown: a maneuver whose re-fly error exceeds
-`BuilderSettings.refly_max_error` is dropped, a failed solve is reported with IPOPT's status, and
-the build goes on. Results are cached per maneuver on disk (resumable) and designs run in
-parallel processes.
+(as the gentle library's), stored as flown and re-flown. A maneuver whose flown load factor (at its
+stored samples, `library_figures.load_factor`) leaves the structural limits
+(`OptimizerSettings.load`; the optimiser plans `load_margin` inside them) is dropped, so is one
+whose re-fly error exceeds `BuilderSettings.refly_max_error`; a failed solve is reported with
+IPOPT's status, and the build goes on. Results are cached per maneuver on disk (resumable) and
+designs run in parallel processes.
 
 Frames: NED, each maneuver starts at the origin with heading 0; headings are unwrapped.
 """
@@ -47,8 +49,10 @@ from mi_lab.library_builder import (
     rotate_reference,
     solve_trims,
 )
+from mi_lab.library_figures import load_factor, load_factor_function
 from mi_lab.trajectory_optimization import (
     Keyframe,
+    LoadLimits,
     ManeuverOptimizer,
     ManeuverProblem,
     OptimizedTrajectory,
@@ -57,7 +61,7 @@ from mi_lab.trajectory_optimization import (
 from mi_planner.errors import LibraryError
 from mi_planner.library import KIND_MANEUVER, Library, Maneuver
 
-GENERATOR_VERSION = 'mi_lab.agile_builder/1'
+GENERATOR_VERSION = 'mi_lab.agile_builder/2'
 
 # Aggressive trims (issue 13, point 1), the envelope from mi_fdm.trim at 150 m: 65 deg banked turns
 # (2.37 g; 60 deg is the issue's example, 5 deg more keeps the flown turns clear of the 60 deg
@@ -271,12 +275,25 @@ def optimizers(settings: AgileSettings, params: DriftParams = DRIFT
             ManeuverOptimizer(replace(s, rate_weight=10 * s.rate_weight), params))
 
 
-def build_design(design: AgileDesign, settings: AgileSettings, params: DriftParams = DRIFT,
-                 solvers: tuple[ManeuverOptimizer, ManeuverOptimizer] | None = None
-                 ) -> tuple[AgileReport, Maneuver | None]:
-    """Optimise, fly and re-fly one design; never raises for a failed design (the report says).
+def load_violation(maneuver: Maneuver, limits: LoadLimits, altitude: float,
+                   params: DriftParams = DRIFT, load_function=None) -> str:
+    """Why the flown `maneuver` breaks the structural `limits` [g] at a stored sample (flown at
+    `altitude` [m]), or '' when it does not."""
+    n = load_factor(maneuver, altitude, params, load_function)
+    if n.min() < limits.negative or n.max() > limits.positive:
+        return (f'flown load factor {n.min():.2f}..{n.max():.2f} g outside '
+                f'{limits.negative:g}..{limits.positive:g} g')
+    return ''
 
-    `solvers`: `optimizers(settings, params)`, reused across designs (built when None)."""
+
+def build_design(design: AgileDesign, settings: AgileSettings, params: DriftParams = DRIFT,
+                 solvers: tuple[ManeuverOptimizer, ManeuverOptimizer] | None = None,
+                 load_function=None) -> tuple[AgileReport, Maneuver | None]:
+    """Optimise, fly, check the flown load factor and re-fly one design; never raises for a
+    failed design (the report says).
+
+    `solvers`: `optimizers(settings, params)`, `load_function`: `load_factor_function(params)`,
+    reused across designs (built when None)."""
     problem = design.problem
     first, second = solvers or optimizers(settings, params)
     solution = first.solve(problem)
@@ -304,6 +321,12 @@ def build_design(design: AgileDesign, settings: AgileSettings, params: DriftPara
                               KIND_MANEUVER, design.ids)
         if isinstance(result, str):
             return AgileReport(kept=False, reason=result, duration=math.nan,
+                               refly_mean_error=math.nan, refly_max_error=math.nan,
+                               **base), None
+        reason = load_violation(result, settings.optimizer.load, b.altitude, params,
+                                load_function)
+        if reason:
+            return AgileReport(kept=False, reason=reason, duration=result.duration,
                                refly_mean_error=math.nan, refly_max_error=math.nan,
                                **base), None
         mean_error, max_error = refly_error(result, start, ctl)
@@ -359,11 +382,13 @@ _WORKER: dict = {}
 
 def _init_worker(settings: AgileSettings, params: DriftParams) -> None:
     _WORKER['solvers'] = optimizers(settings, params)
+    _WORKER['load'] = load_factor_function(params)
 
 
 def _worker(design: AgileDesign, settings: AgileSettings, params: DriftParams,
             path: Path) -> tuple[AgileReport, Maneuver | None]:
-    report, maneuver = build_design(design, settings, params, _WORKER.get('solvers'))
+    report, maneuver = build_design(design, settings, params, _WORKER.get('solvers'),
+                                    _WORKER.get('load'))
     _save_result(path, report, maneuver)
     return report, maneuver
 
@@ -428,5 +453,6 @@ def build_agile_library(cache_root: Path, settings: AgileSettings = AgileSetting
                       generator_version=GENERATOR_VERSION,
                       info={'altitude': b.altitude, 'designs': len(designs), 'kind': 'agile',
                             'load_limits_g': [settings.optimizer.load.negative,
-                                              settings.optimizer.load.positive]})
+                                              settings.optimizer.load.positive],
+                            'load_margin_g': settings.optimizer.load_margin})
     return library, reports

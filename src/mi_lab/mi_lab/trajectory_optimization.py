@@ -15,7 +15,8 @@ Transcription: Radau IIA collocation of degree 3 on N equal intervals of free le
 T (1 + w mean((rate / rate limit)^2)), minimum time with a small actuator-rate penalty that
 regularises the bang-bang arcs. Constraints at every collocation point: alpha within
 `alpha_margin` of the stall angle (`mi_fdm.model.stall_angle`), |beta| <= beta_max, airspeed
-within limits, normal load factor within the structural limits (`LoadLimits`), altitude not below
+within limits, normal load factor within the structural limits (`LoadLimits`) less
+`OptimizerSettings.load_margin` on both sides (the planned limits), altitude not below
 the start minus `altitude_loss_max` (the altitude floor). Boundary conditions: the start trim's
 state and controls; at the end the end trim's body velocity, rates, attitude up to a heading
 (free, or given for reversals) and controls, so that the maneuver ends in the trim.
@@ -56,6 +57,10 @@ class LoadLimits:
     positive: float = 4.0
     negative: float = -1.5
 
+    def planned(self, margin: float) -> tuple[float, float]:
+        """(negative, positive) limits [g] the optimiser plans for, `margin` [g] inside these."""
+        return self.negative + margin, self.positive - margin
+
 
 @dataclass(frozen=True)
 class OptimizerSettings:
@@ -64,6 +69,11 @@ class OptimizerSettings:
     intervals: int = 12
     degree: int = 3
     load: LoadLimits = field(default_factory=LoadLimits)
+    # the optimiser plans this much inside `load` on both sides [g] (-0.9..3.4 g), because the
+    # flown maneuver must stay within `load` and the tracker's feedback overshoots the optimum:
+    # flown without a margin, up to 0.68 g above +4 g and 0.35 g below -1.5 g; with 0.4 g
+    # still 0.74 g over (turn90 from 28 m/s, development trial)
+    load_margin: float = 0.6
     alpha_margin: float = math.radians(3.0)  # below the stall angle, both signs
     beta_max: float = math.radians(15.0)
     airspeed_min: float = 10.0
@@ -72,7 +82,7 @@ class OptimizerSettings:
     time_min: float = 0.4
     time_max: float = 25.0
     rate_weight: float = 0.02  # actuator-rate penalty relative to the time
-    max_iter: int = 200
+    max_iter: int = 500
     tolerance: float = 1e-6
     max_cpu_time: float = 300.0  # [s] per solve, a safety net only: max_iter decides
 
@@ -81,6 +91,10 @@ class OptimizerSettings:
             raise ValueError('need at least 2 intervals and degree 1')
         if not 0 < self.time_min < self.time_max:
             raise ValueError('need 0 < time_min < time_max')
+        negative, positive = self.load.planned(self.load_margin)
+        if self.load_margin < 0 or not negative < 1.0 < positive:
+            raise ValueError(f'load_margin {self.load_margin:g} g leaves no room for 1 g flight '
+                             f'within {self.load.negative:g}..{self.load.positive:g} g')
 
 
 @dataclass(frozen=True)
@@ -272,6 +286,7 @@ class ManeuverOptimizer:
             nodes.append(Z)
             con(Z - Zc[-1], 0.0, 0.0)  # Radau: the last collocation point is the interval end
 
+        n_min, n_max = s.load.planned(s.load_margin)
         tan_a = math.tan(self.alpha_max)
         sin_b2 = math.sin(s.beta_max) ** 2
         for zz in path_points:
@@ -280,7 +295,7 @@ class ManeuverOptimizer:
             con(ca.vertcat(ww - tan_a * uu, -ww - tan_a * uu), -np.inf, 0.0)
             con(vv * vv - sin_b2 * v2, -np.inf, 0.0)
             con(v2, s.airspeed_min ** 2, s.airspeed_max ** 2)
-            con(self._n(zz), s.load.negative, s.load.positive)
+            con(self._n(zz), n_min, n_max)
             con(-zz[2] - h0, -s.altitude_loss_max, np.inf)
 
         zf = nodes[-1] * scale
