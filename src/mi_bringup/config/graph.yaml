@@ -17,6 +17,7 @@ mi_fdm:
     pacing: realtime              # 'realtime' (wall timer) or 'lockstep' (step on each command)
     lockstep_timeout: 0.5         # [s] wall time to wait for the answering command (lockstep)
     lockstep_acks: []             # lockstep: also wait for these nodes' LockstepAck (names)
+    lockstep_ack_period: 0.1      # [s] sim: the acks only on states stamped at its multiples
     wait_for_subscribers: 0       # lockstep: hold state 0 until this many subscribe to it
     initial_airspeed: 22.0        # [m/s] start in level trim at this airspeed
     initial_altitude: 100.0       # [m] above the ground

@@ -6,8 +6,9 @@ parameters, topics and timers, converts the messages and reports on /fdm/status 
 
 Pacing `realtime`: a wall timer steps at `rate_hz` with the latest command. Pacing `lockstep`:
 step k+1 is integrated as soon as the ControlSurfaces answering state k (its `step` field) has
-arrived and every node named in `lockstep_acks` has answered state k on `lockstep/ack`
-(LockstepAck); if that takes longer than `lockstep_timeout` wall seconds the model steps on the
+arrived and, on a state stamped at a multiple of `lockstep_ack_period` (the sensor's and the
+planner's decision period, mi_common.cadence), every node named in `lockstep_acks` has answered
+state k on `lockstep/ack` (LockstepAck); if that takes longer than `lockstep_timeout` wall seconds the model steps on the
 last command and warns. Before the first command, and until `wait_for_subscribers` nodes
 subscribe to the state, the node keeps re-publishing state 0.
 The node is the clock source: it never uses sim time itself. It announces the sim time of every
@@ -89,6 +90,7 @@ class FdmNodeSettings:
     pacing: str = 'realtime'             # 'realtime' or 'lockstep'
     lockstep_timeout: float = 0.5        # [s] wall time to wait for the answering command
     lockstep_acks: tuple[str, ...] = ()  # lockstep: also wait for these nodes' LockstepAck
+    lockstep_ack_period: float = 0.1     # [s] sim: the acks only on states stamped at multiples
     wait_for_subscribers: int = 0        # lockstep: hold state 0 until this many subscribe to it
     initial_airspeed: float = 22.0       # [m/s] start in level trim at this airspeed
     initial_altitude: float = 100.0      # [m] above the ground
@@ -156,8 +158,15 @@ def make_simulator(settings: FdmNodeSettings):
 
 
 def session_settings(settings: FdmNodeSettings) -> SessionSettings:
-    """The flight session's settings among the node's; raises FdmError naming a bad one."""
-    return SessionSettings(**{f.name: getattr(settings, f.name) for f in fields(SessionSettings)})
+    """The flight session's settings among the node's (lockstep_ack_period in steps as its
+    ack_period); raises FdmError naming a bad one."""
+    steps = settings.lockstep_ack_period * settings.rate_hz
+    if not (steps >= 1 and abs(steps - round(steps)) < 1e-6):
+        raise FdmError(f'lockstep_ack_period must be a whole number of steps of '
+                       f'{1 / settings.rate_hz:g} s, got {settings.lockstep_ack_period} s')
+    values = {f.name: getattr(settings, f.name) for f in fields(SessionSettings)
+              if f.name != 'ack_period'}
+    return SessionSettings(**values, ack_period=round(steps))
 
 
 def validate(settings: FdmNodeSettings) -> None:

@@ -16,7 +16,8 @@ from the injected `wall_clock` [s, monotonic].
 
 Pacing `realtime`: a command stamped before the last accepted one is dropped; the node steps on
 its timer. Pacing `lockstep`: a command must answer the current step; step k+1 is due once it
-and a LockstepAck of step k from every node of `lockstep_acks` are in (`Outcome.answered`), and
+and, when k is a multiple of `ack_period` (the sensor's and planner's decision period in steps),
+a LockstepAck of step k from every node of `lockstep_acks` are in (`Outcome.answered`), and
 once the first state has been offered with every expected subscriber listening.
 
 Failsafe: once a command was accepted, `command_timeout` sim seconds without another switch to
@@ -51,6 +52,7 @@ class SessionSettings:
     pacing: str = 'realtime'             # 'realtime' or 'lockstep'
     lockstep_timeout: float = 0.5        # [s] wall time to wait for the answers of a step
     lockstep_acks: tuple[str, ...] = ()  # lockstep: nodes whose LockstepAck a step waits for
+    ack_period: int = 1                  # [steps] lockstep: the acks on every N-th step only
     initial_airspeed: float = 22.0       # [m/s] start in level trim at this airspeed
     initial_altitude: float = 100.0      # [m] above the ground
     initial_north: float = 0.0           # [m] start position, world NED x
@@ -69,6 +71,8 @@ class SessionSettings:
             raise FdmError(f'lockstep_timeout must be positive, got {self.lockstep_timeout}')
         if self.max_steps < 0:
             raise FdmError(f'max_steps must be >= 0, got {self.max_steps}')
+        if self.ack_period < 1:
+            raise FdmError(f'ack_period must be >= 1 step, got {self.ack_period}')
 
 
 @dataclass(frozen=True)
@@ -304,10 +308,15 @@ relative to the air mass, its ground velocity the trim's plus the wind); the sta
             return WatchdogOutcome(Watch.REOFFER)
         self.lockstep_timeouts += 1
         k = self.sim.step_index
-        missing = sorted(self._awaited - self.acks.pop(k, set()))
+        missing = sorted(self.awaited(k) - self.acks.pop(k, set()))
         if self.commanded_step != k:
             missing.insert(0, 'controls')
         return WatchdogOutcome(Watch.STEP, k, tuple(missing))
+
+    def awaited(self, step: int) -> frozenset[str]:
+        """The nodes whose ack state `step` waits for (lockstep_acks on every ack_period-th
+        step, none on the others)."""
+        return self._awaited if step % self.settings.ack_period == 0 else frozenset()
 
     def _accept(self, command: np.ndarray) -> None:
         self.command = command
@@ -319,7 +328,7 @@ relative to the air mass, its ground velocity the trim's plus the wind); the sta
         k = self.sim.step_index
         if k == self.first_step and not self.offered_to_all:
             return False
-        if self.commanded_step == k and self._awaited <= self.acks.get(k, set()):
+        if self.commanded_step == k and self.awaited(k) <= self.acks.get(k, set()):
             self.acks.pop(k, None)
             return True
         return False

@@ -4,3 +4,5 @@
 std_msgs/Header header   # stamp: sim time of the state answered
 string node              # name of the answering node, e.g. "mi_planner"
 uint64 step              # AircraftState.step answered
+uint32 revision          # what the node holds after that state: the sensor's ObstacleArray.revision,
+                         # the planner's MotionPlan.plan_id in force (0: none yet)
