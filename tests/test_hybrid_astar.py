@@ -182,12 +182,16 @@ def test_start_inside_a_maneuver_whose_rest_collides(library, planner):
 
 
 @settings(max_examples=60, deadline=None)
-@given(seed=st.integers(0, 10**6), psi=st.floats(-math.pi, math.pi))
-def test_collision_kernel_matches_brute_force(seed, psi):
-    """The numba kernel against mi_sensor's ObstacleSet on random wiggly paths and obstacles."""
+@given(seed=st.integers(0, 10**6), psi=st.floats(-math.pi, math.pi),
+       windy=st.booleans())
+def test_collision_kernel_matches_brute_force(seed, psi, windy):
+    """The numba kernel against mi_sensor's ObstacleSet on random wiggly paths and obstacles,
+    in still air or displaced by a random steady wind x the samples' times."""
     rng = np.random.default_rng(seed)
     n_edges = 4
     rel = np.concatenate([np.cumsum(rng.normal(0, 3, (12, 3)), axis=0) for _ in range(n_edges)])
+    tau = np.tile(np.arange(12) * 0.5, n_edges)
+    wind = rng.normal(0, 4, 3) * windy
     sample_edge = np.repeat(np.arange(n_edges), 12)
     obstacles = ObstacleSet(
         [Circle(i, *rng.uniform(-60, 60, 2), rng.uniform(1, 10)) for i in range(3)]
@@ -195,10 +199,12 @@ def test_collision_kernel_matches_brute_force(seed, psi):
     packed = PackedObstacles(obstacles)
     x, y, z = rng.uniform(-5, 5, 3)
     reach = float(np.hypot(rel[:, 0], rel[:, 1]).max())
-    bad = edges_invalid(rel, sample_edge, n_edges, reach, x, y, z, psi, packed.centers,
-                        packed.radii, packed.starts, packed.ends, 2.0, -1e9, 1e9, -1e9, -1e9, 1e9)
+    bad = edges_invalid(rel, tau, sample_edge, n_edges, reach, x, y, z, psi, wind,
+                        packed.centers, packed.radii, packed.starts, packed.ends, 2.0, -1e9, 1e9,
+                        -1e9, -1e9, 1e9)
     c, s = math.cos(psi), math.sin(psi)
     world = np.column_stack([x + c * rel[:, 0] - s * rel[:, 1], y + s * rel[:, 0] + c * rel[:, 1]])
+    world += wind[:2] * tau[:, np.newaxis]
     expected = [not brute_force_clear(obstacles, world[sample_edge == e], 2.0)
                 for e in range(n_edges)]
     assert bad.tolist() == expected
@@ -212,14 +218,18 @@ def test_collision_kernel_matches_brute_force(seed, psi):
 
 @settings(max_examples=150, deadline=None)
 @given(seed=st.integers(0, 10**6), psi=st.floats(-math.pi, math.pi),
-       width=st.floats(20.0, 400.0), bumper=st.floats(0.0, 15.0))
-def test_bounded_kernel_matches_the_sample_kernel(seed, psi, width, bumper):
+       width=st.floats(20.0, 400.0), bumper=st.floats(0.0, 15.0),
+       wind=st.sampled_from(['calm', 'horizontal', 'any']))
+def test_bounded_kernel_matches_the_sample_kernel(seed, psi, width, bumper, wind):
     """mark_invalid (bounding circles first) gives edges_invalid's answer, edge by edge, with
-    obstacles near, far and crossing, and corridors and bands that cut some edges."""
+    obstacles near, far and crossing, corridors and bands that cut some edges, in still air
+    and in a steady wind (horizontal, or with an up/down part)."""
     rng = np.random.default_rng(seed)
     n_edges = 6
     lengths = rng.integers(1, 30, n_edges)
     rel = np.concatenate([np.cumsum(rng.normal(0, 4, (n, 3)), axis=0) for n in lengths])
+    tau = np.concatenate([np.arange(n) * 0.3 for n in lengths])
+    w = rng.normal(0, 5, 3) * {'calm': 0.0, 'horizontal': np.array([1, 1, 0]), 'any': 1.0}[wind]
     sample_edge = np.repeat(np.arange(n_edges), lengths)
     obstacles = ObstacleSet(
         [Circle(i, *rng.uniform(-150, 150, 2), rng.uniform(1, 40)) for i in range(3)]
@@ -229,11 +239,11 @@ def test_bounded_kernel_matches_the_sample_kernel(seed, psi, width, bumper):
     y_min, y_max, x_min = -width / 2, width / 2, -rng.uniform(0, 100)
     z_min, z_max = z - rng.uniform(0, 60), z + rng.uniform(0, 60)
     reach = float(np.hypot(rel[:, 0], rel[:, 1]).max())
-    expected = edges_invalid(rel, sample_edge, n_edges, reach, x, y, z, psi, packed.centers,
-                             packed.radii, packed.starts, packed.ends, bumper, y_min, y_max,
-                             x_min, z_min, z_max)
+    expected = edges_invalid(rel, tau, sample_edge, n_edges, reach, x, y, z, psi, w,
+                             packed.centers, packed.radii, packed.starts, packed.ends, bumper,
+                             y_min, y_max, x_min, z_min, z_max)
     bad = np.ones(n_edges, bool)
-    mark_invalid(bad, rel, *edge_bounds(rel, sample_edge, n_edges), x, y, z, psi,
+    mark_invalid(bad, rel, tau, *edge_bounds(rel, tau, sample_edge, n_edges), x, y, z, psi, w,
                  packed.circle_table, packed.wall_table,
                  np.array([bumper, y_min, y_max, x_min, z_min, z_max]))
     assert bad.tolist() == expected.tolist()

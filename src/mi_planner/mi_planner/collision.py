@@ -10,6 +10,11 @@ vectorised distance functions. The search runs `mark_invalid`, the same check wi
 circle per edge first (`edge_bounds`): an edge whose circle lies inside the corridor and keeps
 clear of every obstacle is valid without a look at its samples, and only the obstacles near its
 circle are checked against its samples (the result is `edges_invalid`'s, bit for bit).
+
+In a steady wind w (NED [m/s], mi_planner.plan's module docstring) an edge's sample placed at
+time tau [s] after the edge's start lies at node + Rz(psi) relative + w tau: the kernels take
+tau per sample and w, and an edge's bounding circle (over its tau in [0, T]) moves by w T / 2
+and grows by |w_xy| T / 2. With w = 0 every added term is +0.0.
 """
 
 import math
@@ -92,20 +97,22 @@ def _segments_within(ax, ay, bx, by, cx, cy, dx, dy, limit2):
 
 
 @njit(cache=True)
-def edges_invalid(rel, sample_edge, n_edges, reach, x, y, z, psi, centers, radii, starts, ends,
-                  bumper, y_min, y_max, x_min, z_min, z_max):
+def edges_invalid(rel, tau, sample_edge, n_edges, reach, x, y, z, psi, wind, centers, radii,
+                  starts, ends, bumper, y_min, y_max, x_min, z_min, z_max):
     """Per edge (n_edges,): some sample leaves the corridor / band, or some piece between
     consecutive samples of the edge comes within bumper [m] of a circle or wall.
 
-    rel (S, 3): the edges' samples in the node frame, edge by edge; sample_edge (S,) their edge;
-    reach: largest horizontal distance of any sample from the node [m] (obstacles farther than
-    reach + bumper are skipped); (x, y, z, psi): the node's world pose [m, rad]; centers (C, 2),
+    rel (S, 3): the edges' samples in the node frame, edge by edge; tau (S,) [s] their times
+    since the edge's start; sample_edge (S,) their edge; reach: largest horizontal distance of
+    any sample from the node in still air [m] (obstacles farther than reach + |w_xy| max(tau) +
+    bumper are skipped); (x, y, z, psi): the node's world pose [m, rad]; wind (3,) NED [m/s]
+    (module docstring); centers (C, 2),
     radii (C,); starts, ends (W, 2) walls; corridor y in [y_min, y_max], x >= x_min; NED z in
     [z_min, z_max].
     """
     c, s = math.cos(psi), math.sin(psi)
     bad = np.zeros(n_edges, np.bool_)
-    far = reach + bumper
+    far = reach + math.hypot(wind[0], wind[1]) * (tau.max() if tau.shape[0] else 0.0) + bumper
     circles = np.empty(radii.shape[0], np.int64)
     n_circles = 0
     for i in range(radii.shape[0]):
@@ -126,9 +133,9 @@ def edges_invalid(rel, sample_edge, n_edges, reach, x, y, z, psi, centers, radii
         e = sample_edge[k]
         if bad[e]:
             continue
-        wx = x + c * rel[k, 0] - s * rel[k, 1]
-        wy = y + s * rel[k, 0] + c * rel[k, 1]
-        wz = z + rel[k, 2]
+        wx = x + c * rel[k, 0] - s * rel[k, 1] + wind[0] * tau[k]
+        wy = y + s * rel[k, 0] + c * rel[k, 1] + wind[1] * tau[k]
+        wz = z + rel[k, 2] + wind[2] * tau[k]
         if wy < y_min or wy > y_max or wx < x_min or wz < z_min or wz > z_max:
             bad[e] = True
             continue
@@ -155,47 +162,61 @@ def edges_invalid(rel, sample_edge, n_edges, reach, x, y, z, psi, centers, radii
 BOUND_SLACK = 1e-6
 
 
-def edge_bounds(rel: np.ndarray, sample_edge: np.ndarray,
+def edge_bounds(rel: np.ndarray, tau: np.ndarray, sample_edge: np.ndarray,
                 n_edges: int) -> tuple[np.ndarray, np.ndarray]:
-    """Per edge of samples rel (S, 3) [m] (edge by edge, sample_edge (S,)): its first sample
-    first (E + 1,) (first[E] = S) and bound (E, 5) [cx, cy, radius, z_lo, z_hi] [m], a circle
-    holding the edge's horizontal samples (centre of their box, radius grown by BOUND_SLACK)
-    and their z range."""
+    """Per edge of samples rel (S, 3) [m] at times tau (S,) [s] (edge by edge, sample_edge
+    (S,)): its first sample first (E + 1,) (first[E] = S) and bound (E, 6) [cx, cy, radius,
+    z_lo, z_hi, T], a circle holding the edge's horizontal samples in still air (centre of
+    their box, radius grown by BOUND_SLACK), their z range [m] and their largest tau T [s]."""
     first = np.searchsorted(sample_edge, np.arange(n_edges + 1)).astype(np.int64)
-    bound = np.empty((n_edges, 5))
+    bound = np.empty((n_edges, 6))
     for e in range(n_edges):
         part = rel[first[e]:first[e + 1]]
         centre = 0.5 * (part[:, :2].min(axis=0) + part[:, :2].max(axis=0))
         bound[e, :2] = centre
         bound[e, 2] = np.hypot(*(part[:, :2] - centre).T).max() + BOUND_SLACK
         bound[e, 3], bound[e, 4] = part[:, 2].min(), part[:, 2].max()
+        bound[e, 5] = tau[first[e]:first[e + 1]].max()
     return first, bound
 
 
 @njit(cache=True)
-def mark_invalid(bad, rel, first, bound, x, y, z, psi, circles, walls, space):
+def mark_invalid(bad, rel, tau, first, bound, x, y, z, psi, wind, circles, walls, space):
     """`edges_invalid` into bad (E,), by the bounding circles of `edge_bounds`.
 
-    rel, first, bound: the edges (edge_bounds); (x, y, z, psi) the node's world pose [m, rad];
-    circles (C, 3), walls (W, 4) as PackedObstacles' tables; space: [bumper, y_min, y_max,
-    x_min, z_min, z_max] [m]. The z band is decided per edge exactly (z + z_lo is the lowest
-    sample's z, as float addition is monotonic); the circle tests are sufficient conditions,
-    their slack above any rounding, so an edge skipped by them passes the sample check too.
+    rel, tau, first, bound: the edges (edge_bounds); (x, y, z, psi) the node's world pose [m,
+    rad]; wind (3,) NED [m/s] (module docstring); circles (C, 3), walls (W, 4) as
+    PackedObstacles' tables; space: [bumper, y_min, y_max, x_min, z_min, z_max] [m]. Without a
+    vertical wind the z band is decided per edge exactly (z + z_lo is the lowest sample's z, as
+    float addition is monotonic; with one, sample by sample); the circle tests are
+    sufficient conditions, their slack above any rounding, so an edge skipped by them passes
+    the sample check too.
     """
     bumper, y_min, y_max, x_min = space[0], space[1], space[2], space[3]
     z_min, z_max = space[4], space[5]
     c, s = math.cos(psi), math.sin(psi)
     b2 = bumper * bumper
+    w_xy = math.hypot(wind[0], wind[1])
     near_circles = np.empty(circles.shape[0], np.int64)
     near_walls = np.empty(walls.shape[0], np.int64)
     for e in range(first.shape[0] - 1):
         bad[e] = False
-        if z + bound[e, 3] < z_min or z + bound[e, 4] > z_max:
+        if wind[2] == 0.0:
+            outside = z + bound[e, 3] < z_min or z + bound[e, 4] > z_max
+        else:
+            outside = False
+            for k in range(first[e], first[e + 1]):
+                wz = z + rel[k, 2] + wind[2] * tau[k]
+                if wz < z_min or wz > z_max:
+                    outside = True
+                    break
+        if outside:
             bad[e] = True
             continue
-        cx = x + c * bound[e, 0] - s * bound[e, 1]
-        cy = y + s * bound[e, 0] + c * bound[e, 1]
-        radius = bound[e, 2]
+        half = 0.5 * bound[e, 5]
+        cx = x + c * bound[e, 0] - s * bound[e, 1] + wind[0] * half
+        cy = y + s * bound[e, 0] + c * bound[e, 1] + wind[1] * half
+        radius = bound[e, 2] + w_xy * half
         inside = cy - radius >= y_min and cy + radius <= y_max and cx - radius >= x_min
         n_circles = 0
         for i in range(circles.shape[0]):
@@ -215,8 +236,8 @@ def mark_invalid(bad, rel, first, bound, x, y, z, psi, circles, walls, space):
             continue
         qx, qy = 0.0, 0.0
         for k in range(first[e], first[e + 1]):
-            wx = x + c * rel[k, 0] - s * rel[k, 1]
-            wy = y + s * rel[k, 0] + c * rel[k, 1]
+            wx = x + c * rel[k, 0] - s * rel[k, 1] + wind[0] * tau[k]
+            wy = y + s * rel[k, 0] + c * rel[k, 1] + wind[1] * tau[k]
             if wy < y_min or wy > y_max or wx < x_min:
                 bad[e] = True
                 break

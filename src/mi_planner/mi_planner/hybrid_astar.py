@@ -24,6 +24,12 @@ samples are precomputed once per trim (`PrimitiveTable`); expanding a node place
 edges with one vectorised rotation and translation and checks them in one call, after dropping
 the obstacles farther than the edges can reach.
 
+Wind (`Workspace.wind`, NED [m/s], mi_planner.plan's module docstring): primitives are flown in
+the air mass, so an edge's sample at time tau after the node lies at node + Rz(psi) relative +
+wind tau and the child node at node + Rz(psi) end + wind duration (headings unchanged); a
+ManeuverStart's origin is its frame at the maneuver's time 0, so its sample `sample` lies at
+origin + Rz(heading) relative + wind t_sample.
+
 Failures are typed: StartInCollisionError, NoPathError, SearchTimeoutError (time budget, expansion
 budget, or the cancel callable). The clock comes in as an argument.
 """
@@ -40,7 +46,7 @@ from numba import njit
 from mi_planner.collision import PackedObstacles, edge_bounds, first_hit, mark_invalid
 from mi_planner.errors import PlanningError
 from mi_planner.library import Library
-from mi_planner.plan import MANEUVER, TRIM, PlanSegment, maneuver_segment, trim_segment
+from mi_planner.plan import CALM, MANEUVER, TRIM, PlanSegment, maneuver_segment, trim_segment
 from mi_sensor.geometry import ObstacleSet
 
 
@@ -85,8 +91,9 @@ class Workspace:
     """What the search must avoid: known obstacles + bumper [m], corridor and altitude band.
 
     y_min, y_max, x_min: corridor in the world NED frame [m] (no x_max: the goal line lies on
-    it); z_min, z_max: NED z band [m] (z = -altitude). A workspace is a snapshot: the obstacles
-    are packed for the kernels once (`packed`), so they must not change while it is in use.
+    it); z_min, z_max: NED z band [m] (z = -altitude); wind: the steady wind NED [m/s] the
+    primitives drift with (module docstring). A workspace is a snapshot: the obstacles are
+    packed for the kernels once (`packed`), so they must not change while it is in use.
     """
 
     obstacles: ObstacleSet
@@ -96,6 +103,7 @@ class Workspace:
     x_min: float
     z_min: float
     z_max: float
+    wind: tuple[float, float, float] = CALM
 
     @functools.cached_property
     def packed(self) -> PackedObstacles:
@@ -142,8 +150,8 @@ class EdgeSet:
 
     kind (E,) TRIM or MANEUVER; primitive (E,) trim or maneuver id; first/last (E,) samples;
     duration (E,) [s]; end (E, 4) [dx, dy, dz, dpsi]; end_trim (E,); samples (S, 3) [m];
-    sample_edge (S,) the edge of each sample (edges are contiguous, in order); reach: largest
-    horizontal distance of any sample [m].
+    tau (S,) [s] their times since the edge's start; sample_edge (S,) the edge of each sample
+    (edges are contiguous, in order); reach: largest horizontal distance of any sample [m].
     """
 
     kind: np.ndarray
@@ -154,6 +162,7 @@ class EdgeSet:
     end: np.ndarray
     end_trim: np.ndarray
     samples: np.ndarray
+    tau: np.ndarray
     sample_edge: np.ndarray
     reach: float
 
@@ -165,9 +174,9 @@ class EdgeSet:
 
     @functools.cached_property
     def bounds(self) -> tuple[np.ndarray, np.ndarray]:
-        """The kernels' view of the edges: first sample (E + 1,) and bounding circle and z
-        range (E, 5) of each (collision.edge_bounds)."""
-        return edge_bounds(self.samples, self.sample_edge, len(self.kind))
+        """The kernels' view of the edges: first sample (E + 1,) and bounding circle, z range
+        and duration (E, 6) of each (collision.edge_bounds)."""
+        return edge_bounds(self.samples, self.tau, self.sample_edge, len(self.kind))
 
     @functools.cached_property
     def table(self) -> np.ndarray:
@@ -180,10 +189,12 @@ class EdgeSet:
         return self.end_trim.tolist()
 
 
-def _edge_set(edges: list[tuple[int, int, int, int, float, np.ndarray, np.ndarray, int]],
+def _edge_set(edges: list[tuple[int, int, int, int, float, np.ndarray, np.ndarray, int,
+                               np.ndarray]],
               reach: float | None = None) -> EdgeSet:
-    """Pack (kind, primitive, first, last, duration, positions (n, 3), end (4,), end_trim);
-    reach [m] is computed from the samples unless given."""
+    """Pack (kind, primitive, first, last, duration, positions (n, 3), end (4,), end_trim,
+    times (n,) [s] since the edge's start); reach [m] is computed from the samples unless
+    given."""
     samples = [np.asarray(e[5], float) for e in edges]
     sample_edge = [np.full(len(p), e) for e, p in enumerate(samples)]
     column = list(zip(*edges, strict=True))
@@ -192,7 +203,8 @@ def _edge_set(edges: list[tuple[int, int, int, int, float, np.ndarray, np.ndarra
         kind=np.array(column[0]), primitive=np.array(column[1]), first=np.array(column[2]),
         last=np.array(column[3]), duration=np.array(column[4], float),
         end=np.array(column[6], float).reshape(-1, 4), end_trim=np.array(column[7]),
-        samples=stacked, sample_edge=np.concatenate(sample_edge),
+        samples=stacked, tau=np.concatenate([np.asarray(e[8], float) for e in edges]),
+        sample_edge=np.concatenate(sample_edge),
         reach=float(np.hypot(stacked[:, 0], stacked[:, 1]).max()) if reach is None else reach)
 
 
@@ -216,10 +228,10 @@ class PrimitiveTable:
                 n = int(round(coast / dt))
                 position, heading = trim.motion(np.arange(n + 1) * dt)
                 edges.append((TRIM, trim.id, 0, n, n * dt, position,
-                              np.r_[position[-1], heading[-1]], trim.id))
+                              np.r_[position[-1], heading[-1]], trim.id, np.arange(n + 1) * dt))
             for m in library.maneuvers_from(trim.id):
                 edges.append((MANEUVER, m.id, 0, m.samples - 1, m.duration, m.position,
-                              self._maneuver_end[m.id], m.end_trim))
+                              self._maneuver_end[m.id], m.end_trim, m.time - m.time[0]))
             self.edges.append(_edge_set(edges))
             speeds.append(math.hypot(*trim.velocity[:2]))
         for m in library.maneuvers:
@@ -242,7 +254,8 @@ class PrimitiveTable:
         m = self.library.maneuvers[maneuver]
         return _edge_set([(MANEUVER, m.id, sample, m.samples - 1,
                            float(m.time[-1] - m.time[sample]), m.position[sample:],
-                           self._maneuver_end[maneuver], m.end_trim)],
+                           self._maneuver_end[maneuver], m.end_trim,
+                           m.time[sample:] - m.time[sample])],
                          float(self._rest_reach[maneuver][sample]))
 
 
@@ -320,17 +333,18 @@ def _slot(keys, stamps, stamp, key):
 
 
 @njit(cache=True)
-def _advance(node, rel, first, bound, table, c, s, circles, walls, params, nodes, links,
-             heap, count, keys, best, stamps, stamp):
+def _advance(node, rel, tau, first, bound, table, c, s, wind, circles, walls, params, nodes,
+             links, heap, count, keys, best, stamps, stamp):
     """Expand `node` (if >= 0) and pop the next node whose cell is not closed; returns it, or -1
     when the open list is empty. The search's lists live in arrays: nodes (N, 5) [x, y, z, psi,
     g], links (N, 4) [trim, parent, edge, cell], heap (N, 3) [f, -g, node], count [nodes, heap
     entries]; the cells' best g in the table (keys, best, stamps; -inf: closed).
 
-    Expansion: the valid edges of the node (collision.mark_invalid; rel, first, bound, table:
-    the EdgeSet of its trim, c and s: cos psi and sin psi as the caller computes them) give end
-    poses in the world, cost g, priority f = g + heuristic and grid cell by the module
-    docstring's formulas; a child enters unless its cell is closed or holds a g as small.
+    Expansion: the valid edges of the node (collision.mark_invalid; rel, tau, first, bound,
+    table: the EdgeSet of its trim, c and s: cos psi and sin psi as the caller computes them,
+    wind (3,) NED [m/s]) give end poses in the world, cost g, priority f = g + heuristic and
+    grid cell by the module docstring's formulas; a child enters unless its cell is closed or
+    holds a g as small.
     params: [bumper, y_min, y_max, x_min, z_min, z_max, centre, half_width, centreline_weight,
     maneuver_penalty, h_scale, x_goal, cell_xy, cell_z, heading_bins, n_trims]."""
     if node >= 0:
@@ -338,16 +352,16 @@ def _advance(node, rel, first, bound, table, c, s, circles, walls, params, nodes
             nodes[node, 4]
         n_edges = table.shape[0]
         bad = np.empty(n_edges, np.bool_)
-        mark_invalid(bad, rel, first, bound, x, y, z, psi, circles, walls, params)
+        mark_invalid(bad, rel, tau, first, bound, x, y, z, psi, wind, circles, walls, params)
         centre, half_width, centreline_weight = params[6], params[7], params[8]
         maneuver_penalty, h_scale, x_goal = params[9], params[10], params[11]
         heading_bins, n_trims = np.int64(params[14]), np.int64(params[15])
         for e in range(n_edges):
             if bad[e]:
                 continue
-            ex = x + c * table[e, 0] - s * table[e, 1]
-            ey = y + s * table[e, 0] + c * table[e, 1]
-            ez = z + table[e, 2]
+            ex = x + c * table[e, 0] - s * table[e, 1] + wind[0] * table[e, 4]
+            ey = y + s * table[e, 0] + c * table[e, 1] + wind[1] * table[e, 4]
+            ez = z + table[e, 2] + wind[2] * table[e, 4]
             epsi = np.mod(psi + table[e, 3] + np.pi, 2 * np.pi) - np.pi
             cost = table[e, 4] * (1 + centreline_weight * abs(ey - centre) / half_width)
             if table[e, 5] != 0.0:
@@ -459,9 +473,10 @@ class HybridAStar:
                  x: float, y: float, z: float, psi: float) -> np.ndarray:
         """Per edge (E,): leaves the corridor / band or collides (collision.mark_invalid)."""
         bad = np.empty(len(edges.kind), bool)
-        mark_invalid(bad, edges.samples, *edges.bounds, x, y, z, psi, obstacles.circle_table,
-                     obstacles.wall_table, np.array([space.bumper, space.y_min, space.y_max,
-                                                     space.x_min, space.z_min, space.z_max]))
+        mark_invalid(bad, edges.samples, edges.tau, *edges.bounds, x, y, z, psi,
+                     np.array(space.wind, float), obstacles.circle_table, obstacles.wall_table,
+                     np.array([space.bumper, space.y_min, space.y_max, space.x_min, space.z_min,
+                               space.z_max]))
         return bad
 
     def _key(self, x: float, y: float, z: float, psi: float, trim: int) -> int:
@@ -483,6 +498,7 @@ class HybridAStar:
         half_width = max(0.5 * (workspace.y_max - workspace.y_min), 1e-9)
         h_scale = st.heuristic_weight / self.table.v_max
         n_trims = len(self.library.trims)
+        wind = np.array(workspace.wind, float)
         if isinstance(start, TrimStart):
             pos = np.asarray(start.position, float)
             first_point = pos
@@ -491,7 +507,9 @@ class HybridAStar:
             forced = None
         else:
             forced = self.table.rest_of_maneuver(start.maneuver, start.sample)
-            o = np.asarray(start.origin, float)
+            # the frame at the start sample's time (module docstring: Wind)
+            m = self.library.maneuvers[start.maneuver]
+            o = np.asarray(start.origin, float) + wind * float(m.time[start.sample] - m.time[0])
             c, s = math.cos(start.heading), math.sin(start.heading)
             rel = forced.samples[0]
             first_point = np.array([o[0] + c * rel[0] - s * rel[1],
@@ -507,10 +525,11 @@ class HybridAStar:
                 raise NoPathError(f'the rest of maneuver {start.maneuver} from sample '
                                   f'{start.sample} collides or leaves the corridor')
             dx, dy, dz, dpsi = forced.end[0]
-            end_y = o[1] + s * dx + c * dy
-            g = float(forced.duration[0]) * (1 + st.centreline_weight * abs(end_y - centre)
-                                             / half_width)
-            root = (float(o[0] + c * dx - s * dy), float(end_y), float(o[2] + dz),
+            duration = float(forced.duration[0])
+            end_y = o[1] + s * dx + c * dy + wind[1] * duration
+            g = duration * (1 + st.centreline_weight * abs(end_y - centre) / half_width)
+            root = (float(o[0] + c * dx - s * dy + wind[0] * duration), float(end_y),
+                    float(o[2] + dz + wind[2] * duration),
                     float(_wrap(start.heading + dpsi)), g, int(forced.end_trim[0]), _FORCED)
         params = np.array([workspace.bumper, workspace.y_min, workspace.y_max, workspace.x_min,
                            workspace.z_min, workspace.z_max, centre, half_width,
@@ -520,15 +539,15 @@ class HybridAStar:
         arrays.busy = True
         try:
             arrays.begin()
-            return self._run(arrays, root, None if forced is None else start, params,
+            return self._run(arrays, root, None if forced is None else start, params, wind,
                              obstacles, x_goal, start_time, clock, cancel, t0, deadline)
         finally:
             arrays.busy = False
 
     def _run(self, arrays: '_SearchArrays', root: tuple, forced: ManeuverStart | None,
-             params: np.ndarray, obstacles: PackedObstacles, x_goal: float, start_time: float,
-             clock: Callable[[], float], cancel: Callable[[], bool] | None, t0: float,
-             deadline: float) -> SearchResult:
+             params: np.ndarray, wind: np.ndarray, obstacles: PackedObstacles, x_goal: float,
+             start_time: float, clock: Callable[[], float], cancel: Callable[[], bool] | None,
+             t0: float, deadline: float) -> SearchResult:
         """The A* loop from the root node (x, y, z, psi, g, trim, edge): the kernel expands
         and pops (_advance), the budgets are checked here, on the caller's clock."""
         st = self.settings
@@ -541,10 +560,9 @@ class HybridAStar:
         circles, walls = obstacles.circle_table, obstacles.wall_table
         expansions = 0
         e0 = edge_sets[0]  # not expanded: only pops
-        node = _advance(-1, e0.samples, *e0.bounds, e0.table, 1.0, 0.0, circles, walls, params,
-                        arrays.nodes,
-                        arrays.links, arrays.heap, arrays.count, arrays.keys, arrays.best,
-                        arrays.stamps, arrays.stamp)
+        node = _advance(-1, e0.samples, e0.tau, *e0.bounds, e0.table, 1.0, 0.0, wind, circles,
+                        walls, params, arrays.nodes, arrays.links, arrays.heap, arrays.count,
+                        arrays.keys, arrays.best, arrays.stamps, arrays.stamp)
         while node >= 0:
             nodes, links = arrays.nodes, arrays.links
             if nodes[node, 0] >= x_goal and links[node, 2] != _ROOT:
@@ -559,10 +577,10 @@ class HybridAStar:
             edges = edge_sets[links[node, 0]]
             psi = float(nodes[node, 3])
             arrays.reserve(max_edges)
-            node = _advance(node, edges.samples, *edges.bounds, edges.table, math.cos(psi),
-                            math.sin(psi), circles, walls, params, arrays.nodes, arrays.links,
-                            arrays.heap, arrays.count, arrays.keys, arrays.best, arrays.stamps,
-                            arrays.stamp)
+            node = _advance(node, edges.samples, edges.tau, *edges.bounds, edges.table,
+                            math.cos(psi), math.sin(psi), wind, circles, walls, params,
+                            arrays.nodes, arrays.links, arrays.heap, arrays.count, arrays.keys,
+                            arrays.best, arrays.stamps, arrays.stamp)
         raise NoPathError(f'no path to x = {x_goal:.1f} m: all {expansions} reachable nodes '
                           'expanded')
 

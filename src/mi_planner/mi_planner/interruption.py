@@ -53,6 +53,12 @@ Automaton cannot leave its primitive). Steps 2-5 then run from that anchor (the 
 are those of the anchored maneuver). Without a flown state (kinematic tracking, or a caller that
 has none) the reference is used.
 
+Wind (`Replanner.wind`, NED [m/s]; mi_planner.plan's module docstring): every plan, search,
+splice and anchor places the primitives in the air mass drifting at that steady wind, so the
+cut check, the connections' splices and the reference (the plan's trajectory) all use the
+displaced path; a splice keeps the switch sample's ground position (the target's frame is
+shifted by wind (t_switch - t_target), both times since their maneuver's sample 0).
+
 Plans are searched to x_goal = min(goal line, aircraft x + horizon); unknown space is free. Times
 are sim times [s]; a new plan starts (plan time 0) at the decision time. A failed re-plan is
 retried when the known obstacles change or after `retry_interval`; with retry_interval = inf
@@ -80,14 +86,16 @@ from mi_planner.hybrid_astar import (
     TrimStart,
     Workspace,
 )
-from mi_planner.library import PSI, Library, place, rotate_z
+from mi_planner.library import PSI, Library, rotate_z
 from mi_planner.plan import (
+    CALM,
     Plan,
     PlanSegment,
     Trajectory,
     maneuver_segment,
     sample_plan,
     segment_end_pose,
+    segment_samples,
     trim_segment,
 )
 from mi_sensor.field import Field
@@ -242,9 +250,11 @@ class Replanner:
                  search_settings: SearchSettings | None = None,
                  clock: Callable[[], float] = _time.perf_counter,
                  planner: HybridAStar | None = None,
-                 weights: np.ndarray | None = None) -> None:
+                 weights: np.ndarray | None = None,
+                 wind: tuple[float, float, float] = CALM) -> None:
         """weights: eq. 1 weights (9,) for `replan_from='flown'`; None: the connection
-        library's (its metadata)."""
+        library's (its metadata). wind: the steady wind NED [m/s] the plans are made in
+        (module docstring); still air by default."""
         if settings.interruption and connections is None:
             raise PlanningError('maneuver interruption needs a connection library')
         self.library_id = library.library_id  # a content hash: computed once
@@ -254,6 +264,9 @@ class Replanner:
         self.library = library
         self.connections = connections
         self.corridor = corridor
+        self.wind = tuple(float(w) for w in wind)
+        if len(self.wind) != 3 or not all(math.isfinite(w) for w in self.wind):
+            raise PlanningError(f'wind must be 3 finite NED components [m/s], got {wind}')
         self.settings = settings
         self.clock = clock
         self.planner = planner or HybridAStar(library, search_settings or SearchSettings())
@@ -292,13 +305,15 @@ class Replanner:
     def _workspace(self, obstacles: ObstacleSet) -> Workspace:
         s, c = self.settings, self.corridor
         return Workspace(obstacles=obstacles, bumper=s.bumper, y_min=c.y_min, y_max=c.y_max,
-                         x_min=c.x_min, z_min=-s.altitude_max, z_max=-s.altitude_min)
+                         x_min=c.x_min, z_min=-s.altitude_max, z_max=-s.altitude_min,
+                         wind=self.wind)
 
     def _install(self, segments: list[PlanSegment], now: float) -> Plan:
-        end, _ = segment_end_pose(segments[-1], self.library)
+        end, _ = segment_end_pose(segments[-1], self.library, self.wind)
         plan = Plan(segments=tuple(segments), start_time=now, library_id=self.library_id,
                     sample_period=self.library.sample_period,
-                    reaches_goal=bool(end[0] >= self.corridor.goal_x), plan_id=self._next_id)
+                    reaches_goal=bool(end[0] >= self.corridor.goal_x), plan_id=self._next_id,
+                    wind=self.wind)
         self.set_plan(plan)
         return plan
 
@@ -415,7 +430,7 @@ class Replanner:
                               segment, sample)
         prefix = maneuver_segment(self.library, segment.primitive_id, sample, last, 0.0,
                                   segment.origin, segment.heading)
-        end, end_heading = segment_end_pose(prefix, self.library)
+        end, end_heading = segment_end_pose(prefix, self.library, self.wind)
         try:
             result = self._search(TrimStart(segment.end_trim, end, end_heading), workspace,
                                   x_now, prefix.duration, deadline)
@@ -443,10 +458,15 @@ class Replanner:
                 break
             tried += 1
             i, b, j = int(c.from_sample[row]), int(c.to_maneuver[row]), int(c.to_sample[row])
-            # Frame of b in the world: the current frame composed with the splice.
+            # Frame of b in the world: the current frame composed with the splice, moved by
+            # the wind between b's time 0 and the switch (module docstring: Wind).
             origin = np.empty(3)
             origin[:2] = segment.origin[:2] + rotate_z(segment.heading, c.translation[row, :2])
             origin[2] = segment.origin[2] + c.translation[row, 2]
+            if any(self.wind):
+                target = lib.maneuvers[b].time
+                origin += np.asarray(self.wind) * float(
+                    (m.time[i] - m.time[0]) - (target[j] - target[0]))
             heading = segment.heading + float(c.yaw[row])
             switch_after = float(m.time[i] - m.time[sample])
             start = ManeuverStart(b, j, origin, heading, float(c.t_ab[row]))
@@ -520,8 +540,10 @@ class Replanner:
         origin = np.empty(3)
         origin[:2] = position[:2] - rotate_z(heading, m.position[s, :2])
         origin[2] = position[2] - m.position[s, 2]
+        if any(self.wind):  # the frame at the maneuver's time 0 (module docstring: Wind)
+            origin -= np.asarray(self.wind) * float(m.time[s] - m.time[0])
         anchored = maneuver_segment(lib, m.id, s, last, 0.0, origin, heading)
-        placed, _ = place(origin, heading, m.position[s:last + 1], m.heading[s:last + 1])
+        placed = segment_samples(anchored, lib, self.wind)[0]
         first, _ = PackedObstacles(obstacles).path_hits(placed, self.settings.bumper)
         return anchored, s, last if first is None else s + first - 1
 

@@ -8,6 +8,14 @@ flies library samples first_sample..last_sample of maneuver `primitive_id` (firs
 it was entered through a connection, then `t_ab` is that connection's eq. 1 distance). Segment
 times are plan times [s] since `Plan.start_time` (the sim time at plan time 0), as in
 mi_interfaces/MotionPlan. Pure data and functions: no ROS, no I/O.
+
+Wind: primitives are flown relative to the air mass, which moves at the steady wind w (NED
+[m/s], `Plan.wind`; the turbulence is not known to the planner). A segment's frame drifts with
+it: sample k lies at world = origin + Rz(heading) relative_k + w t_k, t_k [s] the time of sample
+k since the primitive's sample 0 (`sample_times`), so `origin` is where the frame is at the
+primitive's time 0 (for a segment entered at first_sample > 0, a time before the segment
+starts). Headings and the eq. 1 states (air-relative alpha, beta, u) stay those of the library.
+In still air (w = 0) nothing is added and every number is the library's placement, bit for bit.
 """
 
 from dataclasses import dataclass
@@ -16,6 +24,7 @@ import numpy as np
 
 from mi_planner.library import KIND_FIGHTER, PSI, Library, place
 
+CALM = (0.0, 0.0, 0.0)  # [m/s] still air
 TRIM = 0       # PrimitiveSegment.TRIM
 MANEUVER = 1   # PrimitiveSegment.MANEUVER
 FIGHTER = 2    # PrimitiveSegment.FIGHTER
@@ -52,7 +61,8 @@ class PlanSegment:
 class Plan:
     """Segments in flight order; `start_time` is the sim time [s] of plan time 0.
 
-    reaches_goal: the plan ends past the field's goal line; plan_id: set by the replanner.
+    reaches_goal: the plan ends past the field's goal line; plan_id: set by the replanner;
+    wind: the steady wind NED [m/s] the segments drift with (module docstring).
     """
 
     segments: tuple[PlanSegment, ...]
@@ -61,6 +71,7 @@ class Plan:
     sample_period: float
     reaches_goal: bool
     plan_id: int = 0
+    wind: tuple[float, float, float] = CALM
 
     @property
     def duration(self) -> float:
@@ -120,10 +131,27 @@ def maneuver_segment(library: Library, maneuver_id: int, first_sample: int, last
                        start_trim=m.start_trim, end_trim=m.end_trim, t_ab=t_ab)
 
 
-def segment_samples(segment: PlanSegment, library: Library
+def sample_times(segment: PlanSegment, library: Library, k: np.ndarray) -> np.ndarray:
+    """Time [s] of the segment's primitive samples k (n,) since the primitive's sample 0."""
+    if segment.is_trim:
+        return k * library.sample_period
+    m = library.maneuvers[segment.primitive_id]
+    return m.time[k] - m.time[0]
+
+
+def drift(position: np.ndarray, wind: tuple[float, float, float], t: np.ndarray
+          ) -> np.ndarray:
+    """World positions (n, 3) NED [m] displaced by wind [m/s] x t (n,) [s]; in still air the
+    positions themselves (nothing added: still-air numbers stay bit-identical)."""
+    if not any(wind):
+        return position
+    return position + np.asarray(wind, float) * np.asarray(t, float)[:, np.newaxis]
+
+
+def segment_samples(segment: PlanSegment, library: Library, wind: tuple = CALM
                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """World positions (n, 3), world headings (n,), eq. 1 states (n, 9) and controls (n, 4) of
-    the segment's samples first..last."""
+    the segment's samples first..last, its frame drifting with wind NED [m/s]."""
     if segment.is_trim:
         trim = library.trims[segment.primitive_id]
         k = np.arange(segment.first_sample, segment.last_sample + 1)
@@ -136,12 +164,16 @@ def segment_samples(segment: PlanSegment, library: Library
         rel_pos, rel_heading = m.position[k], m.heading[k]
         state, controls = m.state[k].copy(), m.controls[k]
     position, heading = place(segment.origin, segment.heading, rel_pos, rel_heading)
+    position = drift(position, wind, sample_times(
+        segment, library, np.arange(segment.first_sample, segment.last_sample + 1)))
     state[:, PSI] = heading
     return position, heading, state, controls
 
 
-def segment_end_pose(segment: PlanSegment, library: Library) -> tuple[np.ndarray, float]:
-    """World position (3,) [m] and heading [rad] of the segment's last sample."""
+def segment_end_pose(segment: PlanSegment, library: Library, wind: tuple = CALM
+                     ) -> tuple[np.ndarray, float]:
+    """World position (3,) [m] and heading [rad] of the segment's last sample (frame drifting
+    with wind NED [m/s])."""
     if segment.is_trim:
         rel_pos, rel_heading = library.trims[segment.primitive_id].motion(
             np.array([segment.last_sample * library.sample_period]))
@@ -150,6 +182,8 @@ def segment_end_pose(segment: PlanSegment, library: Library) -> tuple[np.ndarray
         rel_pos = m.position[segment.last_sample:segment.last_sample + 1]
         rel_heading = m.heading[segment.last_sample:segment.last_sample + 1]
     position, heading = place(segment.origin, segment.heading, rel_pos, rel_heading)
+    position = drift(position, wind, sample_times(segment, library,
+                                                  np.array([segment.last_sample])))
     return position[0], float(heading[0])
 
 
@@ -158,7 +192,7 @@ def sample_plan(plan: Plan, library: Library) -> Trajectory:
     parts = []
     last = len(plan.segments) - 1
     for index, segment in enumerate(plan.segments):
-        position, heading, state, controls = segment_samples(segment, library)
+        position, heading, state, controls = segment_samples(segment, library, plan.wind)
         samples = np.arange(segment.first_sample, segment.last_sample + 1)
         n = len(samples) if index == last else len(samples) - 1
         time = segment.start_time + np.arange(n) * library.sample_period
@@ -177,9 +211,9 @@ def junction_gaps(plan: Plan, library: Library) -> tuple[np.ndarray, np.ndarray,
     segment's end and the next segment's start (all ~0 for a well-formed plan)."""
     jumps, turns, gaps = [], [], []
     for a, b in zip(plan.segments[:-1], plan.segments[1:], strict=True):
-        end, end_heading = segment_end_pose(a, library)
+        end, end_heading = segment_end_pose(a, library, plan.wind)
         start, start_heading, _, _ = segment_samples(
-            PlanSegment(**{**b.__dict__, 'last_sample': b.first_sample}), library)
+            PlanSegment(**{**b.__dict__, 'last_sample': b.first_sample}), library, plan.wind)
         jumps.append(float(np.linalg.norm(start[0] - end)))
         turns.append(abs(float(np.angle(np.exp(1j * (start_heading[0] - end_heading))))))
         gaps.append(b.start_time - a.end_time)
