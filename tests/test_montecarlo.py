@@ -2,6 +2,7 @@
 
 import csv
 import hashlib
+import json
 
 import numpy as np
 import pytest
@@ -272,20 +273,28 @@ def test_experiment_writes_pass_rates(files, scheduler, tmp_path):
     assert mi(['montecarlo', 'run', '--decisions', '24', '--chunk-decisions', '12', '--seed',
                str(SEED), '--out', str(tally_file)] + common) == 0
     assert mi(['montecarlo', 'experiment', '--tally', str(tally_file), '--fields', '3',
-               '--sizes', '2', '--fraction-min', '0.01', '--fraction-max', '0.2',
-               '--first-seed', '1', '--out-dir', str(out)] + common) == 0
+               '--sizes', '2', '--connections-min', '3', '--fraction-max', '0.2',
+               '--random-seeds', '1', '2', '--first-seed', '1', '--out-dir', str(out)]
+              + common) == 0
+    summary_json = json.loads((out / 'summary.json').read_text())
+    out = out / 'library'  # the report folder is named after the primitive library
     rows = list(csv.DictReader((out / 'pass_rates.csv').open()))
-    assert [(r['library'], r['connections']) for r in rows] == [
-        ('full', str(len(load_connections(files.connections)))), ('none', '0'),
-        ('mc', str(round(0.01 * int(rows[0]['connections'])))),
-        ('random', str(round(0.01 * int(rows[0]['connections'])))),
-        ('mc', str(round(0.2 * int(rows[0]['connections'])))),
-        ('random', str(round(0.2 * int(rows[0]['connections']))))]
+    total = len(load_connections(files.connections))
+    top = round(0.2 * total)
+    assert [(r['library'], r['random_seed'], r['connections']) for r in rows] == [
+        ('full', '0', str(total)), ('none', '0', '0'),
+        ('mc', '0', '3'), ('random', '1', '3'), ('random', '2', '3'),
+        ('mc', '0', str(top)), ('random', '1', str(top)), ('random', '2', str(top))]
+    entry = summary_json['libraries']['library']
+    assert entry['connections_total'] == total and entry['fields'] == 3
+    assert [s['connections'] for s in entry['sizes']] == [3, top]
+    for s in entry['sizes']:  # the random curve is the mean of its seeds
+        assert s['random_pass'] == pytest.approx(np.mean(list(s['random_pass_by_seed'].values())))
     flights = list(csv.DictReader((out / 'flights.csv').open()))
-    assert len(flights) == 6 * 3
+    assert len(flights) == 8 * 3
     for r in rows:  # pass rates are the per-flight passes
-        mine = [int(f['passed']) for f in flights
-                if f['library'] == r['library'] and float(f['percent']) == float(r['percent'])]
+        mine = [int(f['passed']) for f in flights if f['library'] == r['library']
+                and f['random_seed'] == r['random_seed'] and f['percent'] == r['percent']]
         assert len(mine) == 3 and int(r['passed']) == sum(mine)
     # the full library flies exactly as harness.fly with the counting clock
     full = [f for f in flights if f['library'] == 'full']

@@ -17,6 +17,8 @@ from mi_lab.pruning_experiment import (
     PruningExperimentSettings,
     Variant,
     flights_csv,
+    knee,
+    library_summary,
     pass_rates_csv,
     rate_rows,
     summary_markdown,
@@ -38,12 +40,12 @@ def record(seed, passed, distance, interruptions):
                         interruptions)
 
 
-SETTINGS = PruningExperimentSettings(fields=2, first_seed=100, sizes=1, fraction_min=0.01,
-                                     fraction_max=0.01, random_seed=3)
+SETTINGS = PruningExperimentSettings(fields=2, first_seed=100, sizes=1, connections_min=4,
+                                     fraction_max=0.01, random_seeds=(3,))
 RESULTS = {Variant('full'): [record(100, True, 750.0, 2), record(101, True, 750.0, 1)],
            Variant('none'): [record(100, False, 312.25, 0), record(101, True, 750.0, 0)],
-           Variant('mc', 0.01): [record(100, True, 750.0, 1), record(101, False, 401.0, 1)],
-           Variant('random', 0.01, 3): [record(100, False, 200.0, 0),
+           Variant('mc', 4): [record(100, True, 750.0, 1), record(101, False, 401.0, 1)],
+           Variant('random', 4, 3): [record(100, False, 200.0, 0),
                                         record(101, False, 99.94, 0)]}
 
 
@@ -52,21 +54,41 @@ def test_pass_rate_rows_and_csvs():
     assert [(r['library'], r['connections'], r['passed'], r['pass_rate']) for r in rows] == [
         ('full', 400, 2, 1.0), ('none', 0, 1, 0.5), ('mc', 4, 1, 0.5), ('random', 4, 0, 0.0)]
     assert pass_rates_csv(rows) == (
-        'library,percent,connections,passed,fields,pass_rate,mean_distance\n'
-        'full,100,400,2,2,1,750\n'
-        'none,0,0,1,2,0.5,531.125\n'
-        'mc,1,4,1,2,0.5,575.5\n'
-        'random,1,4,0,2,0,149.97\n')
+        'library,random_seed,percent,connections,passed,fields,pass_rate,pass_low,pass_high,'
+        'mean_distance\n'
+        'full,0,100,400,2,2,1,0.34238,1,750\n'          # Wilson of 2/2: 0.342 by hand
+        'none,0,0,0,1,2,0.5,0.0945312,0.905469,531.125\n'
+        'mc,0,1,4,1,2,0.5,0.0945312,0.905469,575.5\n'
+        'random,3,1,4,0,2,0,0,0.65762,149.97\n')
     assert flights_csv(RESULTS, rows) == (
-        'library,percent,field_seed,passed,reason,distance_m,interruptions\n'
-        'full,100,100,1,goal,750.0,2\n'
-        'full,100,101,1,goal,750.0,1\n'
-        'none,0,100,0,collision,312.2,0\n'
-        'none,0,101,1,goal,750.0,0\n'
-        'mc,1,100,1,goal,750.0,1\n'
-        'mc,1,101,0,collision,401.0,1\n'
-        'random,1,100,0,collision,200.0,0\n'
-        'random,1,101,0,collision,99.9,0\n')
+        'library,random_seed,percent,field_seed,passed,reason,distance_m,interruptions\n'
+        'full,0,100,100,1,goal,750.0,2\n'
+        'full,0,100,101,1,goal,750.0,1\n'
+        'none,0,0,100,0,collision,312.2,0\n'
+        'none,0,0,101,1,goal,750.0,0\n'
+        'mc,0,1,100,1,goal,750.0,1\n'
+        'mc,0,1,101,0,collision,401.0,1\n'
+        'random,3,1,100,0,collision,200.0,0\n'
+        'random,3,1,101,0,collision,99.9,0\n')
+
+
+def test_pruning_summary_json_entry():
+    rows = rate_rows(RESULTS, 400)
+    entry = library_summary(rows, SETTINGS, tally(), {'wall_time_s': 12.3})
+    assert {k: entry[k] for k in ('full_pass', 'none_pass', 'connections_total',
+                                  'connections_used', 'mc_pruned_knee_percent',
+                                  'mc_pruned_knee_connections', 'random_knee_percent',
+                                  'mc_pruned_dropoff_seen', 'wall_time_s')} == {
+        'full_pass': 100.0, 'none_pass': 50.0, 'connections_total': 400,
+        'connections_used': 2, 'mc_pruned_knee_percent': None,
+        'mc_pruned_knee_connections': None, 'random_knee_percent': None,
+        'mc_pruned_dropoff_seen': True, 'wall_time_s': 12.3}
+    assert [(s['connections'], s['mc_pruned_pass'], s['random_pass']) for s in entry['sizes']] \
+        == [(4, 50.0, 0.0)]
+    # the knee: the smallest size within 3 points of the full library
+    sizes = [{'connections': n, 'percent': n / 4, 'p': p}
+             for n, p in ((10, 60.0), (20, 77.0), (40, 81.0))]
+    assert knee(sizes, 'p', 80.0)['connections'] == 20 and knee(sizes, 'p', 85.0) is None
 
 
 def test_target_status_picks_the_best_small_mc_row():
@@ -86,9 +108,10 @@ def test_pruning_summary_text():
         '',
         '- Evaluation: 2 paper-like 750 m fields, `field_from_seed(s)` for s in 100..101; '
         'perfect tracking, 100 m sensor, bumper 10 m; a field passes when crossed without '
-        'collision.',
-        '- Library sizes: 1 fractions log-spaced from 1.00 % to 1.00 % of the full library '
-        '(400 connections); random pruning seeded with 3.',
+        'collision. Intervals: Wilson 95 %.',
+        '- Library sizes: 1 sizes log-spaced from 4 connections (1 %) to 4 (1 %) of the full '
+        'library (400 connections); random pruning: the mean of seeds 3 (its interval over '
+        'their flights together).',
         '- Monte Carlo tally: 6 re-planning decisions from seed 7 (3 interrupted, 2 from trims, '
         '1 failed; 4 fields), 2 connections with utility > 0. Ties in utility go to the smaller '
         't_ab.',
@@ -96,7 +119,10 @@ def test_pruning_summary_text():
         'budgets, so every number here is reproducible.',
         '- 8 flights in 12 s on 2 Dask workers.',
         '',
-        'Full library: 100.0 %; no connections: 50.0 %.',
+        'Full library: 100.0 % [34.2, 100.0]; no connections: 50.0 %.',
+        '',
+        'Smallest size within 3 points of the full library: MC-pruned no tested size, random '
+        'no tested size. MC-pruned drop-off (a size >= 10 points below the full library): seen.',
         '',
         '## Target: MC-pruned library at <= 1.5 % within 3 points of the full library',
         '',
@@ -105,9 +131,9 @@ def test_pruning_summary_text():
         '',
         '## Pass rates',
         '',
-        '| size [%] | connections | MC-pruned [%] | random [%] |',
-        '| ---: | ---: | ---: | ---: |',
-        '| 1.000 | 4 | 50 | 0 |',
+        '| size [%] | connections | MC-pruned [%] | 95 % | random, mean [%] | 95 % |',
+        '| ---: | ---: | ---: | ---: | ---: | ---: |',
+        '| 1 | 4 | 50.0 | 9-91 | 0.0 | 0-66 |',
         '',
         '![pass rate](pass_rate.png)',
         '',

@@ -59,7 +59,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                        help='fraction of the full library to keep, e.g. 0.015 for 1.5 %%')
     prune.add_argument('--random', action='store_true',
                        help='keep as many rows drawn at random instead (the control)')
-    prune.add_argument('--seed', type=int, default=EXP.random_seed,
+    prune.add_argument('--seed', type=int, default=EXP.random_seeds[0],
                        help='seed of --random (default %(default)s)')
     prune.add_argument('--out', type=Path, required=True, help='connection file to write')
     prune.add_argument('--overwrite', action='store_true', help='replace an existing --out')
@@ -76,15 +76,18 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                      help='field seeds first-seed.. (default %(default)s; keep them apart '
                           'from development seeds)')
     exp.add_argument('--sizes', type=int, default=EXP.sizes,
-                     help='library sizes, log-spaced (default %(default)s)')
-    exp.add_argument('--fraction-min', type=float, default=EXP.fraction_min,
-                     help='smallest fraction (default %(default)s)')
+                     help='pruned library sizes, log-spaced (default %(default)s)')
+    exp.add_argument('--connections-min', type=int, default=EXP.connections_min,
+                     help='smallest pruned size [connections] (default %(default)s)')
     exp.add_argument('--fraction-max', type=float, default=EXP.fraction_max,
-                     help='largest fraction (default %(default)s)')
-    exp.add_argument('--random-seed', type=int, default=EXP.random_seed,
-                     help='seed of the random pruning (default %(default)s)')
+                     help='largest pruned size [fraction of the full library] '
+                          '(default %(default)s)')
+    exp.add_argument('--random-seeds', type=int, nargs='+', default=list(EXP.random_seeds),
+                     help='seeds of the random pruning, the random curve is their mean '
+                          '(default %(default)s)')
     exp.add_argument('--out-dir', type=Path, default=Path('results/pruning'),
-                     help='folder for CSV, PNG and summary.md (default %(default)s)')
+                     help='folder of summary.json; the CSV, PNG and summary.md go in its '
+                          'subfolder named after --library (default %(default)s)')
     exp.add_argument('--overwrite', action='store_true', help='replace existing results')
     add_library_arguments(exp)
     _dask_arguments(exp)
@@ -176,25 +179,33 @@ def _prune(args: argparse.Namespace) -> int:
 def _experiment(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
-    from mi_lab.pruning_experiment import REPORT_FILES, pruning_experiment, variants
+    from mi_lab.montecarlo import worker_libraries
+    from mi_lab.pruning_experiment import (
+        REPORT_FILES,
+        library_name,
+        pruning_experiment,
+        variants,
+    )
 
     settings = PruningExperimentSettings(
         fields=args.fields, first_seed=args.first_seed, sizes=args.sizes,
-        fraction_min=args.fraction_min, fraction_max=args.fraction_max,
-        random_seed=args.random_seed)
-    for name in REPORT_FILES:
-        if (args.out_dir / name).exists() and not args.overwrite:
-            raise FileExistsRefusedError(f'{args.out_dir / name} exists; pass --overwrite')
+        connections_min=args.connections_min, fraction_max=args.fraction_max,
+        random_seeds=tuple(args.random_seeds))
     files = _files(args)
+    for name in REPORT_FILES:
+        path = args.out_dir / library_name(files) / name
+        if path.exists() and not args.overwrite:
+            raise FileExistsRefusedError(f'{path} exists; pass --overwrite')
+    flights = len(variants(settings, len(worker_libraries(files)[1]))) * settings.fields
     command = (f'mi {" ".join(sys.argv[1:])}' if sys.argv[0].endswith('mi')
                else ' '.join(sys.argv))
-    with tqdm(total=len(variants(settings)) * settings.fields, unit='flight', desc='Fig. 6',
-              dynamic_ncols=True) as bar:
+    with tqdm(total=flights, unit='flight', desc='Fig. 6', dynamic_ncols=True) as bar:
         result = pruning_experiment(files, args.tally, settings, args.out_dir, command,
                                     args.workers, args.scheduler, progress=bar.update)
     for row in result.rows:
-        print(f'{row["library"]:>7} {row["percent"]:7.3f} % {row["connections"]:>8} conn.: '
-              f'{row["passed"]:>3}/{row["fields"]} = {100 * row["pass_rate"]:5.1f} %')
+        seed = f' s{row["random_seed"]}' if row['library'] == 'random' else ''
+        print(f'{row["library"] + seed:>10} {row["percent"]:8.4f} % {row["connections"]:>8} '
+              f'conn.: {row["passed"]:>3}/{row["fields"]} = {100 * row["pass_rate"]:5.1f} %')
     print(f'{result.flights} flights in {result.elapsed:.0f} s on {result.workers} workers '
-          f'-> {args.out_dir}')
+          f'-> {result.report_dir}, {args.out_dir / "summary.json"}')
     return 0
