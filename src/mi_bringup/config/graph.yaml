@@ -85,6 +85,7 @@ mi_planner:
     step_period: 0.1              # [s] sim time between Algorithm 1 steps (decision period)
     field_length: 750.0           # [m] goal line at x north = field_length
     field_width: 400.0            # [m] corridor |y east| <= field_width / 2
+    wind: [0.0, 0.0, 0.0]         # [m/s] steady wind, ENU, known to the planner (mi_planner.plan)
     # Algorithm 1 (ReplannerSettings)
     interruption: true            # false: the baseline Maneuver Automaton
     t_h: 1.0                      # [s] least time between switches

@@ -77,6 +77,7 @@ class RunOptions:
     discovery: str = 'localhost'
     respawns: int = 3  # per node: a node that dies is started again (0 = the run fails)
     wind: tuple[float, float, float] = (0.0, 0.0, 0.0)  # [m/s] steady wind, ENU
+    wind_known: bool = True  # the planner plans in `wind` (False: in still air)
     turbulence: str = 'none'  # Dryden intensity (mi_fdm.air)
     air_seed: int = 0
     mismatch_seed: int = -1  # >= 0: the FDM flies the Drift perturbed by this seed
@@ -126,7 +127,8 @@ class RunOptions:
                 'max_time': self.max_time, 'rate_hz': RATE_HZ,
                 'profile': self.profile, 'name': self.name, 'overrides': list(self.overrides),
                 'discovery': self.discovery, 'max_respawns': self.respawns,
-                'wind_enu': list(self.wind), 'turbulence': self.turbulence,
+                'wind_enu': list(self.wind), 'wind_known': self.wind_known,
+                'turbulence': self.turbulence,
                 'air_seed': self.air_seed, 'mismatch_seed': self.mismatch_seed,
                 'fdm_params_hash': self.params_hashes()}
 
@@ -183,7 +185,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                           'directory); 0: a node that dies fails the run')
     run.add_argument('--wind', type=_wind, default=(0.0, 0.0, 0.0), metavar='E,N,U',
                      help='steady wind [m/s], where the air moves to, east, north, up '
-                          '(default still air; the planner and controller do not know it)')
+                          '(default still air); the FDM flies in it and the planner plans '
+                          'in it (its plans, and so the controller\'s reference, drift with '
+                          'it) unless --wind-unknown')
+    run.add_argument('--wind-unknown', action='store_true',
+                     help='the planner and controller do not know --wind: they plan and '
+                          'track the still-air library (the unknown-wind experiment)')
     run.add_argument('--turbulence', default='none', choices=TURBULENCE,
                      help='Dryden turbulence, MIL-F-8785C low altitude (default none)')
     run.add_argument('--air-seed', type=int, default=0, metavar='S',
@@ -269,6 +276,8 @@ def node_parameters(options: RunOptions, field,
     planner = dict(profile.planner_parameters(), lockstep_ack=lockstep,
                    interruption=options.interruption, field_length=float(field.length),
                    field_width=float(field.width),
+                   wind=[float(w) for w in options.wind] if options.wind_known
+                   else [0.0, 0.0, 0.0],
                    clock_tick=profile.clock_tick if lockstep else 0.0)
     parameters = {
         'fdm': {'pacing': options.pacing, 'initial_altitude': float(field.start_altitude),
@@ -432,6 +441,7 @@ def _run(args: argparse.Namespace) -> int:
                          bags_dir=args.bags_dir, max_time=args.max_time, name=args.name,
                          profile=args.profile, overrides=tuple(args.overrides),
                          discovery=args.discovery, respawns=args.respawns, wind=args.wind,
+                         wind_known=not args.wind_unknown,
                          turbulence=args.turbulence, air_seed=args.air_seed,
                          mismatch_seed=args.mismatch_seed)
     field = _load_field(options)

@@ -18,6 +18,7 @@ obstacle (`obstacles.obstacles.<field>`) or more than MAX_OBSTACLES obstacles
 (`obstacles.obstacles`).
 """
 
+import math
 import re
 import sys
 import time
@@ -32,6 +33,7 @@ from visualization_msgs.msg import MarkerArray
 from mi_common.conversions import flight_state_from_msg, nanoseconds
 from mi_common.errors import MiError
 from mi_common.fileio import package_path
+from mi_common.frames import enu_to_ned
 from mi_common.ros_runtime import (
     LATCHED,
     STREAM_DEPTH,
@@ -80,6 +82,13 @@ class PlannerNodeSettings:
     lockstep_ack: bool = False    # answer every state on lockstep/ack (FDM lockstep pacing)
     clock_tick: float = 0.0       # [s] > 0: the wall-time budgets run on a counting clock that
     #                               advances this much per call (deterministic; 0 = wall clock)
+    wind: tuple[float, ...] = (0.0, 0.0, 0.0)  # [m/s] steady wind, ENU (where the air moves
+    #                               to), known to the planner: its plans, and so the reference
+    #                               the controller tracks, drift with it (mi_planner.plan)
+
+    def __post_init__(self) -> None:
+        if len(self.wind) != 3 or not all(math.isfinite(w) for w in self.wind):
+            raise PlanningError(f'wind must be [east, north, up] in m/s, got {list(self.wind)}')
 
 
 class PlannerNode(Node):
@@ -105,7 +114,7 @@ class PlannerNode(Node):
                             y_max=s.field_width / 2)
         clock = CountingClock(s.clock_tick) if s.clock_tick > 0 else time.perf_counter
         replanner = Replanner(library, connections, corridor, replanner_settings,
-                              search_settings, clock=clock)
+                              search_settings, clock=clock, wind=tuple(enu_to_ned(s.wind)))
         self.session = PlannerSession(replanner, names[s.start_trim], s.step_period)
         self.library = library
         self.map_wait = LatchedWait(self, MAP_WAIT, self.answer)
