@@ -22,7 +22,7 @@ from mi_planner.clock import CountingClock
 from mi_planner.connections import load_connections
 from mi_planner.interruption import DecisionKind, ReplannerSettings
 from mi_planner.library import DEFAULT_CONNECTIONS, DEFAULT_LIBRARY, load_library
-from mi_planner.plan import sample_plan
+from mi_planner.plan import CALM, sample_plan
 from mi_planner.profile import REPORTED
 from mi_sensor.field import Field, field_from_seed
 from mi_sensor.geometry import Circle, Segment
@@ -162,14 +162,15 @@ def test_plan_reaching_the_goal_is_flown_until_the_fdm_crosses(library, connecti
 def test_flight_in_wind_turbulence_and_mismatch_is_seeded(library):
     """fly_fdm(air=, air_seed=, mismatch_seed=): the FDM flies in a 3 m/s crosswind with light
     turbulence on a perturbed Drift; the same seeds fly the same flight, the planner is none
-    the wiser (its plans are the still-air ones), the FDM lags its still-air reference."""
+    the wiser (wind=CALM: its plans are the still-air ones), the FDM lags its still-air
+    reference."""
     from mi_fdm.air import AirSettings
 
     air = AirSettings(wind_ned=(0.0, 3.0, 0.0), turbulence='light')
     harness = HarnessSettings(max_time=8.0)
     runs = [fly_fdm(open_field(), library, None, ReplannerSettings(interruption=False),
                     harness=harness, clock=CountingClock(TICK), air=air, air_seed=4,
-                    mismatch_seed=5) for _ in range(2)]
+                    mismatch_seed=5, wind=CALM) for _ in range(2)]
     calm = fly_fdm(open_field(), library, None, ReplannerSettings(interruption=False),
                    harness=harness, clock=CountingClock(TICK))
     assert runs[0].failure is None

@@ -169,3 +169,19 @@ def test_fdm_flight_in_a_known_steady_wind_tracks_its_plan():
     assert known.outcome.plans[0].wind == air.wind_ned
     assert known.position_error.max() < 0.1
     assert unknown.mean_position_error > 2.0
+
+
+def test_mi_run_gives_the_planner_the_wind_unless_unknown():
+    """`mi run --wind E,N,U`: the FDM's wind and the planner's (ENU, graph.yaml's `wind`);
+    --wind-unknown keeps the planner in still air. A malformed wind is a one-line error."""
+    from mi_bringup.run_commands import RunOptions, _load_field, node_parameters
+    from mi_common.errors import MiError
+    from mi_planner.planner_node import PlannerNodeSettings
+
+    for known, planner_wind in ((True, [3.0, -1.0, 0.0]), (False, [0.0, 0.0, 0.0])):
+        options = RunOptions(wind=(3.0, -1.0, 0.0), wind_known=known)
+        parameters = node_parameters(options, _load_field(options))
+        assert parameters['fdm']['wind'] == [3.0, -1.0, 0.0]
+        assert parameters['planner']['wind'] == planner_wind
+    with pytest.raises(MiError, match=r'wind must be \[east, north, up\]'):
+        PlannerNodeSettings(wind=(1.0, 2.0))

@@ -8,6 +8,11 @@ the first and after the last sample the states and controls are held and the pos
 along the end velocity (plans start and end in trims). The path tangent L1 guidance needs
 (inertial velocity, course and flight-path angle) is derived once from the sampled positions; the
 path's curvature reaches the controller through the reference roll, pitch and body rates.
+
+In a steady wind known to the planner the reference already drifts with it (mi_planner.plan):
+positions, and the velocity, course and flight-path angle derived from them, are the ground
+path's, while the eq. 1 states (attitude, air-relative alpha, beta, u) stay the library's. So the
+controller crabs into the wind without a wind of its own; the turbulence stays unknown to it.
 """
 
 from dataclasses import dataclass, field

@@ -68,6 +68,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         help='planners (no_mi,mi_literal,mi_extended)')
     matrix.add_argument('--replan-from', choices=('reference', 'flown'), default='reference',
                         help='where re-plans start (ReplannerSettings.replan_from)')
+    matrix.add_argument('--wind-known', action='store_true',
+                        help='the planner knows the steady wind of light / moderate air (its '
+                             'plans and the reference drift with it; default: unknown)')
     matrix.add_argument('--sweep-fields', type=int, default=None,
                         help='fields per t_ab of the sweep (default --fields; 0: no sweep)')
     matrix.add_argument('--sweep-library', default='agile',
@@ -90,7 +93,7 @@ def _matrix(args: argparse.Namespace) -> int:
         airs=args.airs.split(','), planners=args.planners.split(','),
         replan_from=args.replan_from, sweep_fields=args.sweep_fields,
         sweep_library=args.sweep_library, workers=args.workers, out=args.out,
-        notes=args.note)
+        notes=args.note, wind_known=args.wind_known)
 
 
 def _field_settings(args: argparse.Namespace):

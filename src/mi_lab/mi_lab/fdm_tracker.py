@@ -54,7 +54,7 @@ from mi_planner.errors import PlanningError
 from mi_planner.hybrid_astar import SearchSettings
 from mi_planner.interruption import DecisionKind, FlownState, ReplannerSettings
 from mi_planner.library import Library
-from mi_planner.plan import Trajectory
+from mi_planner.plan import CALM, Trajectory
 from mi_sensor.field import Field
 from mi_sensor.sensor import SensorSettings
 
@@ -204,7 +204,8 @@ def fly_fdm(field: Field, library: Library, connections: ConnectionLibrary | Non
             clock: Callable[[], float] = _time.perf_counter,
             make_simulator: Callable[..., Simulator] = Simulator,
             air: AirSettings | None = None, air_seed: int = 0,
-            mismatch_seed: int | None = None) -> FdmFlight:
+            mismatch_seed: int | None = None,
+            wind: tuple[float, float, float] | None = None) -> FdmFlight:
     """`harness.fly` with an `FdmTracker` started at the field start (module docstring);
     `make_simulator` builds the flight model (mi_fdm.backends.simulator_factory: JSBSim's).
 
@@ -213,7 +214,10 @@ def fly_fdm(field: Field, library: Library, connections: ConnectionLibrary | Non
     `mismatch_seed`: the FDM flies mi_fdm.params.perturbed_params(params, default_rng(seed))
     while library, controller and planner keep theirs. Neither is known to the planner. In
     `air` the FDM starts in the cruise trim relative to the air mass (its steady wind added to
-    the ground velocity)."""
+    the ground velocity).
+    `wind`: the steady wind NED [m/s] known to the planner (its plans, and so the reference
+    the controller tracks, drift with it; harness.fly); None: `air`'s steady wind (still air
+    without `air`); mi_planner.plan.CALM flies the wind unknown."""
     harness = harness or HarnessSettings()
     if mismatch_seed is not None:
         params = perturbed_params(params, np.random.default_rng(mismatch_seed))
@@ -225,8 +229,10 @@ def fly_fdm(field: Field, library: Library, connections: ConnectionLibrary | Non
         state[3:6] += body_to_ned(state).T @ np.array(air.wind_ned)
         tracker = FdmTracker(state, controls, controller, params, functools.partial(
             make_simulator, air=Air.from_seed(air, controller.sample_period, air_seed)))
+    if wind is None:
+        wind = CALM if air is None else air.wind_ned
     outcome = fly(field, library, connections, settings, search_settings, sensor_settings,
-                  harness, tracker, clock)
+                  harness, tracker, clock, wind=wind)
     if (outcome.reason == 'plan ran out' and outcome.plans[-1].reaches_goal
             and tracker.failure is None):
         outcome = _finish(outcome, tracker, field, harness.dt)

@@ -16,6 +16,9 @@ the outcome records the position error between the two. With `ReplannerSettings.
 'flown' the harness hands the Replanner the tracker's flown state at each decision (a tracker
 that has one implements `flown_state() -> FlownState | None`, as `FdmTracker` does; the
 kinematic tracker has none, so its re-plans start from the reference).
+
+`wind`: the steady wind NED [m/s] the Replanner plans in (`Replanner.wind`); the reference the
+tracker follows then drifts with it (mi_planner.plan).
 """
 
 import math
@@ -39,7 +42,7 @@ from mi_planner.interruption import (
     corridor_of,
 )
 from mi_planner.library import Library
-from mi_planner.plan import AircraftPose, Plan, Trajectory, reference_pose
+from mi_planner.plan import CALM, AircraftPose, Plan, Trajectory, reference_pose
 from mi_planner.profile import FlightProfile
 from mi_sensor.field import Field
 from mi_sensor.sensor import RangeSensor, SensorSettings
@@ -110,11 +113,12 @@ def fly(field: Field, library: Library, connections: ConnectionLibrary | None,
         sensor_settings: SensorSettings | None = None,
         harness: HarnessSettings = HarnessSettings(), tracker: Tracker | None = None,
         clock: Callable[[], float] = _time.perf_counter,
-        planner: HybridAStar | None = None) -> Outcome:
+        planner: HybridAStar | None = None,
+        wind: tuple[float, float, float] = CALM) -> Outcome:
     """Fly `field` from its start (origin, heading north, start altitude, cruise trim) to its
     goal line; see the module docstring. None settings: the defaults. planner: a HybridAStar of
     `library` to reuse across flights (its settings replace `search_settings`; building one
-    costs a few ms)."""
+    costs a few ms). wind: NED [m/s] known to the planner (module docstring)."""
     settings = settings or ReplannerSettings()
     steps_per_sample = harness.dt / library.sample_period
     if harness.dt <= 0 or abs(steps_per_sample - round(steps_per_sample)) > 1e-6:
@@ -126,7 +130,7 @@ def fly(field: Field, library: Library, connections: ConnectionLibrary | None,
     replanner = Replanner(library, connections if settings.interruption else None,
                           corridor_of(field), settings, search_settings, clock, planner,
                           weights=None if connections is None or connections.weights is None
-                          else connections.weights.w)
+                          else connections.weights.w, wind=wind)
     flown_state = (getattr(tracker, 'flown_state', None)
                    if settings.replan_from == REPLAN_FROM_FLOWN else None)
     position = np.array([0.0, 0.0, -field.start_altitude])

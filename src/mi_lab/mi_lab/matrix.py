@@ -12,8 +12,9 @@ primitive tracker in the loop, one flight per field seed:
   mismatch: the FDM flies `mi_fdm.params.perturbed_params` drawn from the seed, aero +-15 %, mass
   and inertia +-10 %, thrust +-10 %). The turbulence stream is `Air.from_seed` of the field seed;
   the wind direction and the mismatch come from `numpy.random.default_rng([seed, AIR_STREAM])`.
-  The planner and the controller know none of it: they plan and track the nominal library in
-  still air (the issue's "wind known to the planner" is not built).
+  The turbulence and the mismatch stay unknown to the planner and the controller; the steady
+  wind is known to them with `MatrixSettings.wind_known` (the plans drift with it, and so the
+  reference; mi_planner.plan), else they plan and track the still-air library.
 - planner: 'no_mi' (the Maneuver Automaton, interruption off), 'mi_literal' (Algorithm 1 as the
   paper reads, `trigger='literal'`), 'mi_extended' (today's trigger, the default).
 
@@ -63,6 +64,7 @@ from mi_planner.interruption import (
     ReplannerSettings,
 )
 from mi_planner.library import Library, load_library, resolve_connections, resolve_library
+from mi_planner.plan import CALM
 from mi_planner.profile import REPORTED, FlightProfile
 
 LIBRARIES = ('gentle', 'agile')
@@ -119,13 +121,15 @@ class Cell:
 @dataclass(frozen=True)
 class MatrixSettings:
     """The flights of every cell: field seeds seed_base .. seed_base + fields - 1, the flight
-    profile and controller, and where re-plans start (ReplannerSettings.replan_from)."""
+    profile and controller, where re-plans start (ReplannerSettings.replan_from) and whether
+    the planner knows the air's steady wind."""
 
     fields: int = 200
     seed_base: int = EVALUATION_SEED_BASE
     profile: FlightProfile = REPORTED
     controller: ControllerSettings = DEFAULT_SETTINGS
     replan_from: str = REPLAN_FROM_REFERENCE
+    wind_known: bool = False
 
     def __post_init__(self) -> None:
         if self.fields < 1 or self.seed_base < 0:
@@ -315,10 +319,11 @@ def fly_cell_field(inputs: CellInputs, cell: Cell, seed: int,
     air, params = air_of(cell.air, seed, settings.controller.sample_period,
                          field.start_altitude)
     replanner = replanner_settings(profile, cell.planner, settings.replan_from)
+    wind = air.settings.wind_ned if settings.wind_known and air is not None else CALM
     flight = fly_fdm(field, library, connections, replanner, profile.search,
                      harness=HarnessSettings.of(profile), controller=settings.controller,
                      params=params, clock=CountingClock(profile.clock_tick),
-                     make_simulator=functools.partial(StallWatchSimulator, air=air))
+                     make_simulator=functools.partial(StallWatchSimulator, air=air), wind=wind)
     o = flight.outcome
     return FlightRow(seed=seed, success=bool(o.success), reason=o.reason,
                      distance=float(o.distance), mean_error=float(flight.mean_position_error),
@@ -344,7 +349,9 @@ def fingerprint(inputs: CellInputs, cell: Cell, settings: MatrixSettings) -> str
                        'connections': connections.library_id, 'rows': len(connections),
                        'cell': dataclasses.asdict(cell), 'drift': params_hash(DRIFT),
                        'profile': repr(settings.profile), 'controller': repr(settings.controller),
-                       'replan_from': settings.replan_from, 'stall_time': STALL_TIME},
+                       'replan_from': settings.replan_from, 'stall_time': STALL_TIME,
+                       # only when on: the flights cached before the option keep their key
+                       **({'wind_known': True} if settings.wind_known else {})},
                       sort_keys=True)
     return hashlib.sha256(text.encode()).hexdigest()[:12]
 
@@ -540,6 +547,7 @@ def run_matrix(cells: list[Cell], sweep: list[Cell], settings: MatrixSettings, o
     swept = [summarize_cell(c, rows[c], connection_count(c)) for c in sweep]
     common = {'seeds': [settings.seeds[0], settings.seeds[-1]],
               'fields_per_cell': settings.fields, 'replan_from': settings.replan_from,
+              'wind_known': settings.wind_known,
               'profile': settings.profile.name, 'wall_s': wall,
               'development_seeds': settings.development}
     flights = sum(len(rows[c]) for c in cells + sweep)
@@ -647,9 +655,12 @@ def _protocol(settings: MatrixSettings) -> list[str]:
         f'W20 15 kt) + {LIGHT_WIND:g} m/s crosswind (towards east); moderate = moderate '
         f'turbulence (W20 30 kt) + {MODERATE_WIND:g} m/s wind towards a seeded direction + a '
         'seeded model mismatch (perturbed_params: aero +-15 %, mass and inertia +-10 %, thrust '
-        '+-10 %). **The planner and the controller do not know the wind** (nor the turbulence '
-        'or the mismatch): they plan and track the nominal still-air library; the issue\'s '
-        '"steady wind known to the planner and controller" is not built yet.',
+        '+-10 %). '
+        + ('**The steady wind is known to the planner** (its plans, and so the controller\'s '
+           'reference, drift with it); the turbulence and the mismatch are not.'
+           if settings.wind_known else
+           '**The planner and the controller do not know the wind** (nor the turbulence or '
+           'the mismatch): they plan and track the nominal still-air library.'),
         '',
         'Planners: no_mi = Maneuver Automaton (no interruption); mi_literal = Algorithm 1 as the '
         'paper reads it (fires only on a cut of the current maneuver, switches at the current '
@@ -667,7 +678,8 @@ def library_built(name: str) -> bool:
 
 def matrix_command(fields: int, seed_base: int, libraries: list[str], airs: list[str],
                    planners: list[str], replan_from: str, sweep_fields: int | None,
-                   sweep_library: str, workers: int, out: Path, notes: list[str]) -> int:
+                   sweep_library: str, workers: int, out: Path, notes: list[str],
+                   wind_known: bool = False) -> int:
     """`mi experiment matrix` (mi_lab.experiment_commands parses): the cells of the built
     libraries and the t_ab sweep, a progress bar, the reports, the wall time printed."""
     import sys
@@ -675,7 +687,8 @@ def matrix_command(fields: int, seed_base: int, libraries: list[str], airs: list
     from tqdm import tqdm
 
     start = _time.perf_counter()
-    settings = MatrixSettings(fields=fields, seed_base=seed_base, replan_from=replan_from)
+    settings = MatrixSettings(fields=fields, seed_base=seed_base, replan_from=replan_from,
+                              wind_known=wind_known)
     sweep_n = fields if sweep_fields is None else sweep_fields
     if sweep_n < 0 or workers < 0:
         raise MatrixError('--sweep-fields and --workers must be >= 0')
