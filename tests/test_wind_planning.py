@@ -185,3 +185,11 @@ def test_mi_run_gives_the_planner_the_wind_unless_unknown():
         assert parameters['planner']['wind'] == planner_wind
     with pytest.raises(MiError, match=r'wind must be \[east, north, up\]'):
         PlannerNodeSettings(wind=(1.0, 2.0))
+
+
+def test_the_matrix_says_whether_the_wind_is_known():
+    from mi_lab.matrix import MatrixSettings, _protocol
+
+    assert 'steady wind is known to the planner' in ' '.join(
+        _protocol(MatrixSettings(wind_known=True)))
+    assert 'do not know the wind' in ' '.join(_protocol(MatrixSettings()))
