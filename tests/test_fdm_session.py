@@ -144,6 +144,20 @@ def test_lockstep_a_step_is_due_with_its_command_and_every_ack():
     assert s.receive_ack('planner', 1).answered
 
 
+def test_lockstep_awaits_the_acks_on_every_ack_period_th_step_only():
+    s = lockstep(acks=('sensor',), ack_period=10)
+    assert not s.receive(command(s, 0), 0, 0).answered  # step 0: a decision state
+    assert s.receive_ack('sensor', 0).answered
+    for k in range(1, 10):  # between decision states the command is all it takes
+        s.step()
+        assert s.receive(command(s, k), k, 0).answered
+    s.step()
+    assert not s.receive(command(s, 10), 10, 0).answered
+    assert s.receive_ack('sensor', 10).answered
+    with pytest.raises(FdmError, match='ack_period must be >= 1'):
+        SessionSettings(ack_period=0)
+
+
 def test_lockstep_the_first_state_must_reach_every_subscriber_before_the_flight_moves():
     s = FlightSession(SessionSettings(pacing='lockstep'))
     s.state_published(lambda: False)  # published, the bag recorder not there yet

@@ -40,10 +40,11 @@ def measured(step: int, position=(0.0, 0.0, -50.0), heading: float = 0.0,
 
 def test_steps_come_once_per_step_period(library, connections):
     s = session(library, connections)
-    decisions = [s.step(measured(k)) for k in range(61)]
-    due = np.array([k for k, d in enumerate(decisions) if d is not None])
-    # the first state's, then every 100 ms of sim time, on the first state at or after it
-    assert due[0] == 0 and len(due) == 6 and np.all((np.diff(due) >= 10) & (np.diff(due) <= 11))
+    steps = [k for k in range(61) if k != 20]  # state 20 lost (real time): decided at 21
+    decisions = {k: s.step(measured(k)) for k in steps}
+    due = [k for k, d in decisions.items() if d is not None]
+    # the states stamped at multiples of 100 ms of sim time (the harness's), in integer ns
+    assert due == [0, 10, 21, 30, 40, 50, 60]
     assert decisions[0].kind is DecisionKind.REPLANNED_FROM_TRIM
     assert s.planning and s.first_trim == STRAIGHT
 

@@ -52,7 +52,8 @@ mi_sensor_node:
     frame_id: map                 # frame of /obstacles and /obstacles/markers (ENU)
     marker_period: 0.5            # [s] least interval of marker updates without news
     show_unknown: true            # also draw the obstacles not seen yet (faded)
-    lockstep_ack: false           # answer each state on /lockstep/ack (FDM lockstep pacing)
+    step_period: 0.1              # [s] sim time between sensings (the planner's decision period)
+    lockstep_ack: false           # answer each decision state on /lockstep/ack (lockstep pacing)
     warn_period: 5.0              # [s] wall, least spacing of repeated warnings
     sensing_range: 100.0          # [m] horizontal detection radius (paper Sec. IV.A.2)
     wall_growth_step: 1.0         # [m] least growth of a partly seen wall that counts as news
@@ -80,7 +81,8 @@ mi_planner:
     start_trim: level_v22         # trim of the first plan
     frame_id: map                 # frame of /plan, /plan/path, /plan/markers, /interruptions
     warn_period: 2.0              # [s] wall, least spacing of repeated warnings
-    lockstep_ack: false           # answer each state on /lockstep/ack (FDM lockstep pacing)
+    lockstep_ack: false           # answer each decision state on /lockstep/ack (lockstep pacing)
+    sensor_node: ''               # lockstep: decide on a state with this node's map of it
     clock_tick: 0.0               # [s] per call: budgets on a counting clock (0 = wall clock)
     step_period: 0.1              # [s] sim time between Algorithm 1 steps (decision period)
     field_length: 750.0           # [m] goal line at x north = field_length

@@ -382,7 +382,8 @@ def _signal_group(pgid: int, sig: int) -> None:
         pass
 
 
-def _load_params(path: Path) -> dict:
+def load_params(path: Path) -> dict:
+    """A ROS 2 parameter YAML as a dict of node sections (LaunchError naming a bad file)."""
     try:
         data = yaml.safe_load(path.read_text())
     except (OSError, yaml.YAMLError) as error:
@@ -492,7 +493,7 @@ def load_overrides(overrides: Sequence[str], params_file: str = '',
                    keys: Sequence[str] | None = None) -> dict[str, dict[str, object]]:
     """`override_values` against a parameter file ('' = the installed graph.yaml)."""
     path = Path(params_file) if params_file else default_params_file()
-    return override_values(overrides, _load_params(path),
+    return override_values(overrides, load_params(path),
                            [n.key for n in GRAPH_NODES] if keys is None else keys)
 
 
@@ -512,7 +513,7 @@ def graph_processes(launch: GraphLaunch) -> list[ProcessSpec]:
     keys = [n.key for n in GRAPH_NODES if n.key in launch.nodes]
     params_file = Path(launch.params_file) if launch.params_file else default_params_file()
     params_file = params_file.resolve()
-    overrides = parse_overrides(launch.overrides, _load_params(params_file), keys)
+    overrides = parse_overrides(launch.overrides, load_params(params_file), keys)
     processes = []
     for key in keys:
         node = graph_node(key)

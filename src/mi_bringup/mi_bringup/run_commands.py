@@ -15,9 +15,12 @@ Each run takes a free ROS_DOMAIN_ID under a lock (unless ROS_DOMAIN_ID is set) w
 this host (mi_bringup.domains), so runs at once never hear each other. A node that dies is
 respawned, at most `--respawns` times (default 3; counted in summary.json).
 
-Lockstep pacing (default): the FDM steps once the controller answered the state and the sensor
-and the planner acknowledged it, and holds state 0 until every subscriber (the recorder and this
-command's monitor included) is matched, so the bag starts at step 0 and has every step. The
+Lockstep pacing (default): the FDM steps once the controller answered the state and, on the
+decision states (every `decision_period` of the profile, the harness's dt), the sensor and the
+planner acknowledged it: the sensor senses, the planner decides on that map, the controller
+flies the plan decided on the state from that state on, as the in-process harness does. It
+holds state 0 until every subscriber (the recorder and this command's monitor included) is
+matched, so the bag starts at step 0 and has every step. The
 planner's time budgets then run on a counting clock, so a seed flies the same way every time.
 Real-time pacing runs on wall time (wall budgets; the first states may precede the recorder).
 The planner flies a flight profile (mi_planner.profile, `--profile`, default `reported`: the
@@ -199,6 +202,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                      help='the FDM flies the Drift perturbed by seed S (aero +-15 %%, mass '
                           'and inertia +-10 %%, thrust +-10 %%) while the library, planner and '
                           'controller keep the nominal model (default: nominal)')
+    run.add_argument('--compare-harness', action='store_true',
+                     help='lockstep only: then fly the in-process harness from the same start '
+                          '(same profile, counting clock, FDM in the loop) and compare plans, '
+                          'interruption events and states exactly; exit 1 at a difference, '
+                          'printed in one line')
     run.set_defaults(handler=_run)
 
 
@@ -270,10 +278,11 @@ def node_parameters(options: RunOptions, field,
     last)."""
     lockstep = options.pacing == 'lockstep'
     profile = options.flight_profile()
-    sensor = {'lockstep_ack': lockstep}
+    sensor = {'lockstep_ack': lockstep, 'step_period': profile.decision_period}
     sensor.update({'field_file': str(Path(options.field_file).resolve())} if options.field_file
                   else {'field_seed': options.field_seed, **dataclasses.asdict(profile.field)})
     planner = dict(profile.planner_parameters(), lockstep_ack=lockstep,
+                   sensor_node=LOCKSTEP_ACKS[0] if lockstep else '',
                    interruption=options.interruption, field_length=float(field.length),
                    field_width=float(field.width),
                    wind=[float(w) for w in options.wind] if options.wind_known
@@ -283,12 +292,14 @@ def node_parameters(options: RunOptions, field,
         'fdm': {'pacing': options.pacing, 'initial_altitude': float(field.start_altitude),
                 'max_steps': options.max_steps, 'lockstep_timeout': LOCKSTEP_TIMEOUT,
                 'lockstep_acks': list(LOCKSTEP_ACKS) if lockstep else [],
+                'lockstep_ack_period': profile.decision_period,
                 'wait_for_subscribers': STATE_SUBSCRIBERS if lockstep else 0,
                 'wind': [float(w) for w in options.wind], 'turbulence': options.turbulence,
                 'air_seed': options.air_seed, 'mismatch_seed': options.mismatch_seed},
         'sensor': sensor,
         'planner': planner,
-        'controller': {},
+        'controller': {'step_period': profile.decision_period,
+                       'planner_node': LOCKSTEP_ACKS[1] if lockstep else ''},
     }
     if checkpoint is not None:  # the same argv starts the flight and resumes it
         parameters['fdm'].update(checkpoint=str(Path(checkpoint).resolve()), resume=True)
@@ -444,6 +455,9 @@ def _run(args: argparse.Namespace) -> int:
                          wind_known=not args.wind_unknown,
                          turbulence=args.turbulence, air_seed=args.air_seed,
                          mismatch_seed=args.mismatch_seed)
+    if args.compare_harness and options.pacing != 'lockstep':
+        raise RunError('--compare-harness needs lockstep pacing (real time is not '
+                       'deterministic)')
     field = _load_field(options)
     check_start(options, field)
     with run_domain(options.discovery) as domain:
@@ -489,7 +503,28 @@ def _run(args: argparse.Namespace) -> int:
     _say(f'bag:     {run_dir / "bag"}')
     _say(f'png:     {run_dir / "flight.png"}')
     _say(f'summary: {run_dir / "summary.md"} ({run_dir / "summary.json"})')
-    return 130 if end == 'interrupted' else 0
+    if end == 'interrupted':
+        return 130
+    return _compare_harness(options, field, record) if args.compare_harness else 0
+
+
+def _compare_harness(options: RunOptions, field, record) -> int:
+    """Fly the in-process twin of the run and print how it compares (mi_bringup.harness_compare):
+    0 when identical, 1 at a difference."""
+    from mi_bringup.harness_compare import effective_parameters, first_difference, fly_harness
+
+    started = time.monotonic()
+    twin = fly_harness(field, effective_parameters(node_parameters(options, field)),
+                       options.max_time)
+    difference, compared = first_difference(record, twin)
+    wall = time.monotonic() - started
+    if difference is not None:
+        _say(f'harness: DIFFERENT, first at {difference}')
+        return 1
+    outcome = twin.outcome
+    _say(f'harness: identical ({compared}); harness {outcome.reason} after '
+         f'{outcome.path_length:.1f} m, {outcome.interruptions} interruptions; {wall:.1f} s wall')
+    return 0
 
 
 def _replay(args: argparse.Namespace) -> int:

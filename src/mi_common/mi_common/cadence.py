@@ -25,6 +25,11 @@ class Cadence:
         """The state stamped `stamp_ns` [ns] is a decision state (lockstep waits for it)."""
         return stamp_ns % self.period_ns == 0
 
+    def wants(self, stamp_ns: int) -> bool:
+        """The state is due or a decision state (a re-offered one is answered again); the others
+        a node skips without decoding them."""
+        return stamp_ns >= self.next_ns or self.on_grid(stamp_ns)
+
     def due(self, stamp_ns: int) -> bool:
         """Act on the state stamped `stamp_ns` [ns]: True once per period (module docstring)."""
         if stamp_ns < self.next_ns:

@@ -195,6 +195,40 @@ class LatchedWait:
             self.answer(msg)
 
 
+class StateGate:
+    """Lockstep: a decision state held unanswered until the word of the node before in the chain
+    is in (the sensor's map for the planner, the planner's plan for the controller), at most
+    `timeout` wall seconds; then it is answered anyway and `expired` counts it.
+
+    `hold(msg)` holds a state (the latest one); `release()` hands it to `answer` once, called
+    when the awaited input has come (the timer calls it when time is up). One steady-clock timer,
+    reset per hold: no timer is created per state.
+    """
+
+    def __init__(self, node: Node, timeout: float, answer: Callable[[object], None]) -> None:
+        self.answer = answer
+        self.held = None
+        self.expired = 0
+        self._timer = node.create_timer(timeout, self._expire,
+                                        clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self._timer.cancel()
+
+    def hold(self, msg: object) -> None:
+        self.held = msg
+        self._timer.reset()
+
+    def release(self) -> None:
+        self._timer.cancel()
+        if self.held is not None:
+            msg, self.held = self.held, None
+            self.answer(msg)
+
+    def _expire(self) -> None:
+        if self.held is not None:
+            self.expired += 1
+        self.release()
+
+
 def spin(node: Node) -> None:
     """Run the node's callbacks until the default context shuts down.
 

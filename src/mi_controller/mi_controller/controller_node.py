@@ -4,9 +4,12 @@ Subscribes `plan` (MotionPlan, latched) and `aircraft/state` (AircraftState); pu
 `controls` (ControlSurfaces, `step` = the state's step, for lockstep pacing) and `tracking_error`
 (TrackingError, built only while something subscribes) once per state. Plan time is the state
 stamp minus the plan's stamp. Before the first plan it holds level flight at `hold_airspeed`
-along the first state's heading. A plan is tracked from the first state stamped after it: the
-planner makes it from state k while this node answers state k, so which one came first must not
-matter (lockstep runs repeat exactly).
+along the first state's heading. A plan is tracked from the state it is stamped with (the
+planner decided it on that state), as the harness does, when it is in before that state is
+answered, else from the next state. With `planner_node` set (lockstep) a decision state
+(mi_common.cadence, every `step_period` of sim time) is answered only once that node's
+LockstepAck of it is in and the plan it names (`revision`) has arrived, so a plan decided on
+state k is always flown from step k (at most PLANNER_WAIT wall seconds, then on what it has).
 
 A restarted controller gets the latest plan at once (latched) and resumes tracking it: started
 mid-flight (its first state past step 0), it holds that state unanswered until the plan is in,
@@ -31,6 +34,7 @@ from dataclasses import dataclass
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
+from mi_common.cadence import Cadence
 from mi_common.catalogue import read_catalogue
 from mi_common.conversions import (
     controls_msg,
@@ -43,15 +47,23 @@ from mi_common.ros_runtime import (
     STREAM_DEPTH,
     InputHealth,
     LatchedWait,
+    StateGate,
     run_node,
     settings_from_parameters,
 )
 from mi_controller import conversions
 from mi_controller.controller import DEFAULT_SETTINGS, PrimitiveTracker
 from mi_controller.scenarios import level_hold_reference
-from mi_interfaces.msg import AircraftState, ControlSurfaces, MotionPlan, TrackingError
+from mi_interfaces.msg import (
+    AircraftState,
+    ControlSurfaces,
+    LockstepAck,
+    MotionPlan,
+    TrackingError,
+)
 
 PLAN_WAIT = 3.0  # [s] wall a controller started mid-flight waits for the latched plan
+PLANNER_WAIT = 3.0  # [s] wall a decision state waits for the planner's word on it (lockstep)
 
 
 @dataclass(frozen=True)
@@ -63,6 +75,8 @@ class ControllerNodeSettings:
     warn_period: float = 2.0     # [s] wall, minimum spacing of repeated warnings
     library_file: str = ''       # primitive library plans must be of ('' = not checked);
                                  # a path or package://<package>/<file>
+    planner_node: str = ''       # lockstep: answer decision states after its plan ('' = no)
+    step_period: float = 0.1     # [s] sim time between the planner's decisions
 
 
 class ControllerNode(Node):
@@ -81,7 +95,10 @@ class ControllerNode(Node):
         self.catalogue = (read_catalogue(package_path(self.settings.library_file))
                           if self.settings.library_file else None)
         self.health = InputHealth(self, self.settings.warn_period)
-        self.plan_wait = LatchedWait(self, PLAN_WAIT, self.answer)
+        self.plan_wait = LatchedWait(self, PLAN_WAIT, self.after_planner)
+        self.cadence = Cadence(self.settings.step_period)
+        self.planner_wait = StateGate(self, PLANNER_WAIT, self.answer)
+        self.planner_ack = (-1, 0)  # (step, revision = plan id) of the planner's latest ack
         # transient local: a (re)started controller gets the latest plan; depth 10: a burst of
         # plans from several publishers cannot push the latest good one out before it is taken
         latched = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
@@ -90,6 +107,8 @@ class ControllerNode(Node):
         self.tracking_pub = self.create_publisher(TrackingError, 'tracking_error', STREAM_DEPTH)
         self.create_subscription(MotionPlan, 'plan', self.plan_callback, latched)
         self.create_subscription(AircraftState, 'aircraft/state', self.state_callback, 10)
+        if self.settings.planner_node:
+            self.create_subscription(LockstepAck, 'lockstep/ack', self.ack_callback, 100)
         self.get_logger().info('tracking plans; holding level flight at '
                                f'{self.settings.hold_airspeed:g} m/s until the first one')
         if self.catalogue is not None:
@@ -118,6 +137,22 @@ class ControllerNode(Node):
         self.get_logger().info(f'plan {msg.plan_id}: {len(msg.samples)} samples, '
                                f'{reference.duration:.1f} s')
         self.plan_wait.release()
+        self.release_when_planned()
+
+    def ack_callback(self, msg: LockstepAck) -> None:
+        if msg.node == self.settings.planner_node:
+            self.planner_ack = (msg.step, msg.revision)
+            self.release_when_planned()
+
+    def release_when_planned(self) -> None:
+        """Answer the held decision state once the planner's word and plan on it are in."""
+        held = self.planner_wait.held
+        if held is None:
+            return
+        step, plan_id = self.planner_ack
+        latest = self.pending_plan[0] if self.pending_plan else self.plan_id
+        if step == held.step and plan_id == latest:
+            self.planner_wait.release()
 
     def state_callback(self, msg: AircraftState) -> None:
         if self.health.checked_state(msg, self.last_state_ns) is None:
@@ -126,7 +161,18 @@ class ControllerNode(Node):
                 and not self.plan_wait.done):
             self.plan_wait.hold(msg)  # started mid-flight: the latched plan is on its way
             return
-        self.answer(msg)
+        self.after_planner(msg)
+
+    def after_planner(self, msg: AircraftState) -> None:
+        """Answer a checked state; a new decision state, with `planner_node`, once the
+        planner's plan on it is in (module docstring)."""
+        stamp_ns = nanoseconds(msg.header.stamp)
+        if (not self.settings.planner_node or stamp_ns == self.last_state_ns
+                or not self.cadence.on_grid(stamp_ns)):
+            self.answer(msg)
+            return
+        self.planner_wait.hold(msg)
+        self.release_when_planned()
 
     def answer(self, msg: AircraftState) -> None:
         """Answer one checked state with controls (module docstring)."""
@@ -135,7 +181,12 @@ class ControllerNode(Node):
             self.publish_answer(msg.step, stamp_ns, *self.last_answer)  # a re-offered state:
             return                                                      # integrators step once
         self.last_state_ns = stamp_ns
-        if self.pending_plan is not None and self.pending_plan[1] < stamp_ns:
+        if self.planner_wait.expired:
+            self.planner_wait.expired = 0
+            self.health.warn('planner', f'state {msg.step}: no word on it from '
+                                        f'{self.settings.planner_node} within {PLANNER_WAIT:g} '
+                                        's: answering with the plan in hand')
+        if self.pending_plan is not None and self.pending_plan[1] <= stamp_ns:
             self.plan_id, self.plan_stamp_ns, self.reference = self.pending_plan
             self.pending_plan = None
         try:

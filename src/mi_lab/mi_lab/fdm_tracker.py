@@ -33,8 +33,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from mi_common.cadence import NS_PER_S
 from mi_common.errors import MiError
-from mi_common.frames import euler_to_quat, quat_to_euler
+from mi_common.frames import euler_to_quat, quat_to_euler, wrap_angle
 from mi_controller.controller import DEFAULT_SETTINGS, ControllerSettings, PrimitiveTracker
 from mi_controller.reference import Reference
 from mi_controller.scenarios import flight_state
@@ -53,7 +54,7 @@ from mi_planner.connections import ConnectionLibrary
 from mi_planner.errors import PlanningError
 from mi_planner.hybrid_astar import SearchSettings
 from mi_planner.interruption import DecisionKind, FlownState, ReplannerSettings
-from mi_planner.library import Library
+from mi_planner.library import PSI, Library
 from mi_planner.plan import CALM, Trajectory
 from mi_sensor.field import Field
 from mi_sensor.sensor import SensorSettings
@@ -151,8 +152,10 @@ class FdmTracker:
         """Fly dt [s] (whole FDM steps) tracking `trajectory` from plan time `plan_time` [s]."""
         if self.failure is not None:
             return AircraftPose(self._path[-1].copy(), self._last_heading)
-        if trajectory is not self._trajectory:
-            self._reference = Reference(trajectory.time, trajectory.position, trajectory.state,
+        if trajectory is not self._trajectory:  # headings wrapped as Reference takes them (and
+            state = trajectory.state.copy()      # the MotionPlan carries them: the same bits)
+            state[:, PSI] = wrap_angle(state[:, PSI])
+            self._reference = Reference(trajectory.time, trajectory.position, state,
                                         trajectory.controls)
             self._trajectory = trajectory
             self.references_built += 1
@@ -161,11 +164,13 @@ class FdmTracker:
         if steps < 1 or abs(steps * h - dt) > 1e-9:
             raise PlanningError(f'harness dt {dt} s is not a whole number of FDM steps '
                                 f'of {h} s')
+        # plan times from integer ns, as the controller node computes them from the stamps
+        h_ns, start_ns = round(h * NS_PER_S), round(plan_time * NS_PER_S)
         for k in range(steps):
             observation = self._simulator.observe()
             self._last_heading = observation.psi
             try:
-                controls, _ = self._controller.command(plan_time + k * h,
+                controls, _ = self._controller.command((start_ns + k * h_ns) * 1e-9,
                                                        flight_state(observation),
                                                        self._reference)
                 self._simulator.step(controls)

@@ -114,11 +114,12 @@ def fly(field: Field, library: Library, connections: ConnectionLibrary | None,
         harness: HarnessSettings = HarnessSettings(), tracker: Tracker | None = None,
         clock: Callable[[], float] = _time.perf_counter,
         planner: HybridAStar | None = None,
-        wind: tuple[float, float, float] = CALM) -> Outcome:
+        wind: tuple[float, float, float] = CALM, start_trim: int | None = None) -> Outcome:
     """Fly `field` from its start (origin, heading north, start altitude, cruise trim) to its
     goal line; see the module docstring. None settings: the defaults. planner: a HybridAStar of
     `library` to reuse across flights (its settings replace `search_settings`; building one
-    costs a few ms). wind: NED [m/s] known to the planner (module docstring)."""
+    costs a few ms). wind: NED [m/s] known to the planner (module docstring). start_trim: the
+    trim id of the first plan (None: the cruise trim, `straight_level_trim`)."""
     settings = settings or ReplannerSettings()
     steps_per_sample = harness.dt / library.sample_period
     if harness.dt <= 0 or abs(steps_per_sample - round(steps_per_sample)) > 1e-6:
@@ -135,7 +136,8 @@ def fly(field: Field, library: Library, connections: ConnectionLibrary | None,
                    if settings.replan_from == REPLAN_FROM_FLOWN else None)
     position = np.array([0.0, 0.0, -field.start_altitude])
     sensor.update(position)
-    first = replanner.start(0.0, straight_level_trim(library), position, 0.0, sensor.known)
+    first = replanner.start(0.0, straight_level_trim(library) if start_trim is None
+                            else start_trim, position, 0.0, sensor.known)
     decisions = [first]
     path = [position]
     plans = [] if first.plan is None else [first.plan]

@@ -5,7 +5,13 @@ Holds the primitive and connection libraries; subscribes `aircraft/state` (Aircr
 (mi_planner.interruption.Replanner, with the node's start, failsafe and obstacle-merge policy
 in mi_planner.planner_session.PlannerSession) and publishes, when the plan changes, `plan`
 (MotionPlan, reliable + transient local), `plan/path` (nav_msgs/Path) and `plan/markers`; and
-`interruptions` (InterruptionEvent) whenever connections were tried. A planner started
+`interruptions` (InterruptionEvent) whenever connections were tried. The steps fall on the
+decision states (mi_common.cadence: stamped at multiples of `step_period`), as the harness's.
+With `lockstep_ack` it answers each decision state on `lockstep/ack` (LockstepAck, `revision`
+the id of the plan in force after it) once it has decided and published; with `sensor_node`
+set (lockstep) it decides on a decision state only once that node's LockstepAck of the state is
+in and so is the map of the revision it names, so it plans on what the state revealed, as the
+harness does (at most SENSOR_WAIT wall seconds, then on what it has). A planner started
 mid-flight holds its first state unanswered until the LATCHED obstacle map has arrived, at most
 MAP_WAIT wall seconds (mi_common.ros_runtime.LatchedWait); without a map by then it plans on
 what it has, and replans when the map comes. `fdm/status` says when the FDM flies its failsafe.
@@ -39,6 +45,7 @@ from mi_common.ros_runtime import (
     STREAM_DEPTH,
     InputHealth,
     LatchedWait,
+    StateGate,
     run_node,
     settings_from_parameters,
 )
@@ -63,6 +70,7 @@ from mi_sensor.conversions import obstacles_from_msg
 
 MAX_OBSTACLES = 10_000  # an obstacle map with more is refused as malformed
 MAP_WAIT = 3.0  # [s] wall a planner started mid-flight waits for the LATCHED map before planning
+SENSOR_WAIT = 3.0  # [s] wall a decision state waits for the sensor's map of it (lockstep)
 
 
 @dataclass(frozen=True)
@@ -79,7 +87,8 @@ class PlannerNodeSettings:
     step_period: float = REPORTED.decision_period  # [s] sim time between Algorithm 1 steps
     frame_id: str = 'map'
     warn_period: float = 2.0      # [s] wall, minimum spacing of repeated warnings
-    lockstep_ack: bool = False    # answer every state on lockstep/ack (FDM lockstep pacing)
+    lockstep_ack: bool = False    # answer each decision state on lockstep/ack (lockstep pacing)
+    sensor_node: str = ''         # lockstep: decide with this node's map of the state ('' = no)
     clock_tick: float = 0.0       # [s] > 0: the wall-time budgets run on a counting clock that
     #                               advances this much per call (deterministic; 0 = wall clock)
     wind: tuple[float, ...] = (0.0, 0.0, 0.0)  # [m/s] steady wind, ENU (where the air moves
@@ -117,7 +126,10 @@ class PlannerNode(Node):
                               search_settings, clock=clock, wind=tuple(enu_to_ned(s.wind)))
         self.session = PlannerSession(replanner, names[s.start_trim], s.step_period)
         self.library = library
-        self.map_wait = LatchedWait(self, MAP_WAIT, self.answer)
+        self.map_wait = LatchedWait(self, MAP_WAIT, self.decide)
+        self.sensor_wait = StateGate(self, SENSOR_WAIT, self.answer)
+        self.map_revision = 0      # ObstacleArray.revision of the latest map received
+        self.sensor_ack = (-1, 0)  # (step, revision) of the sensor's latest LockstepAck
         self.last_state_ns = -1
         self.published_plan_id = 0
         self.counters = {'interruptions': 0, 'replans': 0, 'failed_decisions': 0}
@@ -137,6 +149,8 @@ class PlannerNode(Node):
         self.create_subscription(AircraftState, 'aircraft/state', self.state_callback,
                                  qos_profile_sensor_data)
         self.create_subscription(FdmStatus, 'fdm/status', self.status_callback, LATCHED)
+        if s.sensor_node:
+            self.create_subscription(LockstepAck, 'lockstep/ack', self.ack_callback, 100)
         mode = 'with' if replanner_settings.interruption else 'without'
         self.get_logger().info(
             f'{len(library.trims)} trims, {len(library.maneuvers)} maneuvers, '
@@ -157,7 +171,20 @@ class PlannerNode(Node):
             self.health.drop(f'obstacles.{field}', str(error))
             return
         self.session.merge_obstacles(obstacles)
+        self.map_revision = msg.revision
         self.map_wait.release()
+        self.release_when_mapped()
+
+    def ack_callback(self, msg: LockstepAck) -> None:
+        if msg.node == self.settings.sensor_node:
+            self.sensor_ack = (msg.step, msg.revision)
+            self.release_when_mapped()
+
+    def release_when_mapped(self) -> None:
+        """Decide on the held decision state once the sensor's map of it is in."""
+        held = self.sensor_wait.held
+        if held is not None and self.sensor_ack == (held.step, self.map_revision):
+            self.sensor_wait.release()
 
     def status_callback(self, msg: FdmStatus) -> None:
         self.health.count_received('fdm/status')
@@ -166,19 +193,41 @@ class PlannerNode(Node):
                                    'aircraft\'s pose while it lasts')
 
     def state_callback(self, msg: AircraftState) -> None:
-        if self.health.checked_state(msg, self.last_state_ns) is None:
+        stamp_ns = self.health.checked_state(msg, self.last_state_ns)
+        if stamp_ns is None:
             return  # not acknowledged
+        if not self.session.cadence.wants(stamp_ns):
+            self.last_state_ns = stamp_ns
+            return  # between decision states
         if not self.session.planning and msg.step > 0 and not self.map_wait.done:
             self.map_wait.hold(msg)  # started mid-flight: the LATCHED map is on its way
             return
-        self.answer(msg)
+        self.decide(msg)
+
+    def decide(self, msg: AircraftState) -> None:
+        """Answer a checked state; a decision state, with `sensor_node`, once the sensor's map of
+        it is in (module docstring)."""
+        if not self.settings.sensor_node or not self.session.cadence.on_grid(
+                nanoseconds(msg.header.stamp)):
+            self.answer(msg)
+            return
+        self.sensor_wait.hold(msg)
+        self.release_when_mapped()
 
     def answer(self, msg: AircraftState) -> None:
-        """Process one checked state and acknowledge it (lockstep)."""
+        """Process one checked state and acknowledge a decision state (lockstep)."""
+        expired = self.sensor_wait.expired
         self.process_state(msg)
-        if self.ack_pub is not None:
+        if expired:
+            self.sensor_wait.expired = 0
+            self.health.warn('sensor', f'state {msg.step}: no map of it from '
+                                       f'{self.settings.sensor_node} within {SENSOR_WAIT:g} s: '
+                                       'deciding on the obstacles known')
+        if self.ack_pub is not None and self.session.cadence.on_grid(self.last_state_ns):
+            plan = self.session.replanner.plan
             self.ack_pub.publish(LockstepAck(header=msg.header, node=self.get_name(),
-                                             step=msg.step))
+                                             step=msg.step,
+                                             revision=0 if plan is None else plan.plan_id))
             self.health.count_published('lockstep/ack')
 
     def process_state(self, msg: AircraftState) -> None:

@@ -1,7 +1,8 @@
 """What the planner node decides, without ROS: Algorithm 1 on a stream of states and obstacle maps.
 
 A `PlannerSession` wraps the Replanner (mi_planner.interruption) with the node's policy:
-- pacing: one Algorithm 1 step every `step_period` [s] of the states' sim time;
+- pacing: one Algorithm 1 step on every decision state, every `step_period` [s] of the states'
+  sim time (mi_common.cadence: the states stamped at its multiples, as the harness's dt);
 - start: the first plan starts from the first state, in the start trim when that state is step 0
   (a fresh flight), else (a planner restarted mid-flight) in the library trim nearest to the
   aircraft's airspeed, flight-path angle and turn rate (mi_planner.recovery), at its pose;
@@ -20,6 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from mi_common.cadence import NS_PER_S, Cadence
 from mi_common.flight_state import FlightState
 from mi_planner.interruption import Decision, Replanner
 from mi_planner.library import PSI
@@ -47,12 +49,11 @@ class PlannerSession:
     def __init__(self, replanner: Replanner, start_trim: int, step_period: float) -> None:
         self.replanner = replanner
         self.start_trim = start_trim
-        self.step_period = step_period
         self.known: dict[int, Obstacle] = {}
         self.obstacles = ObstacleSet()
         self.revision = 0             # counts the changes of the merged map
         self.failsafe = False         # the FDM flies its failsafe
-        self.next_step_time = -math.inf
+        self.cadence = Cadence(step_period)
         self.first_trim: int | None = None  # the trim of the first plan, once planned
 
     @property
@@ -78,9 +79,8 @@ class PlannerSession:
     def step(self, state: Measured) -> Decision | None:
         """One Algorithm 1 step when due at the state's time, else None."""
         now = state.time
-        if now < self.next_step_time:
+        if not self.cadence.due(round(now * NS_PER_S)):
             return None
-        self.next_step_time = now + self.step_period
         flight = state.flight
         heading = float(flight.state[PSI])
         if self.replanner.plan is None:

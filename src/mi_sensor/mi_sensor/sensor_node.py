@@ -8,8 +8,11 @@ transient-local, depth 1: once at start, the empty map, then only when something
 and a visualization_msgs/MarkerArray on /obstacles/markers (same QoS; on news and every
 `marker_period` seconds for the moving sensing circle).
 
-With `lockstep_ack` it answers every state on /lockstep/ack (LockstepAck) once it has published
-what that state revealed, for the FDM's lockstep pacing.
+It senses on the decision states only (mi_common.cadence: every `step_period` of sim time, the
+planner's decision period; 0.1 s, every 10th state at 100 Hz), as the in-process harness does.
+With `lockstep_ack` it answers every decision state on /lockstep/ack (LockstepAck, `revision`
+the map's after that state) once it has published what the state revealed: the planner decides
+on that map, and the FDM's lockstep pacing waits for it.
 
 Parameters: one per field of SensorNodeSettings (field_file, field_seed, frame_id, ...), of
 SensorSettings (sensing_range, wall_growth_step) and of FieldSettings (length, ...).
@@ -33,6 +36,7 @@ from rclpy.node import Node
 from rclpy.qos import qos_profile_sensor_data
 from visualization_msgs.msg import MarkerArray
 
+from mi_common.cadence import Cadence
 from mi_common.conversions import flight_state_from_msg
 from mi_common.ros_runtime import (
     LATCHED,
@@ -58,7 +62,8 @@ class SensorNodeSettings:
     frame_id: str = 'map'         # frame of obstacles and obstacles/markers (ENU)
     marker_period: float = 0.5    # [s] least interval of marker updates without news
     show_unknown: bool = True     # also draw the obstacles not seen yet (faded)
-    lockstep_ack: bool = False    # answer each state on lockstep/ack (FDM lockstep pacing)
+    step_period: float = 0.1      # [s] sim time between sensings (the decision period)
+    lockstep_ack: bool = False    # answer each decision state on lockstep/ack (lockstep pacing)
     warn_period: float = 5.0      # [s] wall, least spacing of repeated warnings
 
     def __post_init__(self) -> None:
@@ -66,6 +71,8 @@ class SensorNodeSettings:
             raise FieldError(f'field_seed must be >= 0, got {self.field_seed}')
         if not (math.isfinite(self.marker_period) and self.marker_period >= 0):
             raise FieldError(f'marker_period must be >= 0 s, got {self.marker_period}')
+        if not (math.isfinite(self.step_period) and self.step_period > 0):
+            raise FieldError(f'step_period must be > 0 s, got {self.step_period}')
 
 
 class SensorNode(Node):
@@ -87,6 +94,7 @@ class SensorNode(Node):
         self.marker_period = Duration(seconds=s.marker_period)
         self.show_unknown = s.show_unknown
         self.sensor = RangeSensor(self.field, sensor_settings)
+        self.cadence = Cadence(s.step_period)
         self.last_state_ns = -1
         self.health = InputHealth(self, s.warn_period)
         self.own_parameters = set(self.list_parameters([], 0).names) - inherited
@@ -130,17 +138,23 @@ class SensorNode(Node):
         self.last_markers = self.get_clock().now()
 
     def _state_callback(self, msg: AircraftState) -> None:
-        if self._process_state(msg) and self.ack_pub is not None:
+        stamp_ns = self.health.checked_state(msg, self.last_state_ns)
+        if stamp_ns is None:
+            return
+        self.last_state_ns = stamp_ns
+        if not self.cadence.wants(stamp_ns):
+            return
+        self.cadence.due(stamp_ns)
+        if not self._process_state(msg):
+            return
+        if self.ack_pub is not None and self.cadence.on_grid(stamp_ns):
             self.ack_pub.publish(LockstepAck(header=msg.header, node=self.get_name(),
-                                             step=msg.step))
+                                             step=msg.step, revision=self.sensor.revision))
             self.health.count_published('lockstep/ack')
 
     def _process_state(self, msg: AircraftState) -> bool:
-        """Sense from one state; False if it was dropped."""
-        stamp_ns = self.health.checked_state(msg, self.last_state_ns)
-        if stamp_ns is None:
-            return False
-        self.last_state_ns = stamp_ns
+        """Sense from one checked state (a repeat senses nothing new); False if it was
+        dropped."""
         position = flight_state_from_msg(msg).position
         try:
             news = self.sensor.update(position)
