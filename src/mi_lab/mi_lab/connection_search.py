@@ -219,19 +219,15 @@ def brute_force_pairs(points: SamplePoints, weights: ConnectionWeights,
 
 
 @njit(cache=True)
-def _pair_pass(columns, w, maneuver, threshold, offsets, source, target, t_ab, fill):
+def _forward_pass(columns, w, maneuver, threshold, source, target, t_ab):
     """Pairs p < q of points of different maneuvers with t_ab < threshold, t_ab as
-    `pair_distance` computes it (same operations, same order per pair). fill False: count them
-    per p into offsets[p + 1]; fill True: write pair k of p (from offsets[p]) as p -> q at k and
-    q -> p at k + K (K = offsets[-1]), the layout of `indexed_pairs`; the arrays have one more
-    slot, at 2K, that takes the writes of rejected pairs. The loops run over all q at once
-    without branches (the compiler vectorises the sums; a rejected pair is written to the spare
-    slot instead of skipped), so the search runs near the speed of writing its output."""
+    `pair_distance` computes it (same operations, same order per pair), written as p -> q in
+    order of p, then q, from slot 0; returns their number K. The arrays need K + 1 slots: every
+    pair is written at the next slot, which only a kept pair advances (no branch, so the
+    compiler vectorises the sums and the writes stream)."""
     n = columns.shape[1]
-    half = offsets[n]
-    spare = 2 * half
     total = np.empty(n)
-    keep = np.empty(n, np.int64)
+    k = 0
     for p in range(n):
         m = n - p - 1
         total[:m] = 0.0
@@ -242,47 +238,35 @@ def _pair_pass(columns, w, maneuver, threshold, offsets, source, target, t_ab, f
                 d *= wa
                 total[j] += d * d
         own = maneuver[p]
-        found = 0
         for j in range(m):
-            total[j] = math.sqrt(total[j])
-            keep[j] = (total[j] < threshold) & (maneuver[p + 1 + j] != own)
-            found += keep[j]
-        if not fill:
-            offsets[p + 1] = found
-            continue
-        k = offsets[p]
-        for j in range(m):
-            first = k if keep[j] else spare
-            second = half + k if keep[j] else spare
-            q = p + 1 + j
-            source[first], target[first], t_ab[first] = p, q, total[j]
-            source[second], target[second], t_ab[second] = q, p, total[j]
-            k += keep[j]
+            t = math.sqrt(total[j])
+            source[k], target[k], t_ab[k] = p, p + 1 + j, t
+            k += (t < threshold) & (maneuver[p + 1 + j] != own)
+    return k
 
 
 def streamed_pairs(points: SamplePoints, weights: ConnectionWeights,
                    settings: ConnectionSettings) -> DirectedPairs:
     """The pairs of `indexed_pairs` (same set, same t_ab bit for bit, same layout) written
-    straight into their output: one pass counts the pairs of each source, the next fills the
-    arrays at their offsets, so the memory beyond the result is O(points). For dense
-    thresholds (most pairs connect), where a tree search's cost is its output. psi as a
-    symmetry only (not `literal`)."""
+    straight into their output in one pass: p -> q for p < q, then the q -> p half copied
+    from it. For dense thresholds (most pairs connect), where a tree search's cost is its
+    output. Memory: the output (24 bytes per directed pair) is resident; the arrays are
+    reserved for all n (n - 1) directed pairs of the n points (untouched pages cost no memory),
+    so the count need not be known before. psi as a symmetry only (not `literal`)."""
     if settings.literal:
         raise LibraryError('streamed_pairs treats psi as a symmetry: not for literal=True')
     axes = list(_LINEAR)
     columns = np.ascontiguousarray(points.state.T[axes])
     w = np.ascontiguousarray(weights.w[axes], dtype=float)
     maneuver = np.ascontiguousarray(points.maneuver, dtype=np.int64)
-    offsets = np.zeros(len(points) + 1, np.int64)
-    empty_i, empty_t = np.zeros(0, np.int64), np.zeros(0)
-    _pair_pass(columns, w, maneuver, settings.threshold, offsets, empty_i, empty_i, empty_t,
-               False)
-    np.cumsum(offsets, out=offsets)
-    total = 2 * int(offsets[-1])
-    source, target = np.empty(total + 1, np.int64), np.empty(total + 1, np.int64)
-    t_ab = np.empty(total + 1)
-    _pair_pass(columns, w, maneuver, settings.threshold, offsets, source, target, t_ab, True)
-    return DirectedPairs(source[:total], target[:total], t_ab[:total])
+    n = len(points)
+    slots = n * (n - 1) + 1
+    source, target, t_ab = np.empty(slots, np.int64), np.empty(slots, np.int64), np.empty(slots)
+    half = _forward_pass(columns, w, maneuver, settings.threshold, source, target, t_ab)
+    source[half:2 * half] = target[:half]
+    target[half:2 * half] = source[:half]
+    t_ab[half:2 * half] = t_ab[:half]
+    return DirectedPairs(source[:2 * half], target[:2 * half], t_ab[:2 * half])
 
 
 def find_connections(library: Library, weights: ConnectionWeights,
