@@ -3,7 +3,8 @@
 The field is seed 3 cut to 300 m (bags/examples/seed3_300m.yaml): the wall at 177 m across the
 first plan needs one maneuver interruption. One run (about 20 s) serves most tests; a second one
 checks that a lockstep run is repeatable to the step, and the in-process harness (FDM in the
-loop, same counting clock) is flown on the same field for the stated tolerance. A third run is
+loop, same counting clock, the graph's start) is flown on the same field and must match it
+bit for bit, as `mi run --compare-harness` on a second field checks. A third run is
 cut by Ctrl-C: status 130, a report of what was flown, no process left. In a fourth the FDM is
 SIGKILLed at step 300: mi run respawns it and it resumes the flight from its checkpoint.
 """
@@ -117,8 +118,9 @@ def test_the_bag_holds_every_topic_with_the_expected_counts(flight):
         msg = store.deserialize_cdr(data, msgtype)
         answered[topic].add((msg.step, getattr(msg, 'node', '')))
     assert set(range(states - 2)) <= {k for k, _ in answered['/controls']}
-    for node in ('mi_sensor_node', 'mi_planner'):
-        assert set(range(states - 2)) <= {k for k, n in answered['/lockstep/ack'] if n == node}
+    for node in ('mi_sensor_node', 'mi_planner'):  # on the decision states only (0.1 s)
+        acked = {k for k, n in answered['/lockstep/ack'] if n == node}
+        assert set(range(0, states - 2, 10)) <= acked <= set(range(0, states, 10))
     assert counts['/tracking_error'] == counts['/controls']
     # sim time everywhere: state k is stamped k x 10 ms, the nodes' stamps follow /clock
     np.testing.assert_allclose(record.times[np.argsort(record.steps)], steps * 0.01, atol=1e-9)
@@ -186,23 +188,29 @@ def test_a_lockstep_run_repeats_to_the_step(flight):
     assert np.array_equal(a.path[np.argsort(a.steps)][:n], b.path[np.argsort(b.steps)][:n])
 
 
-def test_the_graph_flies_as_the_in_process_harness_within_tolerance(flight):
-    from mi_fdm.params import DRIFT, params_hash
-    from mi_lab.fdm_tracker import fly_fdm
-    from mi_planner.clock import CountingClock
-    from mi_planner.connections import load_connections
-    from mi_planner.library import DEFAULT_CONNECTIONS, DEFAULT_LIBRARY, load_library
+def test_the_graph_flies_exactly_as_the_in_process_harness(flight):
+    """Issue 16 point 1: the harness flown from the graph's start with the run's parameters
+    makes the same plans and interruption and flies the same states, bit for bit."""
+    from mi_bringup.harness_compare import effective_parameters, first_difference, fly_harness
+    from mi_bringup.run_commands import RunOptions, node_parameters
 
-    library = load_library(Path(DEFAULT_LIBRARY), fdm_hash=params_hash(DRIFT))
-    connections = load_connections(Path(DEFAULT_CONNECTIONS), library.library_id)
-    harness = fly_fdm(load_field(FIELD), library, connections,
-                      clock=CountingClock(3e-5)).outcome
-    graph = json.loads((flight['bag'].parent / 'summary.json').read_text())['outcome']
-    # Same outcome and interruption count; the paths differ in detail (the harness decides on
-    # its 0.1 s steps from its own sensor, the graph on the FDM's 100 Hz states).
-    assert harness.success == graph['crossed']
-    assert harness.interruptions == graph['interruptions']
-    assert graph['distance'] == pytest.approx(harness.path_length, rel=0.02)
+    field = load_field(FIELD)
+    options = RunOptions(field_file=str(FIELD), max_time=MAX_TIME)
+    twin = fly_harness(field, effective_parameters(node_parameters(options, field)), MAX_TIME)
+    difference, compared = first_difference(load_flight(flight['bag']), twin)
+    assert difference is None, difference
+    assert twin.outcome.success and twin.outcome.interruptions == 1, compared
+
+
+def test_mi_run_compare_harness_on_a_second_seed(tmp_path):
+    """`mi run --compare-harness` on a generated field, a few seconds: exit 0, identical."""
+    with graph_session(tmp_path / 'logs') as graph:
+        process = graph.run(graph.mi('run', '--field-seed', '7', '--max-time', '3',
+                                     '--bags-dir', str(tmp_path / 'bags'),
+                                     '--compare-harness'), 'compare', 240)
+    assert process.returncode == 0, process.describe()
+    line = [x for x in process.stdout().splitlines() if x.startswith('mi run: harness:')]
+    assert len(line) == 1 and line[0].startswith('mi run: harness: identical (301 states'), line
 
 
 def test_ctrl_c_stops_every_process_and_reports_what_was_flown(tmp_path):

@@ -2,12 +2,14 @@
 process in lockstep, must make the same plans and InterruptionEvents as in the recording.
 
 The driver publishes the recorded CDR bytes unchanged: before state k, every obstacle map the
-sensor stamped earlier than state k (the live planner handled state k while the sensor was
-still processing it, so a map stamped with state k itself came after); then state k; then it
-waits for the planner's LockstepAck of step k (resending state k after a timeout: a duplicate
-is a no-op for the planner). The planner runs with the run's parameters (summary.json beside
-the bag), with its budgets on the counting clock. Compared: per plan its id, stamp and primitive
-ids; per event its stamp, success, plan ids, primitives and switch samples.
+sensor stamped at or before state k (the live planner decided on state k with the sensor's map
+of it), and, in the sensor's place (the run's `sensor_node`), its LockstepAck of state k naming
+the latest map's revision; then state k; on a decision state (stamped at a multiple of the
+planner's `step_period`) it waits for the planner's LockstepAck of step k (resending state k
+after a timeout: a duplicate is a no-op for the planner). The planner runs with the run's
+parameters (summary.json beside the bag), with its budgets on the counting clock. Compared: per
+plan its id, stamp and primitive ids; per event its stamp, success, plan ids, primitives and
+switch samples.
 """
 
 from __future__ import annotations
@@ -22,6 +24,8 @@ from rclpy.qos import QoSProfile
 
 from mi_bringup.bag_io import project_typestore, read_messages
 from mi_bringup.flight_report import RecordedEvent, load_flight
+from mi_common.cadence import NS_PER_S, Cadence
+from mi_common.conversions import time_msg
 from mi_common.errors import MiError
 from mi_common.ros_runtime import LATCHED, ros_session
 from mi_interfaces.msg import (
@@ -94,6 +98,7 @@ class ReplayDriver(Node):
         self.events: list[tuple] = []
         self.last_output = time.monotonic()
         self.ack_sub = self.create_subscription(LockstepAck, '/lockstep/ack', self._ack, 100)
+        self.sensor_ack_pub = self.create_publisher(LockstepAck, '/lockstep/ack', 100)
         self.plan_sub = self.create_subscription(
             MotionPlan, '/plan', self._plan, QoSProfile(depth=100))
         self.event_sub = self.create_subscription(
@@ -123,16 +128,18 @@ class ReplayDriver(Node):
             msg.from_primitive, msg.from_sample, msg.to_primitive, msg.to_sample).key())
 
 
-def _inputs(bag: Path) -> tuple[list[tuple[int, float, bytes]], list[tuple[float, bytes]]]:
-    """(step, stamp, cdr) of every state in step order, (stamp, cdr) of every obstacle map."""
+def _inputs(bag: Path) -> tuple[list[tuple[int, int, bytes]], list[tuple[int, int, bytes]]]:
+    """(step, stamp [ns], cdr) of every state in step order, (stamp [ns], revision, cdr) of
+    every obstacle map."""
     store = project_typestore()
     states, maps = {}, []
     for topic, msgtype, _, data in read_messages(bag, ('/aircraft/state', '/obstacles')):
         msg = store.deserialize_cdr(data, msgtype)
+        stamp_ns = msg.header.stamp.sec * NS_PER_S + msg.header.stamp.nanosec
         if topic == '/obstacles':
-            maps.append((_stamp(msg.header), data))
+            maps.append((stamp_ns, int(msg.revision), data))
         else:
-            states.setdefault(int(msg.step), (_stamp(msg.header), data))
+            states.setdefault(int(msg.step), (stamp_ns, data))
     return [(k, *states[k]) for k in sorted(states)], maps
 
 
@@ -155,6 +162,8 @@ def replay_planner(bag: Path, planner_parameters: dict, log_dir: Path) -> Replay
     states, maps = _inputs(bag)
     spec = with_parameters(graph_processes(GraphLaunch(nodes=('planner',)))[0],
                            dict(planner_parameters, lockstep_ack=True))
+    cadence = Cadence(planner_parameters['step_period'])
+    sensor = planner_parameters.get('sensor_node', '')
     with ros_session([]) as (context, _), Launcher([spec], log_dir) as planner:
         driver = ReplayDriver(context=context)
         executor = SingleThreadedExecutor(context=context)
@@ -162,11 +171,19 @@ def replay_planner(bag: Path, planner_parameters: dict, log_dir: Path) -> Replay
         try:
             _spin_until(executor, driver.ready, START_TIMEOUT, 'the planner to match', planner)
             started = time.monotonic()
-            sent_maps = 0
-            for step, stamp, data in states:
-                while sent_maps < len(maps) and maps[sent_maps][0] < stamp - 1e-9:
-                    driver.obstacles_pub.publish(maps[sent_maps][1])
+            sent_maps, revision = 0, 0
+            for step, stamp_ns, data in states:
+                while sent_maps < len(maps) and maps[sent_maps][0] <= stamp_ns:
+                    _, revision, map_data = maps[sent_maps]
+                    driver.obstacles_pub.publish(map_data)
                     sent_maps += 1
+                if not cadence.on_grid(stamp_ns):
+                    driver.state_pub.publish(data)  # the planner skips it
+                    continue
+                if sensor:
+                    ack = LockstepAck(node=sensor, step=step, revision=revision)
+                    ack.header.stamp = time_msg(stamp_ns)
+                    driver.sensor_ack_pub.publish(ack)
                 for attempt in range(MAX_RESENDS + 1):
                     driver.state_pub.publish(data)
                     try:

@@ -363,6 +363,15 @@ def _failure(graph, deadline: float, what: str, logs: Path, executor, *more) -> 
     return None
 
 
+def _listening(monitor, lockstep: bool) -> bool:
+    """The sensor, planner, controller and recorder take the state; in lockstep also the
+    planner and the controller each other's predecessor's LockstepAck (sensor -> planner ->
+    controller: a decision state waits for them), so no ack of state 0 is lost."""
+    return (monitor.count_subscribers('/aircraft/state') >= STATE_SUBSCRIBERS - 1
+            and (not lockstep or (monitor.count_subscribers('/lockstep/ack') >= 2
+                                  and monitor.count_publishers('/lockstep/ack') >= 2)))
+
+
 def fly_graph(options: RunOptions, field, run_dir: Path, wall_timeout: float,
               respawns: dict | None = None) -> str:
     """Run the graph until the flight is over; return the monitor's end reason. Every process
@@ -389,12 +398,11 @@ def fly_graph(options: RunOptions, field, run_dir: Path, wall_timeout: float,
         failure = None
         try:
             graph.start()
-            # The FDM starts once the sensor, planner and controller listen (and this monitor):
-            # they all get the same first state, the controller answers it before the first
-            # plan exists, whichever process started faster.
+            # The FDM starts once the sensor, planner and controller listen (and this monitor,
+            # and in lockstep the chain of acks): they all get the same first state, whichever
+            # process started faster.
             deadline = time.monotonic() + START_TIMEOUT
-            while (monitor.count_subscribers('/aircraft/state') < STATE_SUBSCRIBERS - 1
-                   and not stop.is_set()):
+            while not _listening(monitor, options.pacing == 'lockstep') and not stop.is_set():
                 failure = _failure(graph, deadline, 'the nodes to subscribe', logs, executor)
                 if failure:
                     break

@@ -3,115 +3,23 @@ rosbag2_bagfile_information:
   compression_mode: ''
   custom_data: null
   duration:
-    nanoseconds: 24771784712
+    nanoseconds: 29360781951
   files:
   - duration:
-      nanoseconds: 24771784712
-    message_count: 8733
+      nanoseconds: 29360781951
+    message_count: 5513
     path: bag.mcap
     starting_time:
-      nanoseconds_since_epoch: 1797227461208589786
-  message_count: 8733
+      nanoseconds_since_epoch: 1797491765368625938
+  message_count: 5513
   relative_file_paths:
   - bag.mcap
   ros_distro: rosbags
   starting_time:
-    nanoseconds_since_epoch: 1797227461208589786
+    nanoseconds_since_epoch: 1797491765368625938
   storage_identifier: mcap
   topics_with_message_count:
-  - message_count: 2446
-    topic_metadata:
-      name: /lockstep/ack
-      offered_qos_profiles:
-      - avoid_ros_namespace_conventions: false
-        deadline:
-          nsec: 854775807
-          sec: 9223372036
-        depth: 0
-        durability: volatile
-        history: unknown
-        lifespan:
-          nsec: 854775807
-          sec: 9223372036
-        liveliness: automatic
-        liveliness_lease_duration:
-          nsec: 854775807
-          sec: 9223372036
-        reliability: reliable
-      serialization_format: cdr
-      type: mi_interfaces/msg/LockstepAck
-      type_description_hash: 
-        RIHS01_ceedb36cfe673e963fe86737140f4f899548e6195e59653b5a09fc4a1ebd43e3
-  - message_count: 25
-    topic_metadata:
-      name: /mi_sensor_node/health
-      offered_qos_profiles:
-      - avoid_ros_namespace_conventions: false
-        deadline:
-          nsec: 854775807
-          sec: 9223372036
-        depth: 0
-        durability: transient_local
-        history: unknown
-        lifespan:
-          nsec: 854775807
-          sec: 9223372036
-        liveliness: automatic
-        liveliness_lease_duration:
-          nsec: 854775807
-          sec: 9223372036
-        reliability: reliable
-      serialization_format: cdr
-      type: std_msgs/msg/String
-      type_description_hash: 
-        RIHS01_df668c740482bbd48fb39d76a70dfd4bd59db1288021743503259e948f6b1a18
-  - message_count: 31
-    topic_metadata:
-      name: /obstacles
-      offered_qos_profiles:
-      - avoid_ros_namespace_conventions: false
-        deadline:
-          nsec: 854775807
-          sec: 9223372036
-        depth: 0
-        durability: transient_local
-        history: unknown
-        lifespan:
-          nsec: 854775807
-          sec: 9223372036
-        liveliness: automatic
-        liveliness_lease_duration:
-          nsec: 854775807
-          sec: 9223372036
-        reliability: reliable
-      serialization_format: cdr
-      type: mi_interfaces/msg/ObstacleArray
-      type_description_hash: 
-        RIHS01_09d6fbf1de1ecc69acdeeff32d4a303490c8eac38be17bf5de6359064754648e
-  - message_count: 47
-    topic_metadata:
-      name: /obstacles/markers
-      offered_qos_profiles:
-      - avoid_ros_namespace_conventions: false
-        deadline:
-          nsec: 854775807
-          sec: 9223372036
-        depth: 0
-        durability: transient_local
-        history: unknown
-        lifespan:
-          nsec: 854775807
-          sec: 9223372036
-        liveliness: automatic
-        liveliness_lease_duration:
-          nsec: 854775807
-          sec: 9223372036
-        reliability: reliable
-      serialization_format: cdr
-      type: visualization_msgs/msg/MarkerArray
-      type_description_hash: 
-        RIHS01_86cb8800b6fb05b5eff1abd7a56f62a5641d3ae9a1c29e78e67e704f1d067dcf
-  - message_count: 1223
+  - message_count: 1241
     topic_metadata:
       name: /controls
       offered_qos_profiles:
@@ -134,7 +42,30 @@ rosbag2_bagfile_information:
       type: mi_interfaces/msg/ControlSurfaces
       type_description_hash: 
         RIHS01_88a071e880b6892afe2c70bcc4fb8fc28ce57cbb236ae711a9f92579bd2b0ab2
-  - message_count: 23
+  - message_count: 248
+    topic_metadata:
+      name: /lockstep/ack
+      offered_qos_profiles:
+      - avoid_ros_namespace_conventions: false
+        deadline:
+          nsec: 854775807
+          sec: 9223372036
+        depth: 0
+        durability: volatile
+        history: unknown
+        lifespan:
+          nsec: 854775807
+          sec: 9223372036
+        liveliness: automatic
+        liveliness_lease_duration:
+          nsec: 854775807
+          sec: 9223372036
+        reliability: reliable
+      serialization_format: cdr
+      type: mi_interfaces/msg/LockstepAck
+      type_description_hash: 
+        RIHS01_89ceb8618eac055734baa4385947d3c1ecb8bf10ad8ee1b53e1d598d84a0e3da
+  - message_count: 29
     topic_metadata:
       name: /mi_controller/health
       offered_qos_profiles:
@@ -157,7 +88,76 @@ rosbag2_bagfile_information:
       type: std_msgs/msg/String
       type_description_hash: 
         RIHS01_df668c740482bbd48fb39d76a70dfd4bd59db1288021743503259e948f6b1a18
-  - message_count: 1223
+  - message_count: 31
+    topic_metadata:
+      name: /mi_sensor_node/health
+      offered_qos_profiles:
+      - avoid_ros_namespace_conventions: false
+        deadline:
+          nsec: 854775807
+          sec: 9223372036
+        depth: 0
+        durability: transient_local
+        history: unknown
+        lifespan:
+          nsec: 854775807
+          sec: 9223372036
+        liveliness: automatic
+        liveliness_lease_duration:
+          nsec: 854775807
+          sec: 9223372036
+        reliability: reliable
+      serialization_format: cdr
+      type: std_msgs/msg/String
+      type_description_hash: 
+        RIHS01_df668c740482bbd48fb39d76a70dfd4bd59db1288021743503259e948f6b1a18
+  - message_count: 24
+    topic_metadata:
+      name: /obstacles
+      offered_qos_profiles:
+      - avoid_ros_namespace_conventions: false
+        deadline:
+          nsec: 854775807
+          sec: 9223372036
+        depth: 0
+        durability: transient_local
+        history: unknown
+        lifespan:
+          nsec: 854775807
+          sec: 9223372036
+        liveliness: automatic
+        liveliness_lease_duration:
+          nsec: 854775807
+          sec: 9223372036
+        reliability: reliable
+      serialization_format: cdr
+      type: mi_interfaces/msg/ObstacleArray
+      type_description_hash: 
+        RIHS01_09d6fbf1de1ecc69acdeeff32d4a303490c8eac38be17bf5de6359064754648e
+  - message_count: 41
+    topic_metadata:
+      name: /obstacles/markers
+      offered_qos_profiles:
+      - avoid_ros_namespace_conventions: false
+        deadline:
+          nsec: 854775807
+          sec: 9223372036
+        depth: 0
+        durability: transient_local
+        history: unknown
+        lifespan:
+          nsec: 854775807
+          sec: 9223372036
+        liveliness: automatic
+        liveliness_lease_duration:
+          nsec: 854775807
+          sec: 9223372036
+        reliability: reliable
+      serialization_format: cdr
+      type: visualization_msgs/msg/MarkerArray
+      type_description_hash: 
+        RIHS01_86cb8800b6fb05b5eff1abd7a56f62a5641d3ae9a1c29e78e67e704f1d067dcf
+  - message_count: 1241
     topic_metadata:
       name: /tracking_error
       offered_qos_profiles:
@@ -203,7 +203,7 @@ rosbag2_bagfile_information:
       type: mi_interfaces/msg/InterruptionEvent
       type_description_hash: 
         RIHS01_b720733d0108140763748790d8365b97a9b0dcba6c2016b314807714cb2a438d
-  - message_count: 20
+  - message_count: 25
     topic_metadata:
       name: /mi_planner/health
       offered_qos_profiles:
@@ -295,7 +295,7 @@ rosbag2_bagfile_information:
       type: nav_msgs/msg/Path
       type_description_hash: 
         RIHS01_1957a5bb3cee5da65c4e52e52b65a93df227efce4c20f8458b36e73066ca334b
-  - message_count: 1222
+  - message_count: 1240
     topic_metadata:
       name: /aircraft/odom
       offered_qos_profiles:
@@ -318,7 +318,7 @@ rosbag2_bagfile_information:
       type: nav_msgs/msg/Odometry
       type_description_hash: 
         RIHS01_3cc97dc7fb7502f8714462c526d369e35b603cfc34d946e3f2eda2766dfec6e0
-  - message_count: 1222
+  - message_count: 1240
     topic_metadata:
       name: /aircraft/state
       offered_qos_profiles:
@@ -341,7 +341,7 @@ rosbag2_bagfile_information:
       type: mi_interfaces/msg/AircraftState
       type_description_hash: 
         RIHS01_294762f5a082772a38c7a78700ad16a3d0cb8bbadb51de8aef4bd5947fbc0e2b
-  - message_count: 1223
+  - message_count: 124
     topic_metadata:
       name: /clock
       offered_qos_profiles:
@@ -387,7 +387,7 @@ rosbag2_bagfile_information:
       type: mi_interfaces/msg/FdmStatus
       type_description_hash: 
         RIHS01_e752d38084b92f02ba8dff287fc0a45810b41968238a5be08fa1b710083d5c49
-  - message_count: 17
+  - message_count: 18
     topic_metadata:
       name: /mi_fdm/health
       offered_qos_profiles:
