@@ -3,6 +3,9 @@
 # On a full ROS 2 install use colcon instead (see README).
 
 PYTHON ?= python3
+# uv installs the pinned wheels (the same versions, the same files as pip) in under a minute where
+# pip takes about six; pip is the fallback when uv cannot be installed or fails.
+UV_VERSION := 0.13.15
 VENV := .venv
 PY := $(VENV)/bin/python
 STAMPS := $(VENV)/.mi-stamps
@@ -23,7 +26,10 @@ $(STAMPS)/deps: requirements.lock tools/system_packages.sh
 	@tools/system_packages.sh $(PYTHON)
 	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	@touch $(VENV)/COLCON_IGNORE  # keep `colcon build` at the root out of the venv
-	$(PY) -m pip install --quiet --disable-pip-version-check -r requirements.lock
+	@$(PY) -m pip install --quiet --disable-pip-version-check uv==$(UV_VERSION) \
+	  && $(VENV)/bin/uv pip install --quiet --python $(PY) -r requirements.lock \
+	  || { echo 'make setup: uv failed; installing with pip (slower)' >&2; \
+	       $(PY) -m pip install --quiet --disable-pip-version-check -r requirements.lock; }
 	@mkdir -p $(STAMPS) && touch $@
 
 # mi_interfaces is built with CMake straight into the venv prefix, which the wheels already use as
