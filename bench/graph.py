@@ -6,9 +6,11 @@ from sensor and planner, the planner on its counting clock) fly field seed 3 for
 is measured with nothing else on the graph's topics: this process only takes the FDM's
 `~/health` counters (about 1 per wall second), and a run's factor is the published-state count
 over the receive time between the first counter past the 1st simulated second and the last one
-before the end (start-up and shutdown excluded). The last flight says where each step's wall
+before the end (start-up and shutdown excluded); beside it each node process's CPU time per
+step over the same stretch (/proc/<pid>/stat). The last flight says where each step's wall
 time goes, measured at this process's subscriber (rmw receive times): state k -> the
-controller's command, the sensor's and the planner's acks of k, and the last answer -> state
+controller's command, on the decision states (the sensor and the planner act on every 10th
+state, issue 16) also the sensor's and the planner's acks of k, and the last answer -> state
 k+1 (the FDM's turnaround: its step plus the DDS hops). That observer takes every state,
 command and ack (about 0.9 ms of CPU per step on the graph's two cores), so that flight is
 slower; its own factor is printed beside the breakdown.
@@ -23,7 +25,7 @@ work plus one DDS hop), over --realtime-seconds.
 
     .venv/bin/python bench/graph.py [--sim-seconds 40] [--runs 3] [--realtime-seconds 10]
 
-Targets (issue 7): lockstep >= 5x real time; latency p99 <= 5 ms.
+Targets (issues 7 and 16): lockstep >= 10x real time; latency p99 <= 5 ms.
 """
 
 from __future__ import annotations
@@ -46,25 +48,34 @@ from support.graph import graph_session  # noqa: E402
 from mi_bringup.run_commands import RATE_HZ, RunOptions, graph_specs  # noqa: E402
 from mi_sensor.field import field_from_seed  # noqa: E402
 
-RTF_TARGET = 5.0
+RTF_TARGET = 10.0
 P99_TARGET = 5.0  # [ms]
 SEED = 3
 
 
-def _start(graph, options: RunOptions, observers: int) -> None:
+def _start(graph, options: RunOptions, observers: int) -> dict:
     """Start sensor, planner and controller (`mi run`'s parameters, no recorder), then the FDM
-    once they and `observers` subscriptions of this process take the state; in lockstep the
-    FDM also waits for all of them before its first step."""
+    once they and `observers` subscriptions of this process take the state (in lockstep also
+    once the planner and the controller take the acks); in lockstep the FDM also waits for all
+    of them before its first step. Returns the processes by name."""
     listeners = 3 + observers
     others, fdm = graph_specs(options, field_from_seed(SEED), Path('/nonexistent'))
     waits = listeners if options.pacing == 'lockstep' else 0
     argv = tuple(a.replace('wait_for_subscribers:=5', f'wait_for_subscribers:={waits}')
                  for a in fdm[0].argv)
-    for spec in others:
-        if spec.name != 'recorder':
-            graph.start(spec.argv, spec.name)
+    processes = {spec.name: graph.start(spec.argv, spec.name) for spec in others
+                 if spec.name != 'recorder'}
     graph.wait_for_subscribers('/aircraft/state', listeners, timeout=60)
-    graph.start(argv, 'fdm')
+    if options.pacing == 'lockstep':
+        graph.wait_for_subscribers('/lockstep/ack', 2, timeout=60)
+    processes['fdm'] = graph.start(argv, 'fdm')
+    return processes
+
+
+def _cpu_seconds(pid: int) -> float:
+    """User + system CPU time [s] of a process so far (/proc/<pid>/stat)."""
+    fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
 
 
 def _stamp_ns(cdr: bytes) -> int:
@@ -105,9 +116,15 @@ def lockstep_rate(sim_seconds: float, log_dir: Path, run: int) -> float:
 
     with graph_session(log_dir / f'lockstep-rate-{run}') as graph:
         health = graph.collect('/mi_fdm/health', String, qos=LATCHED)
-        _start(graph, options, observers=0)
+        processes = _start(graph, options, observers=0)
+        graph.spin_until(lambda: bool(health) and published(health[-1][0]) >= first,
+                         60, f'step {first}')
+        cpu0 = {name: _cpu_seconds(p.pid) for name, p in processes.items()}
+        steps0 = published(health[-1][0])
         graph.spin_until(lambda: bool(health) and published(health[-1][0]) >= last,
                          30 + 20 * sim_seconds, f'step {last}')
+        cpu = {name: _cpu_seconds(p.pid) - cpu0[name] for name, p in processes.items()}
+        cpu_steps = published(health[-1][0]) - steps0
     counts = [(published(msg), ns) for msg, ns in health if first <= published(msg) < last]
     if len(counts) < 2:
         raise SystemExit(f'lockstep: {len(counts)} health counters inside the run; '
@@ -116,7 +133,9 @@ def lockstep_rate(sim_seconds: float, log_dir: Path, run: int) -> float:
     wall = (ns1 - ns0) * 1e-9
     rtf = (steps1 - steps0) / RATE_HZ / wall
     print(f'  run {run}: {steps1 - steps0} steps ({(steps1 - steps0) / RATE_HZ:.1f} s sim) in '
-          f'{wall:.2f} s wall: {rtf:.2f}x, {1e3 / (rtf * RATE_HZ):.2f} ms/step')
+          f'{wall:.2f} s wall: {rtf:.2f}x, {1e3 / (rtf * RATE_HZ):.2f} ms/step; CPU per step: '
+          + ', '.join(f'{name} {1e3 * seconds / cpu_steps:.2f} ms'
+                      for name, seconds in sorted(cpu.items())))
     return rtf
 
 
@@ -161,30 +180,28 @@ def lockstep_breakdown(sim_seconds: float, log_dir: Path) -> None:
     state_at = _by_step(states)
     first = round(RATE_HZ)  # from the 1st simulated second on
     wall = (state_at[last] - state_at[first]) * 1e-9
-    answers = {'controller command': _by_step(controls),
-               'sensor ack': _by_step(acks, 'mi_sensor_node'),
-               'planner ack': _by_step(acks, 'mi_planner')}
-    steps = [k for k in range(first, last) if all(k in a for a in answers.values())
-             and k + 1 in state_at]
+    period = round(RATE_HZ * options.flight_profile().decision_period)
+    command = _by_step(controls)
+    acks = {'sensor ack': _by_step(acks, 'mi_sensor_node'),
+            'planner ack': _by_step(acks, 'mi_planner')}
     print(f'  with a raw observer of every state, command and ack: '
           f'{(last - first) / RATE_HZ / wall:.2f}x; per step, from state k received there '
-          f'(median / p99 / mean over {len(steps)} steps):')
-    latest = np.zeros(len(steps))
-    for name, at in answers.items():
-        delay = np.array([(at[k] - state_at[k]) * 1e-6 for k in steps])
-        latest = np.maximum(latest, delay)
-        print(f'    {name:<20} {np.median(delay):6.2f} / {np.percentile(delay, 99):6.2f} / '
-              f'{delay.mean():6.2f} ms')
-    turnaround = np.array([(state_at[k + 1] - state_at[k]) * 1e-6 for k in steps]) - latest
-    print(f'    {"last answer":<20} {np.median(latest):6.2f} / {np.percentile(latest, 99):6.2f}'
-          f' / {latest.mean():6.2f} ms')
-    print(f'    {"-> state k+1 (FDM)":<20} {np.median(turnaround):6.2f} / '
-          f'{np.percentile(turnaround, 99):6.2f} / {turnaround.mean():6.2f} ms')
-    decisions = [i for i, k in enumerate(steps) if k % round(RATE_HZ * 0.1) == 0]
-    planner = np.array([(answers['planner ack'][steps[i]] - state_at[steps[i]]) * 1e-6
-                        for i in decisions])
-    print(f'    planner on its decision steps (every 0.1 s): median {np.median(planner):.2f} ms,'
-          f' mean {planner.mean():.2f} ms')
+          f'(median / p99 / mean):')
+    for title, decision in (('between decision states', False),
+                            (f'decision states (every {period} steps)', True)):
+        answers = {**(acks if decision else {}), 'controller command': command}
+        steps = [k for k in range(first, last) if (k % period == 0) == decision
+                 and all(k in a for a in answers.values()) and k + 1 in state_at]
+        print(f'    {title}, {len(steps)} steps:')
+        latest = np.zeros(len(steps))
+        for name, at in answers.items():
+            delay = np.array([(at[k] - state_at[k]) * 1e-6 for k in steps])
+            latest = np.maximum(latest, delay)
+            print(f'      {name:<20} {np.median(delay):6.2f} / {np.percentile(delay, 99):6.2f}'
+                  f' / {delay.mean():6.2f} ms')
+        turnaround = np.array([(state_at[k + 1] - state_at[k]) * 1e-6 for k in steps]) - latest
+        print(f'      {"-> state k+1 (FDM)":<20} {np.median(turnaround):6.2f} / '
+              f'{np.percentile(turnaround, 99):6.2f} / {turnaround.mean():6.2f} ms')
 
 
 def realtime(seconds: float, log_dir: Path) -> None:
