@@ -18,8 +18,9 @@ about 64 % of all sample pairs of the default library (about 183 million connect
 With --bound (issue 15 point 5) it measures instead the search against its real limit, writing
 its output: on each library present (gentle, src/mi_planner/mi_planner/data/library.npz, and
 agile, library_agile.npz, each with the weights stored in its connection library), at
---bound-stride (default 1), the CPU time of `streamed_pairs` (two passes: count the pairs per
-source, then write them at their offsets; the memory beyond the result is O(samples)) beside
+--bound-stride (default 1), the CPU time of `streamed_pairs` (user and system; one pass that
+writes the p -> q pairs as it finds them, then the q -> p half copied; the memory beyond the
+result is O(samples)) beside
 the CPU time to allocate and fill arrays of the same size and dtypes in memory (source and
 target int64, t_ab float64; in a fresh process, so on fresh pages as the search's), pairs per
 second of both, their ratio (target <= 2) and the
@@ -227,16 +228,19 @@ def _bound(args) -> int:
         expected = int(connection_counts(points, stored.weights,
                                          np.array([settings.threshold]))[0])
         here = _fill([(np.int64, expected), (np.int64, expected), (np.float64, expected)])
-        start = time.process_time()
+        before = resource.getrusage(resource.RUSAGE_SELF)
         pairs = streamed_pairs(points, stored.weights, settings)
-        search = time.process_time() - start
+        after = resource.getrusage(resource.RUSAGE_SELF)
+        user, system = after.ru_utime - before.ru_utime, after.ru_stime - before.ru_stime
+        search = user + system
         count, peak = len(pairs), _peak_rss()
 
         sizes = [(a.dtype, len(a)) for a in (pairs.source, pairs.target, pairs.t_ab)]
         del pairs
         write = _write_time(sizes)
         total = len(points) * (len(points) - 1)
-        print(f'  search {search:7.2f} CPU s for {count} directed pairs '
+        print(f'  search {search:7.2f} CPU s (user {user:.2f}, system {system:.2f}: the '
+              f'kernel faulting the output\'s pages in) for {count} directed pairs '
               f'({100 * count / total:.1f} % of all, {count / search / 1e6:6.1f} M pairs/s); '
               'writing the same arrays '
               f'({sum(np.dtype(d).itemsize * n for d, n in sizes) / 1e9:.2f} GB: allocate and '
