@@ -5,13 +5,14 @@ mi_lab.library_report, mi_lab.connection_report)."""
 import math
 
 import numpy as np
+import pytest
 
 from mi_lab.connection_report import weights_lines
 from mi_lab.experiment_report import fields_csv, fields_summary, fighter_markdown
 from mi_lab.experiments import FieldFlightSettings, FieldResult, summarize
 from mi_lab.library_builder import ManeuverReport
 from mi_lab.library_report import report_csv
-from mi_lab.montecarlo import ChunkTally, Tally, describe_tally
+from mi_lab.montecarlo import ChunkTally, MonteCarloError, Tally, describe_tally
 from mi_lab.pruning_experiment import (
     FlightRecord,
     PruningExperimentSettings,
@@ -23,6 +24,7 @@ from mi_lab.pruning_experiment import (
     rate_rows,
     summary_markdown,
     target_status,
+    variants,
 )
 from mi_planner.weights import ConnectionWeights
 
@@ -89,6 +91,20 @@ def test_pruning_summary_json_entry():
     sizes = [{'connections': n, 'percent': n / 4, 'p': p}
              for n, p in ((10, 60.0), (20, 77.0), (40, 81.0))]
     assert knee(sizes, 'p', 80.0)['connections'] == 20 and knee(sizes, 'p', 85.0) is None
+
+
+def test_pruning_sizes_run_from_100_connections_to_14_percent():
+    settings = PruningExperimentSettings()
+    sizes = settings.sizes_of(2_239_308)
+    assert len(sizes) == 30 and sizes[0] == 100 and sizes[-1] == round(0.14 * 2_239_308)
+    ratios = np.diff(np.log(sizes))
+    np.testing.assert_allclose(ratios, ratios.mean(), atol=0.01)  # log-spaced (rounded)
+    kinds = variants(settings, 2_239_308)
+    assert len(kinds) == 2 + 30 * 4 and kinds[:2] == [Variant('full'), Variant('none')]
+    assert {v.seed for v in kinds if v.kind == 'random'} == {1, 2, 3}
+    assert settings.fields == 200 and settings.seeds()[-1] == 200_199
+    with pytest.raises(MonteCarloError, match='connections_min'):
+        settings.sizes_of(500)  # 14 % of 500 is below 100
 
 
 def test_target_status_picks_the_best_small_mc_row():
