@@ -46,6 +46,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'tests'))
 from support.graph import graph_session  # noqa: E402
 
 from mi_bringup.run_commands import RATE_HZ, RunOptions, graph_specs  # noqa: E402
+from mi_common.conversions import cdr_stamp_ns  # noqa: E402
 from mi_sensor.field import field_from_seed  # noqa: E402
 
 RTF_TARGET = 10.0
@@ -78,12 +79,6 @@ def _cpu_seconds(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
 
 
-def _stamp_ns(cdr: bytes) -> int:
-    """header.stamp [ns] of a serialized message whose first field is a std_msgs/Header."""
-    sec, nanosec = struct.unpack_from('<iI', cdr, 4)  # after the 4-byte CDR encapsulation
-    return sec * 1_000_000_000 + nanosec
-
-
 def _ack_node(cdr: bytes) -> str:
     """`node` of a serialized LockstepAck (header, then node, then step)."""
     offset = 12 + 4 + struct.unpack_from('<I', cdr, 12)[0]  # past header.frame_id
@@ -98,7 +93,7 @@ def _by_step(received, node: str | None = None) -> dict[int, int]:
     out: dict[int, int] = {}
     for cdr, ns in received:
         if node is None or _ack_node(cdr) == node:
-            out.setdefault(_stamp_ns(cdr) // dt_ns, ns)
+            out.setdefault(cdr_stamp_ns(cdr) // dt_ns, ns)
     return out
 
 
@@ -174,7 +169,7 @@ def lockstep_breakdown(sim_seconds: float, log_dir: Path) -> None:
         acks = graph.collect('/lockstep/ack', LockstepAck, raw=True)
         _start(graph, options, observers=1)
         last, dt_ns = options.max_steps, round(1e9 / RATE_HZ)
-        graph.spin_until(lambda: bool(states) and _stamp_ns(states[-1][0]) >= last * dt_ns,
+        graph.spin_until(lambda: bool(states) and cdr_stamp_ns(states[-1][0]) >= last * dt_ns,
                          30 + 20 * sim_seconds, f'step {last}')
         graph.spin_for(0.3)
     state_at = _by_step(states)

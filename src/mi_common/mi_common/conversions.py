@@ -8,6 +8,8 @@ The FDM encodes states and decodes commands; the sensor, planner and controller 
 """
 
 import math
+import struct
+from operator import attrgetter
 from typing import Protocol
 
 import numpy as np
@@ -25,6 +27,7 @@ STATE_FIELDS = ('position.x', 'position.y', 'position.z', 'velocity.x', 'velocit
                 'velocity.z', 'orientation.w', 'orientation.x', 'orientation.y', 'orientation.z',
                 'roll', 'pitch', 'heading', 'roll_rate', 'pitch_rate', 'yaw_rate', 'alpha',
                 'beta', 'airspeed', 'u')  # the floats of an AircraftState its readers use
+_STATE_VALUES = attrgetter(*STATE_FIELDS)  # their values at C speed (the check of every state)
 
 
 class Observed(Protocol):
@@ -55,6 +58,13 @@ def nanoseconds(stamp: Time) -> int:
     return stamp.sec * NS_PER_S + stamp.nanosec
 
 
+def cdr_stamp_ns(data: bytes) -> int:
+    """header.stamp [ns] of a serialized message whose first field is a std_msgs/Header (an
+    AircraftState): a node that acts on some states only skips the others undecoded."""
+    sec, nanosec = struct.unpack_from('<iI', data, 4)  # after the 4-byte CDR encapsulation
+    return sec * NS_PER_S + nanosec
+
+
 def first_nonfinite(msg: object, names: tuple[str, ...]) -> str | None:
     """The first of the dotted field names (e.g. 'position.x') whose value is not finite."""
     for name in names:
@@ -69,8 +79,8 @@ def first_nonfinite(msg: object, names: tuple[str, ...]) -> str | None:
 def check_state_msg(msg: AircraftState, last_stamp_ns: int) -> int:
     """Stamp [ns] of a usable AircraftState: every float finite, stamp not before
     `last_stamp_ns`; raises InvalidMessageError naming the field otherwise."""
-    name = first_nonfinite(msg, STATE_FIELDS)
-    if name is not None:
+    if not all(map(math.isfinite, _STATE_VALUES(msg))):
+        name = first_nonfinite(msg, STATE_FIELDS)
         raise InvalidMessageError(name, f'not finite (step {msg.step})')
     stamp_ns = nanoseconds(msg.header.stamp)
     if stamp_ns < last_stamp_ns:

@@ -34,9 +34,10 @@ from pathlib import Path as FilePath
 from nav_msgs.msg import Path
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from rclpy.serialization import deserialize_message
 from visualization_msgs.msg import MarkerArray
 
-from mi_common.conversions import flight_state_from_msg, nanoseconds
+from mi_common.conversions import cdr_stamp_ns, flight_state_from_msg, nanoseconds
 from mi_common.errors import MiError
 from mi_common.fileio import package_path
 from mi_common.frames import enu_to_ned
@@ -147,7 +148,7 @@ class PlannerNode(Node):
                                  QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
                                             durability=DurabilityPolicy.TRANSIENT_LOCAL))
         self.create_subscription(AircraftState, 'aircraft/state', self.state_callback,
-                                 qos_profile_sensor_data)
+                                 qos_profile_sensor_data, raw=True)
         self.create_subscription(FdmStatus, 'fdm/status', self.status_callback, LATCHED)
         if s.sensor_node:
             self.create_subscription(LockstepAck, 'lockstep/ack', self.ack_callback, 100)
@@ -192,13 +193,15 @@ class PlannerNode(Node):
             self.get_logger().info(f'FDM failsafe at step {msg.step}: planning from the '
                                    'aircraft\'s pose while it lasts')
 
-    def state_callback(self, msg: AircraftState) -> None:
-        stamp_ns = self.health.checked_state(msg, self.last_state_ns)
-        if stamp_ns is None:
+    def state_callback(self, data: bytes) -> None:
+        """A serialized AircraftState: the states between decision states are only counted,
+        not decoded (9 in 10 at 100 Hz)."""
+        if not self.session.cadence.wants(cdr_stamp_ns(data)):
+            self.health.count_received('aircraft/state')
+            return
+        msg = deserialize_message(data, AircraftState)
+        if self.health.checked_state(msg, self.last_state_ns) is None:
             return  # not acknowledged
-        if not self.session.cadence.wants(stamp_ns):
-            self.last_state_ns = stamp_ns
-            return  # between decision states
         if not self.session.planning and msg.step > 0 and not self.map_wait.done:
             self.map_wait.hold(msg)  # started mid-flight: the LATCHED map is on its way
             return

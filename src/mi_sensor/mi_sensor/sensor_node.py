@@ -34,10 +34,11 @@ from rcl_interfaces.msg import SetParametersResult
 from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.qos import qos_profile_sensor_data
+from rclpy.serialization import deserialize_message
 from visualization_msgs.msg import MarkerArray
 
 from mi_common.cadence import Cadence
-from mi_common.conversions import flight_state_from_msg
+from mi_common.conversions import cdr_stamp_ns, flight_state_from_msg
 from mi_common.ros_runtime import (
     LATCHED,
     STREAM_DEPTH,
@@ -105,7 +106,7 @@ class SensorNode(Node):
         self.ack_pub = (self.create_publisher(LockstepAck, 'lockstep/ack', STREAM_DEPTH)
                         if s.lockstep_ack else None)
         self.create_subscription(AircraftState, 'aircraft/state', self._state_callback,
-                                 qos_profile_sensor_data)
+                                 qos_profile_sensor_data, raw=True)
         now = self.get_clock().now()
         self._publish(now.to_msg(), None)
         self.last_markers = now
@@ -137,13 +138,17 @@ class SensorNode(Node):
         self.health.count_published('obstacles/markers')
         self.last_markers = self.get_clock().now()
 
-    def _state_callback(self, msg: AircraftState) -> None:
+    def _state_callback(self, data: bytes) -> None:
+        """A serialized AircraftState: the states between decision states are only counted,
+        not decoded (9 in 10 at 100 Hz)."""
+        if not self.cadence.wants(cdr_stamp_ns(data)):
+            self.health.count_received('aircraft/state')
+            return
+        msg = deserialize_message(data, AircraftState)
         stamp_ns = self.health.checked_state(msg, self.last_state_ns)
         if stamp_ns is None:
             return
         self.last_state_ns = stamp_ns
-        if not self.cadence.wants(stamp_ns):
-            return
         self.cadence.due(stamp_ns)
         if not self._process_state(msg):
             return
