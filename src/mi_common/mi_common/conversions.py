@@ -93,12 +93,15 @@ def set_xyz(target: Point | Vector3, v: np.ndarray) -> None:
     target.x, target.y, target.z = float(v[0]), float(v[1]), float(v[2])
 
 
-def controls_msg(controls: np.ndarray, step: int, stamp_ns: int) -> ControlSurfaces:
-    """ControlSurfaces from [elevator aileron rudder throttle] (rad, rad, rad, 0..1)."""
-    msg = ControlSurfaces(step=int(step), elevator=float(controls[0]),
-                          aileron=float(controls[1]), rudder=float(controls[2]),
-                          throttle=float(controls[3]))
-    msg.header.stamp = time_msg(stamp_ns)
+def controls_msg(controls: np.ndarray, step: int, stamp_ns: int,
+                 out: ControlSurfaces | None = None) -> ControlSurfaces:
+    """ControlSurfaces from [elevator aileron rudder throttle] (rad, rad, rad, 0..1); with
+    `out`, that message is filled in place and returned (as aircraft_state_msg)."""
+    msg = ControlSurfaces() if out is None else out
+    msg.step = int(step)
+    msg.elevator, msg.aileron, msg.rudder, msg.throttle = (
+        float(controls[0]), float(controls[1]), float(controls[2]), float(controls[3]))
+    msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp_ns, NS_PER_S)
     return msg
 
 

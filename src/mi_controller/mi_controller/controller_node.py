@@ -104,6 +104,7 @@ class ControllerNode(Node):
         latched = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self.controls_pub = self.create_publisher(ControlSurfaces, 'controls', STREAM_DEPTH)
+        self.controls_out = ControlSurfaces()  # refilled per state (a publish copies it)
         self.tracking_pub = self.create_publisher(TrackingError, 'tracking_error', STREAM_DEPTH)
         self.create_subscription(MotionPlan, 'plan', self.plan_callback, latched)
         self.create_subscription(AircraftState, 'aircraft/state', self.state_callback, 10)
@@ -204,7 +205,7 @@ class ControllerNode(Node):
         self.publish_answer(msg.step, stamp_ns, controls, tracking)
 
     def publish_answer(self, step: int, stamp_ns: int, controls, tracking) -> None:
-        self.controls_pub.publish(controls_msg(controls, step, stamp_ns))
+        self.controls_pub.publish(controls_msg(controls, step, stamp_ns, self.controls_out))
         self.health.count_published('controls')
         if self.tracking_pub.get_subscription_count():
             self.tracking_pub.publish(conversions.tracking_error_msg(
