@@ -30,7 +30,6 @@ from pathlib import Path
 
 import numpy as np
 
-from mi_lab.matrix import wilson
 from mi_lab.montecarlo import (
     LibraryFiles,
     MonteCarloError,
@@ -265,6 +264,8 @@ def rate_rows(results: dict[Variant, list[FlightRecord]], full_count: int) -> li
     """One pass_rates.csv row per variant: kind, random seed (0: not random), percent and rows
     of the full library, passed, fields, pass rate with its Wilson 95 % interval, mean
     distance [m]."""
+    from mi_lab.matrix import wilson  # (its imports are heavy: not at the CLI's start)
+
     rows = []
     for variant, records in results.items():
         size = {FULL: full_count, NONE: 0}.get(variant.kind, variant.size)
@@ -282,6 +283,8 @@ def size_rows(rows: list[dict]) -> list[dict]:
     """Both curves per pruned size, pass rates in %: the MC-pruned library and the mean of the
     random seeds, each with its Wilson 95 % interval (random: over the flights of all seeds),
     and the random pass rate per seed."""
+    from mi_lab.matrix import wilson
+
     out = []
     for size in sorted({r['connections'] for r in rows if r['library'] == MONTE_CARLO}):
         mc = next(r for r in rows if r['library'] == MONTE_CARLO and r['connections'] == size)
