@@ -4,7 +4,7 @@ The field is seed 3 cut to 300 m (bags/examples/seed3_300m.yaml): the wall at 17
 first plan needs one maneuver interruption. One run (about 20 s) serves most tests; a second one
 checks that a lockstep run is repeatable to the step, and the in-process harness (FDM in the
 loop, same counting clock, the graph's start) is flown on the same field and must match it
-bit for bit, as `mi run --compare-harness` on a second field checks. A third run is
+bit for bit, as `mi run --compare-harness` on a second field, in wind, checks. A third run is
 cut by Ctrl-C: status 130, a report of what was flown, no process left. In a fourth the FDM is
 SIGKILLed at step 300: mi run respawns it and it resumes the flight from its checkpoint.
 """
@@ -202,10 +202,13 @@ def test_the_graph_flies_exactly_as_the_in_process_harness(flight):
     assert twin.outcome.success and twin.outcome.interruptions == 1, compared
 
 
-def test_mi_run_compare_harness_on_a_second_seed(tmp_path):
-    """`mi run --compare-harness` on a generated field, a few seconds: exit 0, identical."""
+def test_mi_run_compare_harness_on_a_second_seed_in_wind(tmp_path):
+    """`mi run --compare-harness` on a generated field, a few seconds, in wind and light
+    turbulence with a perturbed Drift: exit 0, identical."""
     with graph_session(tmp_path / 'logs') as graph:
         process = graph.run(graph.mi('run', '--field-seed', '7', '--max-time', '3',
+                                     '--wind', '2,-3,0', '--turbulence', 'light',
+                                     '--air-seed', '5', '--mismatch-seed', '2',
                                      '--bags-dir', str(tmp_path / 'bags'),
                                      '--compare-harness'), 'compare', 240)
     assert process.returncode == 0, process.describe()

@@ -2,7 +2,8 @@
 
 The twin (mi_lab.graph_twin) is the harness with the FDM in the loop, flown with the run's
 effective parameters (graph.yaml, then what `mi run` sets, then `--set`): the planner's
-Replanner and search settings, start trim, decision period and clock tick, the FDM's start. Up
+Replanner and search settings, start trim, wind, decision period and clock tick, the FDM's
+start, air and Drift parameters. Up
 to the end of the shorter flight, compared exactly: every plan (id, stamp, primitive ids), every
 InterruptionEvent (stamp, success, plan ids, primitives, switch samples) and the aircraft
 position at every FDM step (the bag's /aircraft/state against the twin's FDM, bit for bit: the
@@ -40,6 +41,8 @@ def _settings(cls, values: dict):
 def fly_harness(field, parameters: dict[str, dict], max_time: float):
     """The twin of a run of `field` with `parameters` (effective_parameters)."""
     from mi_common.fileio import package_path
+    from mi_common.frames import enu_to_ned
+    from mi_fdm.fdm_node import FdmNodeSettings, air_settings, flown_params
     from mi_fdm.params import DRIFT, params_hash
     from mi_fdm.session import SessionSettings
     from mi_lab.graph_twin import fly_twin
@@ -50,13 +53,11 @@ def fly_harness(field, parameters: dict[str, dict], max_time: float):
     from mi_sensor.sensor import SensorSettings
 
     fdm, planner = parameters['fdm'], parameters['planner']
-    still = (all(w == 0.0 for w in fdm['wind']) and fdm['turbulence'] == 'none'
-             and fdm['mismatch_seed'] < 0 and all(w == 0.0 for w in planner['wind']))
     start = (fdm['initial_north'], fdm['initial_east'], fdm['initial_heading'])
-    if not still or fdm['backend'] != 'mi_fdm' or any(start):
-        raise MiError('--compare-harness flies the harness in still air on mi_fdm from the '
-                      'field start (no --wind, --turbulence, --mismatch-seed, backend or '
-                      'start override)')
+    if fdm['backend'] != 'mi_fdm' or any(start):
+        raise MiError('--compare-harness flies the harness on mi_fdm from the field start (no '
+                      'backend or start override)')
+    node = _settings(FdmNodeSettings, fdm)
     library = load_library(package_path(planner['library_file']) if planner['library_file']
                            else DEFAULT_LIBRARY, fdm_hash=params_hash(DRIFT))
     replanner = _settings(ReplannerSettings, planner)
@@ -66,7 +67,9 @@ def fly_harness(field, parameters: dict[str, dict], max_time: float):
     return fly_twin(field, library, connections, replanner, _settings(SearchSettings, planner),
                     _settings(SensorSettings, parameters['sensor']),
                     trims[planner['start_trim']], _settings(SessionSettings, fdm),
-                    planner['step_period'], planner['clock_tick'], max_time)
+                    planner['step_period'], planner['clock_tick'], max_time,
+                    air_settings(node), node.air_seed, flown_params(node),
+                    tuple(enu_to_ned(np.asarray(planner['wind'], float))))
 
 
 def event_of(decision) -> RecordedEvent:
