@@ -25,6 +25,7 @@ from mi_lab.weights import measure_weights
 from mi_planner.connections import (
     ConnectionLibrary,
     ConnectionSettings,
+    from_pairs,
     load_connections,
     save_connections,
     splice,
@@ -419,3 +420,24 @@ def test_commands_build_and_info(tmp_path, library, connections, capsys):
     out = capsys.readouterr().out
     assert f'{len(built)} connections' in out and 'matches --library' in out
     assert 'stride 2' in out and 'weights from stand-in' in out
+
+
+def test_connection_order_is_the_same_for_any_order_of_the_pairs(library):
+    """Rows sorted by (source, t_ab, target): no ties, so no sort or pair order changes them."""
+    points = sample_points(library, 1)
+    pairs = indexed_pairs(points, WEIGHTS, ConnectionSettings())
+
+    def build(order):
+        return from_pairs(library.library_id, library, points.maneuver[pairs.source[order]],
+                          points.sample[pairs.source[order]], points.maneuver[pairs.target[order]],
+                          points.sample[pairs.target[order]], pairs.t_ab[order],
+                          ConnectionSettings(), WEIGHTS)
+
+    a = build(np.arange(len(pairs)))
+    b = build(np.random.default_rng(3).permutation(len(pairs)))
+    for name in ('from_maneuver', 'from_sample', 'to_maneuver', 'to_sample', 't_ab',
+                 'translation', 'yaw'):
+        np.testing.assert_array_equal(getattr(a, name), getattr(b, name))
+    key = np.stack([a.from_maneuver, a.from_sample, a.t_ab.view(np.int32), a.to_maneuver,
+                    a.to_sample])
+    assert (np.diff(np.lexsort(key[::-1])) == 1).all()  # already in lexicographic order

@@ -177,11 +177,12 @@ def test_skipping_unchanged_retries_is_another_run(library, connections):
 
 
 # sha256 of the tally file's arrays of `mi montecarlo run --decisions 2000 --seed 1` on the
-# default libraries, as the code of issue 15 (before its speed work) wrote them
+# default libraries, as the code of issue 15 (before its speed work) wrote them; the rows as
+# numbered in the connection library's CPU-independent order (sorted by source, t_ab, target)
 PINNED = {
     'chunk': 'fece8d601cd4c9020e24f9e4a47feedefb2bceff5e9798d8056aea8700052eaa',
     'offsets': '2ad985dbfd051e64cda6640102b3c30824a8cc6849744eae6d6ac2a532dc9ab6',
-    'rows': '4b022efe52bbdaae5faf4a3683aec6fbe208197269d52f3de5abaaceca731ac1',
+    'rows': '097d1c1bc938cc1a968006b8dc0d2e4d0bff945ec101571cf25908e4f0697240',
     'counts': '2bdcd2a058313d1e0856afaf5912278e91f419278e8bb1933786d704c9df2b55',
     'counters': 'be355016403e55907d1abb9d959ef477a7bf280d75aa0ed903951824dd82e589',
 }

@@ -151,21 +151,27 @@ def from_pairs(library_id: str, library: Library, from_maneuver: np.ndarray,
     owner = np.repeat(np.arange(len(library.maneuvers), dtype=INDEX_DTYPE), np.diff(offsets))
     local = (np.arange(offsets[-1]) - offsets[owner]).astype(INDEX_DTYPE)
     t32 = np.minimum(np.asarray(t_ab, dtype=VALUE_DTYPE), _below(settings.threshold))
-    # One int64 key sorts by (maneuver, sample, t_ab): the global sample index of the source,
-    # then the bits of the float32 t_ab (>= 0), which order like the values.
-    key = (offsets[from_maneuver] + from_sample) << 31
-    key |= t32.view(np.uint32)
-    order = np.argsort(key)
-    key = key[order]
-    src = key >> 31
-    dst = (offsets[to_maneuver] + to_sample)[order]
+    # One int64 key sorts by (maneuver, sample, t_ab, target): the global sample index of the
+    # source, the bits of the float32 t_ab (>= 0, they order like the values), then the global
+    # sample index of the target. No two pairs share a key, so the order is the same whatever
+    # the sort (NumPy's differs by CPU between equal keys) and the order of the pairs.
+    bits = max(1, int(offsets[-1] - 1).bit_length())
+    if 2 * bits + 31 > 63:
+        raise LibraryError(f'{offsets[-1]} samples: too many for the connection sort key')
+    key = (offsets[from_maneuver] + from_sample) << (31 + bits)
+    key |= t32.view(np.uint32).astype(np.int64) << bits
+    key |= offsets[to_maneuver] + to_sample
+    key.sort()
+    src = key >> (31 + bits)
+    dst = key & ((1 << bits) - 1)
+    t32 = ((key >> bits) & 0x7FFFFFFF).astype(np.uint32).view(VALUE_DTYPE)
     translation, yaw = _splice_flat(position, heading, src, dst)
     return ConnectionLibrary(
         library_id=library_id, from_maneuver=owner[src], from_sample=local[src],
         to_maneuver=owner[dst], to_sample=local[dst],
-        t_ab=(key & 0x7FFFFFFF).astype(np.uint32).view(VALUE_DTYPE),
+        t_ab=t32,
         translation=translation.astype(VALUE_DTYPE), yaw=yaw.astype(VALUE_DTYPE),
-        utility=np.zeros(len(order), VALUE_DTYPE),
+        utility=np.zeros(len(key), VALUE_DTYPE),
         settings=settings, weights=weights)
 
 
