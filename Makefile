@@ -52,11 +52,13 @@ $(STAMPS)/packages: $(STAMPS)/deps $(PY_PACKAGE_META)
 	@touch $@
 
 # The full eq. 1 connection library is derived data (deterministic, ~30 s): built here, not committed.
-$(CONNECTIONS): $(LIBRARY) | $(STAMPS)/packages
+# The code that orders and splices the rows is an input too (a tally names the file it counted on).
+CONNECTION_CODE := src/mi_planner/mi_planner/connections.py src/mi_lab/mi_lab/connection_search.py
+$(CONNECTIONS): $(LIBRARY) $(CONNECTION_CODE) | $(STAMPS)/packages
 	$(VENV)/bin/mi connections build $(LIBRARY) --out $@ --stride 10 --overwrite
 
 # The same for the agile library (issue 13), with the same weights (they come from the aircraft).
-$(AGILE_CONNECTIONS): $(AGILE_LIBRARY) | $(STAMPS)/packages
+$(AGILE_CONNECTIONS): $(AGILE_LIBRARY) $(CONNECTION_CODE) | $(STAMPS)/packages
 	$(VENV)/bin/mi connections build $(AGILE_LIBRARY) --out $@ --stride 10 --overwrite
 
 lint: setup
