@@ -1,7 +1,8 @@
 """The four nodes (FDM, sensor, planner, controller) as four OS processes fly a field.
 
-Lockstep pacing waits for the controller's command and for the sensor's and the planner's
-acknowledgement of every state, so the planner's decisions land at the sim time they were made.
+Lockstep pacing waits for the controller's command on every state and, on the decision states
+(every 10th), for the sensor's and the planner's acknowledgement, wired as `mi run` does: the
+planner decides on the sensor's map of the state, the controller flies that plan from it.
 Field seed 3 is one that needs maneuver interruption: the kinematic harness with interruption
 off collides at about 310 m, with it on the aircraft crosses (tests/test_harness.py covers the
 harness itself). Here the real graph, lockstep-paced, must plan, interrupt at least once and
@@ -32,10 +33,13 @@ def test_four_node_graph_crosses_a_field_with_an_interruption(graph):
     graph.start(graph.module('mi_sensor.sensor_node', '--ros-args', '-p',
                              f'field_seed:={FIELD_SEED}', '-p', 'lockstep_ack:=true'), 'sensor')
     planner = graph.start(graph.module('mi_planner.planner_node', '--ros-args', '-p',
-                                       'lockstep_ack:=true'), 'planner')
-    controller = graph.start(graph.module('mi_controller.controller_node'), 'controller')
-    graph.wait_for_publishers('/plan')
+                                       'lockstep_ack:=true', '-p',
+                                       'sensor_node:=mi_sensor_node'), 'planner')
+    controller = graph.start(graph.module('mi_controller.controller_node', '--ros-args', '-p',
+                                          'planner_node:=mi_planner'), 'controller')
+    graph.wait_for_publishers('/plan', timeout=60)  # the planner loads its libraries
     graph.wait_for_subscribers('/aircraft/state', count=4)  # sensor, planner, controller, test
+    graph.wait_for_subscribers('/lockstep/ack', count=2)  # planner, controller
     fdm = graph.start(graph.module('mi_fdm.fdm_node', '--ros-args', '-p', 'pacing:=lockstep',
                                    '-p', f'initial_altitude:={ALTITUDE}', '-p',
                                    f'max_steps:={MAX_STEPS}', '-p',

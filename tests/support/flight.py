@@ -98,8 +98,11 @@ class FourNodeFlight:
                     'wait_for_subscribers': self.wait_for_subscribers, **self.fdm_params},
             'sensor': {'field_seed': self.field_seed, 'lockstep_ack': 'true',
                        **self.sensor_params},
-            'planner': {'lockstep_ack': 'true', **self.planner_params},
-            'controller': {'library_file': PLANNER_LIBRARY},  # as graph.yaml wires it
+            # the decision chain as mi run wires it (issue 16): sensor -> planner -> controller
+            'planner': {'lockstep_ack': 'true', 'sensor_node': 'mi_sensor_node',
+                        **self.planner_params},
+            'controller': {'library_file': PLANNER_LIBRARY,  # as graph.yaml wires it
+                           'planner_node': 'mi_planner'},
         }[name]
         args = [a for key, value in params.items() for a in ('-p', f'{key}:={value}')]
         return self.graph.module(MODULES[name], *(['--ros-args', *args] if args else []))
@@ -109,9 +112,10 @@ class FourNodeFlight:
         g = self.graph
         for name in ('sensor', 'planner', 'controller'):
             self.processes[name] = g.start(self.argv(name), name)
-        g.wait_for_publishers('/plan')
+        g.wait_for_publishers('/plan', timeout=60)  # the planner loads its libraries
         g.wait_for_publishers('/controls')
         g.wait_for_subscribers('/aircraft/state', count=4, timeout=30)  # the FDM waits for all
+        g.wait_for_subscribers('/lockstep/ack', count=3, timeout=30)  # planner, controller, us
         self.processes['fdm'] = g.start(self.argv('fdm'), 'fdm')
 
     def flown(self) -> list[AircraftState]:

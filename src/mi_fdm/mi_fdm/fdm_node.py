@@ -48,6 +48,7 @@ start with one line of error. A JSBSim flight resumes from its checkpoint, but n
 JSBSim's multistep integrators restart there (about 0.3 mm after 5 s; docs/reliability.md).
 """
 
+import dataclasses
 import sys
 import time
 from dataclasses import dataclass, fields
@@ -160,13 +161,13 @@ def make_simulator(settings: FdmNodeSettings):
 def session_settings(settings: FdmNodeSettings) -> SessionSettings:
     """The flight session's settings among the node's (lockstep_ack_period in steps as its
     ack_period); raises FdmError naming a bad one."""
+    session = SessionSettings(**{f.name: getattr(settings, f.name)
+                                 for f in fields(SessionSettings) if f.name != 'ack_period'})
     steps = settings.lockstep_ack_period * settings.rate_hz
     if not (steps >= 1 and abs(steps - round(steps)) < 1e-6):
         raise FdmError(f'lockstep_ack_period must be a whole number of steps of '
                        f'{1 / settings.rate_hz:g} s, got {settings.lockstep_ack_period} s')
-    values = {f.name: getattr(settings, f.name) for f in fields(SessionSettings)
-              if f.name != 'ack_period'}
-    return SessionSettings(**values, ack_period=round(steps))
+    return dataclasses.replace(session, ack_period=round(steps))
 
 
 def validate(settings: FdmNodeSettings) -> None:
