@@ -163,7 +163,7 @@ def test_run_matrix_writes_the_reports(tmp_path, monkeypatch):
         ('gentle', 'calm', 'no_mi'), ('gentle', 'calm', 'mi_extended')]
     assert summary['cells'][0]['success'] == pytest.approx(2 / 3)
     text = (tmp_path / 'summary.md').read_text()
-    assert 'a note' in text and 'do not know the wind' in text and '93.5 %' in text
+    assert 'a note' in text and 'steady wind is known' in text and '93.5 %' in text
     assert 'agile / moderate / mi_extended' in text and 'not measured' in text
     assert (tmp_path / 'matrix.png').stat().st_size > 0
     assert (tmp_path / 'sweep.png').stat().st_size > 0

@@ -192,4 +192,4 @@ def test_the_matrix_says_whether_the_wind_is_known():
 
     assert 'steady wind is known to the planner' in ' '.join(
         _protocol(MatrixSettings(wind_known=True)))
-    assert 'do not know the wind' in ' '.join(_protocol(MatrixSettings()))
+    assert 'do not know the wind' in ' '.join(_protocol(MatrixSettings(wind_known=False)))

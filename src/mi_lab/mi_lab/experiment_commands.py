@@ -66,11 +66,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     matrix.add_argument('--airs', default='calm,light,moderate', help='airs (calm,light,moderate)')
     matrix.add_argument('--planners', default='no_mi,mi_literal,mi_extended',
                         help='planners (no_mi,mi_literal,mi_extended)')
-    matrix.add_argument('--replan-from', choices=('reference', 'flown'), default='reference',
-                        help='where re-plans start (ReplannerSettings.replan_from)')
-    matrix.add_argument('--wind-known', action='store_true',
-                        help='the planner knows the steady wind of light / moderate air (its '
-                             'plans and the reference drift with it; default: unknown)')
+    matrix.add_argument('--replan-from', choices=('reference', 'flown'), default='flown',
+                        help='where re-plans start (ReplannerSettings.replan_from; default '
+                             'flown, chosen on the development seeds)')
+    matrix.add_argument('--wind-unknown', action='store_true',
+                        help='the planner does not know the steady wind of light / moderate '
+                             'air (default: known, its plans and the reference drift with it)')
     matrix.add_argument('--sweep-fields', type=int, default=None,
                         help='fields per t_ab of the sweep (default --fields; 0: no sweep)')
     matrix.add_argument('--sweep-library', default='agile',
@@ -93,7 +94,7 @@ def _matrix(args: argparse.Namespace) -> int:
         airs=args.airs.split(','), planners=args.planners.split(','),
         replan_from=args.replan_from, sweep_fields=args.sweep_fields,
         sweep_library=args.sweep_library, workers=args.workers, out=args.out,
-        notes=args.note, wind_known=args.wind_known)
+        notes=args.note, wind_known=not args.wind_unknown)
 
 
 def _field_settings(args: argparse.Namespace):

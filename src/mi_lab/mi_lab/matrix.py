@@ -13,8 +13,11 @@ primitive tracker in the loop, one flight per field seed:
   and inertia +-10 %, thrust +-10 %). The turbulence stream is `Air.from_seed` of the field seed;
   the wind direction and the mismatch come from `numpy.random.default_rng([seed, AIR_STREAM])`.
   The turbulence and the mismatch stay unknown to the planner and the controller; the steady
-  wind is known to them with `MatrixSettings.wind_known` (the plans drift with it, and so the
-  reference; mi_planner.plan), else they plan and track the still-air library.
+  wind is known to the planner (`MatrixSettings.wind_known`, default: its plans drift with it,
+  and so the controller's reference; mi_planner.plan), or with wind_known False unknown: they
+  plan and track the still-air library.
+- re-plans start from the flown state by default (`MatrixSettings.replan_from` 'flown', chosen
+  on the development seeds 0-19: docs/results/robustness/summary.md), or from the reference.
 - planner: 'no_mi' (the Maneuver Automaton, interruption off), 'mi_literal' (Algorithm 1 as the
   paper reads, `trigger='literal'`), 'mi_extended' (today's trigger, the default).
 
@@ -58,7 +61,7 @@ from mi_fdm.params import DRIFT, DriftParams, params_hash, perturbed_params
 from mi_fdm.simulator import Simulator
 from mi_planner.connections import ConnectionLibrary, load_connections
 from mi_planner.interruption import (
-    REPLAN_FROM_REFERENCE,
+    REPLAN_FROM_FLOWN,
     TRIGGER_EXTENDED,
     TRIGGER_LITERAL,
     ReplannerSettings,
@@ -128,8 +131,8 @@ class MatrixSettings:
     seed_base: int = EVALUATION_SEED_BASE
     profile: FlightProfile = REPORTED
     controller: ControllerSettings = DEFAULT_SETTINGS
-    replan_from: str = REPLAN_FROM_REFERENCE
-    wind_known: bool = False
+    replan_from: str = REPLAN_FROM_FLOWN
+    wind_known: bool = True
 
     def __post_init__(self) -> None:
         if self.fields < 1 or self.seed_base < 0:
@@ -350,7 +353,8 @@ def fingerprint(inputs: CellInputs, cell: Cell, settings: MatrixSettings) -> str
                        'cell': dataclasses.asdict(cell), 'drift': params_hash(DRIFT),
                        'profile': repr(settings.profile), 'controller': repr(settings.controller),
                        'replan_from': settings.replan_from, 'stall_time': STALL_TIME,
-                       # only when on: the flights cached before the option keep their key
+                       # only when known: the unknown-wind flights cached before the option
+                       # keep their key
                        **({'wind_known': True} if settings.wind_known else {})},
                       sort_keys=True)
     return hashlib.sha256(text.encode()).hexdigest()[:12]
@@ -679,7 +683,7 @@ def library_built(name: str) -> bool:
 def matrix_command(fields: int, seed_base: int, libraries: list[str], airs: list[str],
                    planners: list[str], replan_from: str, sweep_fields: int | None,
                    sweep_library: str, workers: int, out: Path, notes: list[str],
-                   wind_known: bool = False) -> int:
+                   wind_known: bool = True) -> int:
     """`mi experiment matrix` (mi_lab.experiment_commands parses): the cells of the built
     libraries and the t_ab sweep, a progress bar, the reports, the wall time printed."""
     import sys
