@@ -158,6 +158,21 @@ def test_lockstep_awaits_the_acks_on_every_ack_period_th_step_only():
         SessionSettings(ack_period=0)
 
 
+def test_a_node_whose_ack_timed_out_is_awaited_on_every_step_until_it_answers_again():
+    clock = FakeClock()
+    s = lockstep(acks=('planner',), clock=clock, ack_period=10, lockstep_timeout=0.5)
+    s.state_published(lambda: True)
+    s.receive(command(s, 0), 0, 0)
+    clock.t += 1.0
+    watch = s.watchdog()  # the planner is away (restarting): no ack of step 0
+    assert watch.action is Watch.STEP and watch.missing == ('planner',)
+    s.step()
+    assert not s.receive(command(s, 1), 1, 0).answered  # step 1 waits for it too now
+    assert s.receive_ack('planner', 0).answered  # its late ack of step 0: it is back
+    s.step()
+    assert s.receive(command(s, 2), 2, 0).answered and s.absent == set()
+
+
 def test_lockstep_the_first_state_must_reach_every_subscriber_before_the_flight_moves():
     s = FlightSession(SessionSettings(pacing='lockstep'))
     s.state_published(lambda: False)  # published, the bag recorder not there yet

@@ -329,8 +329,9 @@ def test_thousands_of_malformed_messages_do_not_stop_the_flight(graph):
     field = field_from_seed(FIELD_SEED)
 
     def fuzzing() -> bool:
-        if fuzzer.total() < FUZZ_MESSAGES:
-            fuzzer.publish()
+        for _ in range(2):  # two per spin: with acks on decision states only the graph flies
+            if fuzzer.total() < FUZZ_MESSAGES:  # faster (issue 16), one per spin fell short
+                fuzzer.publish()
         return flight.crossed(field.length) or flight.fdm_stopped()
 
     graph.spin_until(fuzzing, 240, 'the goal line under fuzzing')

@@ -223,6 +223,11 @@ class StateGate:
             msg, self.held = self.held, None
             self.answer(msg)
 
+    def drop(self) -> None:
+        """Forget the held state unanswered (a later one superseded it)."""
+        self._timer.cancel()
+        self.held = None
+
     def _expire(self) -> None:
         if self.held is not None:
             self.expired += 1

@@ -168,6 +168,9 @@ class ControllerNode(Node):
         """Answer a checked state; a new decision state, with `planner_node`, once the
         planner's plan on it is in (module docstring)."""
         stamp_ns = nanoseconds(msg.header.stamp)
+        held = self.planner_wait.held
+        if held is not None and nanoseconds(held.header.stamp) < stamp_ns:
+            self.planner_wait.drop()  # the FDM timed out and moved on: answering it is moot
         if (not self.settings.planner_node or stamp_ns == self.last_state_ns
                 or not self.cadence.on_grid(stamp_ns)):
             self.answer(msg)

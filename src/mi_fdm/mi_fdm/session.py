@@ -161,6 +161,7 @@ relative to the air mass, its ground velocity the trim's plus the wind); the sta
         p = self.sim.params
         self._limits = np.array([p.elevator_limit, p.aileron_limit, p.rudder_limit])
         self._awaited = frozenset(s.lockstep_acks)
+        self.absent: set[str] = set()  # awaited nodes whose last awaited ack timed out
         self.phase = FailsafePhase.COMMANDED
         self.command = start.controls.copy()  # the last accepted command (4,)
         self.any_command = False     # a command was accepted (the failsafe is armed)
@@ -291,11 +292,10 @@ relative to the air mass, its ground velocity the trim's plus the wind); the sta
         if step > k:
             return Outcome(drop=Drop('step', f'step {step} is not published yet '
                                              f'(state is step {k})'))
+        self.absent.discard(node)  # it answers again (a late ack too)
         if step == k:
             self.acks.setdefault(step, set()).add(node)
-            if self._answered():
-                return Outcome(answered=True)
-        return NOTHING
+        return Outcome(answered=True) if self._answered() else NOTHING
 
     def watchdog(self) -> WatchdogOutcome:
         """Lockstep: what to do when the answers of a step are late (Watch)."""
@@ -309,14 +309,19 @@ relative to the air mass, its ground velocity the trim's plus the wind); the sta
         self.lockstep_timeouts += 1
         k = self.sim.step_index
         missing = sorted(self.awaited(k) - self.acks.pop(k, set()))
+        self.absent.update(missing)
         if self.commanded_step != k:
             missing.insert(0, 'controls')
         return WatchdogOutcome(Watch.STEP, k, tuple(missing))
 
     def awaited(self, step: int) -> frozenset[str]:
-        """The nodes whose ack state `step` waits for (lockstep_acks on every ack_period-th
-        step, none on the others)."""
-        return self._awaited if step % self.settings.ack_period == 0 else frozenset()
+        """The nodes whose ack state `step` waits for: lockstep_acks on every ack_period-th
+        step; on the others those whose last awaited ack timed out, until they answer again
+        (a node away, e.g. restarting, holds the sim on every step as before the decision
+        period, not on every ack_period-th only)."""
+        if step % self.settings.ack_period == 0:
+            return self._awaited
+        return frozenset(self.absent)
 
     def _accept(self, command: np.ndarray) -> None:
         self.command = command
