@@ -9,7 +9,9 @@ step k+1 is integrated as soon as the ControlSurfaces answering state k (its `st
 arrived and, on a state stamped at a multiple of `lockstep_ack_period` (the sensor's and the
 planner's decision period, mi_common.cadence), every node named in `lockstep_acks` has answered
 state k on `lockstep/ack` (LockstepAck); if that takes longer than `lockstep_timeout` wall
-seconds the model steps on the last command and warns. Before the first command, and until
+seconds the model steps on the last command and warns, and awaits the node that did not answer
+on every state until it answers again (a node away holds the sim as it did before the decision
+period). Before the first command, and until
 `wait_for_subscribers` nodes subscribe to the state, the node keeps re-publishing state 0.
 The node is the clock source: it never uses sim time itself. It announces the sim time of every
 `clock_period`-th step on /clock, just before that state (default 10: 10 Hz of sim time at
