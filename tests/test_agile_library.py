@@ -89,6 +89,9 @@ def test_info_json_has_exactly_the_issue_keys():
     figures = json.loads(result.stdout)
     assert tuple(figures) == INFO_KEYS
     assert figures['maneuvers'] == len(load_library(AGILE_LIBRARY).maneuvers)
+    # issue 13 point 5's targets
+    assert figures['maneuvers'] >= 255 and figures['frac_aggressive'] >= 0.33
+    assert figures['reversal180_s'] <= 3.4 and figures['peak_load_factor'] <= 4.0
 
 
 def test_corrupt_and_foreign_agile_files_give_one_line_errors(tmp_path):
