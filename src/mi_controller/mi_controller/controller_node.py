@@ -63,7 +63,9 @@ from mi_interfaces.msg import (
 )
 
 PLAN_WAIT = 3.0  # [s] wall a controller started mid-flight waits for the latched plan
-PLANNER_WAIT = 3.0  # [s] wall a decision state waits for the planner's word on it (lockstep)
+PLANNER_WAIT = 10.0  # [s] wall a decision state waits for the planner's word on it (lockstep;
+#                      more than mi run's 5 s lockstep timeout: a slow first plan is waited for,
+#                      a planner away is passed by the FDM's timeout and a later state)
 
 
 @dataclass(frozen=True)

@@ -71,7 +71,8 @@ from mi_sensor.conversions import obstacles_from_msg
 
 MAX_OBSTACLES = 10_000  # an obstacle map with more is refused as malformed
 MAP_WAIT = 3.0  # [s] wall a planner started mid-flight waits for the LATCHED map before planning
-SENSOR_WAIT = 3.0  # [s] wall a decision state waits for the sensor's map of it (lockstep)
+SENSOR_WAIT = 10.0  # [s] wall a decision state waits for the sensor's map of it (lockstep; as
+#                     the controller's PLANNER_WAIT, a later decision state supersedes it)
 
 
 @dataclass(frozen=True)
