@@ -78,7 +78,7 @@ def test_four_nodes_fly_a_short_field_on_jsbsim(graph):
                                        f'field_length:={LENGTH}', '-p', 'lockstep_ack:=true'),
                           'planner')
     controller = graph.start(graph.module('mi_controller.controller_node'), 'controller')
-    graph.wait_for_publishers('/plan')
+    graph.wait_for_publishers('/plan', timeout=60)  # the planner loads its libraries
     graph.wait_for_subscribers('/aircraft/state', count=4)  # sensor, planner, controller, test
     fdm = graph.start(graph.module('mi_fdm.fdm_node', '--ros-args', '-p', 'backend:=jsbsim',
                                    '-p', 'pacing:=lockstep', '-p', f'initial_altitude:={ALTITUDE}',

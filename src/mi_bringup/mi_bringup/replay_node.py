@@ -5,11 +5,11 @@ The driver publishes the recorded CDR bytes unchanged: before state k, every obs
 sensor stamped at or before state k (the live planner decided on state k with the sensor's map
 of it), and, in the sensor's place (the run's `sensor_node`), its LockstepAck of state k naming
 the latest map's revision; then state k; on a decision state (stamped at a multiple of the
-planner's `step_period`) it waits for the planner's LockstepAck of step k (resending state k
-after a timeout: a duplicate is a no-op for the planner). The planner runs with the run's
-parameters (summary.json beside the bag), with its budgets on the counting clock. Compared: per
-plan its id, stamp and primitive ids; per event its stamp, success, plan ids, primitives and
-switch samples.
+planner's `step_period`) it waits for the planner's LockstepAck of step k (resending state k,
+and the sensor's ack, after a timeout: a duplicate is a no-op for the planner). The planner runs
+with the run's parameters (summary.json beside the bag), with its budgets on the counting clock.
+Compared: per plan its id, stamp and primitive ids; per event its stamp, success, plan ids,
+primitives and switch samples.
 """
 
 from __future__ import annotations
@@ -180,11 +180,11 @@ def replay_planner(bag: Path, planner_parameters: dict, log_dir: Path) -> Replay
                 if not cadence.on_grid(stamp_ns):
                     driver.state_pub.publish(data)  # the planner skips it
                     continue
-                if sensor:
-                    ack = LockstepAck(node=sensor, step=step, revision=revision)
-                    ack.header.stamp = time_msg(stamp_ns)
-                    driver.sensor_ack_pub.publish(ack)
+                ack = LockstepAck(node=sensor, step=step, revision=revision)
+                ack.header.stamp = time_msg(stamp_ns)
                 for attempt in range(MAX_RESENDS + 1):
+                    if sensor:  # again on a resend: the first may have gone before a match
+                        driver.sensor_ack_pub.publish(ack)
                     driver.state_pub.publish(data)
                     try:
                         _spin_until(executor, lambda s=step: driver.acked >= s, ACK_TIMEOUT,
