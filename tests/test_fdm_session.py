@@ -9,7 +9,7 @@ from mi_fdm.air import Air, AirSettings
 from mi_fdm.checkpoint import COUNTERS, checkpoint_text, load_checkpoint, save_checkpoint
 from mi_fdm.errors import FdmError, GroundContactError
 from mi_fdm.failsafe import FailsafePhase
-from mi_fdm.session import Drop, FlightSession, SessionSettings, Watch
+from mi_fdm.session import REOFFER_PERIOD, Drop, FlightSession, SessionSettings, Watch
 from mi_fdm.simulator import Simulator
 
 IDENTITY = {'fdm_hash': 'test', 'rate_hz': 100.0}
@@ -189,9 +189,15 @@ def test_the_watchdog_reoffers_the_first_state_then_steps_on_timeouts():
     clock = FakeClock()
     s = lockstep(acks=('sensor',), clock=clock, lockstep_timeout=0.5)
     assert s.watchdog().action is Watch.WAIT
-    clock.t += 0.5
-    assert s.watchdog().action is Watch.REOFFER  # no command yet
+    clock.t += 1.5 * REOFFER_PERIOD  # no command yet: re-offered long before lockstep_timeout
+    assert s.watchdog().action is Watch.REOFFER
+    s.state_published(lambda: True)
+    assert s.watchdog().action is Watch.WAIT
+    clock.t += 1.5 * REOFFER_PERIOD
+    assert s.watchdog().action is Watch.REOFFER
     s.receive(command(s, 0), 0, 0)
+    assert s.watchdog().action is Watch.WAIT  # answered by the controller: the timeout now
+    clock.t += 0.5
     watch = s.watchdog()
     assert (watch.action, watch.step, watch.missing) == (Watch.STEP, 0, ('sensor',))
     assert s.lockstep_timeouts == 1

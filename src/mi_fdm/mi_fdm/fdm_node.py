@@ -79,7 +79,7 @@ from mi_fdm.errors import FdmError, GroundContactError
 from mi_fdm.failsafe import FailsafePhase
 from mi_fdm.flightgear import FlightGearError, FlightGearSender, FlightGearSettings
 from mi_fdm.params import DRIFT, DriftParams, params_hash, perturbed_params
-from mi_fdm.session import FlightSession, PhaseChange, SessionSettings, Watch
+from mi_fdm.session import REOFFER_PERIOD, FlightSession, PhaseChange, SessionSettings, Watch
 from mi_interfaces.msg import AircraftState, ControlSurfaces, FdmStatus, LockstepAck
 
 
@@ -227,7 +227,8 @@ class FdmNode(Node):
         if s.pacing == 'realtime':
             self.timer = self.create_timer(1.0 / s.rate_hz, self.realtime_callback)
         else:
-            self.timer = self.create_timer(s.lockstep_timeout / 4, self.lockstep_watchdog_callback)
+            self.timer = self.create_timer(min(s.lockstep_timeout / 4, REOFFER_PERIOD),
+                                           self.lockstep_watchdog_callback)
         self.publish_state()
         if resumed:
             text = (f'resumed from checkpoint {self.checkpoint_path} at step '

@@ -42,6 +42,9 @@ from mi_fdm.simulator import Simulator, body_to_ned
 from mi_fdm.trim import trim
 
 PACINGS = ('realtime', 'lockstep')
+# [s] wall: lockstep re-offers the first state this often until every node answers it (a state
+# published before a subscriber's side of the DDS match is complete is lost to that subscriber)
+REOFFER_PERIOD = 0.1
 
 
 @dataclass(frozen=True)
@@ -103,7 +106,8 @@ class Watch(enum.Enum):
     """The lockstep watchdog's verdict."""
 
     WAIT = 'wait'        # within lockstep_timeout of the last publication (or stopped)
-    REOFFER = 'reoffer'  # nobody is answering yet: publish the first state again
+    REOFFER = 'reoffer'  # nobody is answering yet: publish the first state again (every
+    #                      REOFFER_PERIOD)
     STEP = 'step'        # timed out: step on the last command (counted in lockstep_timeouts)
 
 
@@ -302,9 +306,11 @@ relative to the air mass, its ground velocity the trim's plus the wind); the sta
         if not self.running:
             return WAITING
         waited = self._wall_clock() - self.last_publish_wall
-        if waited < self.settings.lockstep_timeout:
+        starting = not self.any_command or not self.offered_to_all
+        if waited < (min(REOFFER_PERIOD, self.settings.lockstep_timeout) if starting
+                     else self.settings.lockstep_timeout):
             return WAITING
-        if not self.any_command or not self.offered_to_all:
+        if starting:
             return WatchdogOutcome(Watch.REOFFER)
         self.lockstep_timeouts += 1
         k = self.sim.step_index
