@@ -64,8 +64,11 @@ $(AGILE_CONNECTIONS): $(AGILE_LIBRARY) $(CONNECTION_CODE) | $(STAMPS)/packages
 lint: setup
 	$(PY) -m ruff check src tests bench tools
 
+# The suite runs on TEST_WORKERS pytest-xdist processes, a test file per worker at a time (a
+# module's fixtures are made once); most of its time is graph tests waiting on node processes.
+TEST_WORKERS ?= 2
 test: lint
-	$(PY) -m pytest tests
+	$(PY) -m pytest tests -n $(TEST_WORKERS) --dist loadfile
 
 # The main job: the four nodes fly the default field (seed 3) with a recording under bags/.
 run: setup
