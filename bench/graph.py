@@ -33,6 +33,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import re
 import struct
 import sys
 import tempfile
@@ -56,17 +57,19 @@ SEED = 3
 
 def _start(graph, options: RunOptions, observers: int) -> dict:
     """Start sensor, planner and controller (`mi run`'s parameters, no recorder), then the FDM
-    once they and `observers` subscriptions of this process take the state (in lockstep also
-    once the planner and the controller take the acks); in lockstep the FDM also waits for all
-    of them before its first step. Returns the processes by name."""
-    listeners = 3 + observers
+    once the controller and `observers` subscriptions of this process take the state and the
+    sensor and the planner the decision states (in lockstep also once the planner and the
+    controller take the acks); in lockstep the FDM also waits for all of them before its first
+    step. Returns the processes by name."""
+    listeners = 1 + observers
     others, fdm = graph_specs(options, field_from_seed(SEED), Path('/nonexistent'))
-    waits = listeners if options.pacing == 'lockstep' else 0
-    argv = tuple(a.replace('wait_for_subscribers:=5', f'wait_for_subscribers:={waits}')
+    waits = listeners + 2 if options.pacing == 'lockstep' else 0
+    argv = tuple(re.sub(r'^wait_for_subscribers:=\d+$', f'wait_for_subscribers:={waits}', a)
                  for a in fdm[0].argv)
     processes = {spec.name: graph.start(spec.argv, spec.name) for spec in others
                  if spec.name != 'recorder'}
     graph.wait_for_subscribers('/aircraft/state', listeners, timeout=60)
+    graph.wait_for_subscribers('/aircraft/decision_state', 2, timeout=60)
     if options.pacing == 'lockstep':
         graph.wait_for_subscribers('/lockstep/ack', 2, timeout=60)
     processes['fdm'] = graph.start(argv, 'fdm')

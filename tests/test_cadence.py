@@ -23,10 +23,9 @@ def test_a_lost_decision_state_moves_the_decision_to_the_next_state():
     assert not cadence.due(190 * MS) and cadence.due(200 * MS)
 
 
-def test_a_reoffered_decision_state_is_wanted_but_not_due_again():
+def test_a_reoffered_decision_state_is_not_due_again():
     cadence = Cadence(0.1)
-    assert cadence.wants(0) and cadence.due(0)
-    assert cadence.wants(0) and not cadence.due(0)  # answered again, not decided again
-    assert not cadence.wants(50 * MS)
+    assert cadence.due(0)
+    assert not cadence.due(0)  # answered again, not decided again
     with pytest.raises(MiError, match='decision period must be > 0 s'):
         Cadence(0.0)

@@ -79,11 +79,13 @@ def test_four_nodes_fly_a_short_field_on_jsbsim(graph):
                           'planner')
     controller = graph.start(graph.module('mi_controller.controller_node'), 'controller')
     graph.wait_for_publishers('/plan', timeout=60)  # the planner loads its libraries
-    graph.wait_for_subscribers('/aircraft/state', count=4)  # sensor, planner, controller, test
+    graph.wait_for_subscribers('/aircraft/state', count=2)  # controller, test
+    graph.wait_for_subscribers('/aircraft/decision_state', count=2)  # sensor, planner
     fdm = graph.start(graph.module('mi_fdm.fdm_node', '--ros-args', '-p', 'backend:=jsbsim',
                                    '-p', 'pacing:=lockstep', '-p', f'initial_altitude:={ALTITUDE}',
                                    '-p', f'max_steps:={MAX_STEPS}', '-p',
-                                   'lockstep_acks:=[mi_sensor_node,mi_planner]'), 'fdm')
+                                   'lockstep_acks:=[mi_sensor_node,mi_planner]', '-p',
+                                   'wait_for_subscribers:=4'), 'fdm')
 
     def north() -> float:
         return states[-1][0].position.y if states else 0.0  # ENU y = north

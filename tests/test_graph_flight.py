@@ -38,12 +38,14 @@ def test_four_node_graph_crosses_a_field_with_an_interruption(graph):
     controller = graph.start(graph.module('mi_controller.controller_node', '--ros-args', '-p',
                                           'planner_node:=mi_planner'), 'controller')
     graph.wait_for_publishers('/plan', timeout=60)  # the planner loads its libraries
-    graph.wait_for_subscribers('/aircraft/state', count=4)  # sensor, planner, controller, test
+    graph.wait_for_subscribers('/aircraft/state', count=2)  # controller, test
+    graph.wait_for_subscribers('/aircraft/decision_state', count=2)  # sensor, planner
     graph.wait_for_subscribers('/lockstep/ack', count=2)  # planner, controller
     fdm = graph.start(graph.module('mi_fdm.fdm_node', '--ros-args', '-p', 'pacing:=lockstep',
                                    '-p', f'initial_altitude:={ALTITUDE}', '-p',
                                    f'max_steps:={MAX_STEPS}', '-p',
-                                   'lockstep_acks:=[mi_sensor_node,mi_planner]'), 'fdm')
+                                   'lockstep_acks:=[mi_sensor_node,mi_planner]', '-p',
+                                   'wait_for_subscribers:=4'), 'fdm')
 
     def crossed() -> bool:
         return bool(states) and states[-1][0].position.y >= field.length

@@ -34,6 +34,9 @@ pytestmark = [pytest.mark.graph, pytest.mark.slow]
 
 FIELD_SEED = 3
 FUZZ_MESSAGES = 2500
+# the state topic each node takes: the sensor and the planner only the decision states
+STATE_TOPIC = {'sensor': 'aircraft/decision_state', 'planner': 'aircraft/decision_state',
+               'controller': 'aircraft/state'}
 # A sensor, planner or controller restart lands at a step that depends on the machine's load,
 # and with it how far the aircraft drifts off the plan, so the rest of such a flight is not
 # reproducible; on a sparser field of the same seed (2 columns, 1 wall) the goal line without a
@@ -193,8 +196,8 @@ def test_fdm_kill_resumes_the_flight_from_its_checkpoint(graph, tmp_path):
     print(f'FDM killed after state {last}, resumed at {first.step}, position gap {gap:.3f} m')
     _finish(flight, graph)
     # nobody saw time go back
-    for name in ('sensor', 'planner', 'controller'):
-        assert 'aircraft/state.header.stamp' not in flight.health(name).get('dropped', {})
+    for name, topic in STATE_TOPIC.items():
+        assert f'{topic}.header.stamp' not in flight.health(name).get('dropped', {})
 
 
 class Fuzzer:
@@ -208,6 +211,8 @@ class Fuzzer:
             'controls': node.create_publisher(ControlSurfaces, '/controls', 10),
             'lockstep/ack': node.create_publisher(LockstepAck, '/lockstep/ack', 10),
             'aircraft/state': node.create_publisher(AircraftState, '/aircraft/state', 10),
+            'aircraft/decision_state': node.create_publisher(
+                AircraftState, '/aircraft/decision_state', 10),
             'obstacles': node.create_publisher(ObstacleArray, '/obstacles', LATCHED),
             'plan': node.create_publisher(MotionPlan, '/plan', LATCHED),
         }
@@ -258,13 +263,16 @@ class Fuzzer:
         name = str(self.rng.choice(STATE_FIELDS))
         parent, _, leaf = name.rpartition('.')
         setattr(getattr(msg, parent) if parent else msg, leaf, self._bad())
-        return 'aircraft/state', msg
+        return self._state_topic(), msg
 
     def old_state(self):  # finite, stamped 2 s back: it must not move anybody
         msg = self._state()
         msg.header.stamp.sec = max(msg.header.stamp.sec - 2, 0)
         msg.position.y -= 200.0
-        return 'aircraft/state', msg
+        return self._state_topic(), msg
+
+    def _state_topic(self) -> str:
+        return str(self.rng.choice(['aircraft/state', 'aircraft/decision_state']))
 
     def bad_map(self):
         obstacles = [ObstacleMsg(id=900 + i, type=ObstacleMsg.CIRCLE, radius=10.0)
@@ -341,12 +349,12 @@ def test_thousands_of_malformed_messages_do_not_stop_the_flight(graph):
     dropped = {name: flight.health(name).get('dropped', {}) for name in NODE_NAMES}
     assert {'controls.step', 'lockstep/ack.node', 'lockstep/ack.step'} <= set(dropped['fdm'])
     assert any(k.startswith('controls.') and k != 'controls.step' for k in dropped['fdm'])
-    for name in ('sensor', 'planner', 'controller'):
-        assert 'aircraft/state.header.stamp' in dropped[name], dropped[name]
-        assert any(k.startswith('aircraft/state.') and k != 'aircraft/state.header.stamp'
+    for name, topic in STATE_TOPIC.items():
+        assert f'{topic}.header.stamp' in dropped[name], dropped[name]
+        assert any(k.startswith(f'{topic}.') and k != f'{topic}.header.stamp'
                    for k in dropped[name]), dropped[name]
-        assert sum(n for k, n in dropped[name].items() if k.startswith('aircraft/state')) <= \
-            fuzzer.sent['aircraft/state']
+        assert sum(n for k, n in dropped[name].items() if k.startswith(f'{topic}.')) <= \
+            fuzzer.sent[topic]
     assert {'obstacles.obstacles', 'obstacles.obstacles.radius', 'obstacles.obstacles.center.x',
             'obstacles.obstacles.type', 'obstacles.obstacles.id'} <= set(dropped['planner'])
     assert {'plan.header.stamp', 'plan.samples.segment', 'plan.samples.sample',

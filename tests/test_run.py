@@ -28,9 +28,10 @@ pytestmark = [pytest.mark.graph, pytest.mark.slow]
 
 FIELD = Path(__file__).resolve().parents[1] / 'bags' / 'examples' / 'seed3_300m.yaml'
 MAX_TIME = 30.0  # [s] sim time; the field is crossed after about 12 s
-EVERY_TOPIC = ('/aircraft/state', '/aircraft/odom', '/clock', '/controls', '/tracking_error',
-               '/lockstep/ack', '/plan', '/plan/path', '/plan/markers', '/interruptions',
-               '/obstacles', '/obstacles/markers', '/fdm/status')
+EVERY_TOPIC = ('/aircraft/state', '/aircraft/decision_state', '/aircraft/odom', '/clock',
+               '/controls', '/tracking_error', '/lockstep/ack', '/plan', '/plan/path',
+               '/plan/markers', '/interruptions', '/obstacles', '/obstacles/markers',
+               '/fdm/status')
 
 
 def _mi_run(graph, bags: Path, name: str):
@@ -113,7 +114,8 @@ def test_the_bag_holds_every_topic_with_the_expected_counts(flight):
     # (a state 0 re-offered before the recorder listened may be answered more than once)
     states = counts['/aircraft/state']
     store = project_typestore()
-    answered = {topic: set() for topic in ('/controls', '/lockstep/ack')}
+    answered = {topic: set() for topic in ('/controls', '/lockstep/ack',
+                                           '/aircraft/decision_state')}
     for topic, msgtype, _, data in read_messages(bag, answered):
         msg = store.deserialize_cdr(data, msgtype)
         answered[topic].add((msg.step, getattr(msg, 'node', '')))
@@ -121,6 +123,10 @@ def test_the_bag_holds_every_topic_with_the_expected_counts(flight):
     for node in ('mi_sensor_node', 'mi_planner'):  # on the decision states only (0.1 s)
         acked = {k for k, n in answered['/lockstep/ack'] if n == node}
         assert set(range(0, states - 2, 10)) <= acked <= set(range(0, states, 10))
+    # the decision states went out on their own topic too, each once (a stop may fall between)
+    decided = {k for k, _ in answered['/aircraft/decision_state']}
+    assert set(range(0, states - 1, 10)) <= decided <= set(range(0, states, 10))
+    assert counts['/aircraft/decision_state'] == len(decided)
     assert counts['/tracking_error'] == counts['/controls']
     # sim time everywhere: state k is stamped k x 10 ms, the nodes' stamps follow /clock
     np.testing.assert_allclose(record.times[np.argsort(record.steps)], steps * 0.01, atol=1e-9)

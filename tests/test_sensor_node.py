@@ -7,7 +7,7 @@ wall 700 m north; a state 60 m north (ENU y = 60) brings the column into the 100
 import math
 
 import pytest
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from visualization_msgs.msg import MarkerArray
 
 from mi_interfaces.msg import AircraftState, Obstacle, ObstacleArray
@@ -45,24 +45,24 @@ def field_file(tmp_path):
 def test_latched_map_news_late_joiner_and_bad_input(graph, field_file):
     node = graph.start(_node_argv(graph, f'field_file:={field_file}', 'marker_period:=0.1'),
                        'sensor')
-    states = graph.node.create_publisher(AircraftState, '/aircraft/state',
-                                         qos_profile_sensor_data)
-    graph.wait_for_subscribers('/aircraft/state', 1)
+    states = graph.node.create_publisher(AircraftState, '/aircraft/decision_state', 10)
+    graph.wait_for_subscribers('/aircraft/decision_state', 1)
     first = graph.collect('/obstacles', ObstacleArray, LATCHED)
     markers = graph.collect('/obstacles/markers', MarkerArray, LATCHED)
     graph.spin_until(lambda: len(first) >= 1, 15, 'the empty map published at start')
     empty = first[0][0]
     assert empty.revision == 0 and empty.obstacles == [] and empty.sensing_range == 100.0
     assert empty.header.frame_id == 'map'
-    graph.wait_for_publishers('/aircraft/state', 1)  # our own publisher is matched too
+    graph.wait_for_publishers('/aircraft/decision_state', 1)  # ours is matched too
 
     # A non-finite position: warned about and ignored; the node keeps running.
     states.publish(_state(math.nan, 0.0, step=7))
-    graph.spin_until(lambda: 'aircraft/state.position.x' in node.stderr() + node.stdout(), 10,
+    graph.spin_until(lambda: 'aircraft/decision_state.position.x' in node.stderr()
+                     + node.stdout(), 10,
                      'the warning about the non-finite state')
     assert node.returncode is None
 
-    # 60 m north: the column's surface is 90 m away. Best-effort states may drop: resend.
+    # 60 m north: the column's surface is 90 m away. A state may go before a match: resend.
     def map_with_column() -> bool:
         states.publish(_state(0.0, 60.0, step=8))
         graph.spin_for(0.05)

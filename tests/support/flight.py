@@ -59,7 +59,7 @@ class FourNodeFlight:
     fdm_params: dict = field(default_factory=dict)
     sensor_params: dict = field(default_factory=dict)
     planner_params: dict = field(default_factory=dict)
-    wait_for_subscribers: int = 4   # sensor, planner, controller and this test (+ a recorder)
+    wait_for_subscribers: int = 4   # controller, this test; sensor, planner (+ a recorder)
     keep_states: bool = True        # False: keep only the latest state (long runs)
     processes: dict = field(default_factory=dict)
     restarts: dict = field(default_factory=dict)
@@ -114,7 +114,8 @@ class FourNodeFlight:
             self.processes[name] = g.start(self.argv(name), name)
         g.wait_for_publishers('/plan', timeout=60)  # the planner loads its libraries
         g.wait_for_publishers('/controls')
-        g.wait_for_subscribers('/aircraft/state', count=4, timeout=30)  # the FDM waits for all
+        g.wait_for_subscribers('/aircraft/state', count=2, timeout=30)  # the FDM waits for all
+        g.wait_for_subscribers('/aircraft/decision_state', count=2, timeout=30)
         g.wait_for_subscribers('/lockstep/ack', count=3, timeout=30)  # planner, controller, us
         self.processes['fdm'] = g.start(self.argv('fdm'), 'fdm')
 

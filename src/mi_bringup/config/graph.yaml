@@ -17,8 +17,10 @@ mi_fdm:
     pacing: realtime              # 'realtime' (wall timer) or 'lockstep' (step on each command)
     lockstep_timeout: 0.5         # [s] wall time to wait for the answering command (lockstep)
     lockstep_acks: []             # lockstep: also wait for these nodes' LockstepAck (names)
-    lockstep_ack_period: 0.1      # [s] sim: the acks only on states stamped at its multiples
-    wait_for_subscribers: 0       # lockstep: hold state 0 until this many subscribe to it
+    decision_period: 0.1          # [s] sim: states stamped at its multiples also go out on
+                                  # /aircraft/decision_state; lockstep acks only on those
+    wait_for_subscribers: 0       # lockstep: hold state 0 until this many subscriptions take it
+                                  # (/aircraft/state and /aircraft/decision_state together)
     initial_airspeed: 22.0        # [m/s] start in level trim at this airspeed
     initial_altitude: 100.0       # [m] above the ground
     initial_north: 0.0            # [m] start position, world NED x

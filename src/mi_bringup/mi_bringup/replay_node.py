@@ -1,12 +1,14 @@
-"""Replay determinism: a recorded flight's /aircraft/state and /obstacles, fed to a FRESH planner
+"""Replay determinism: a recorded flight's decision states and /obstacles, fed to a FRESH planner
 process in lockstep, must make the same plans and InterruptionEvents as in the recording.
 
-The driver publishes the recorded CDR bytes unchanged: before state k, every obstacle map the
-sensor stamped at or before state k (the live planner decided on state k with the sensor's map
-of it), and, in the sensor's place (the run's `sensor_node`), its LockstepAck of state k naming
-the latest map's revision; then state k; on a decision state (stamped at a multiple of the
-planner's `step_period`) it waits for the planner's LockstepAck of step k (resending state k,
-and the sensor's ack, after a timeout: a duplicate is a no-op for the planner). The planner runs
+The driver publishes the recorded CDR bytes unchanged, for every decision state k (the states of
+/aircraft/state stamped at a multiple of the planner's `step_period`, as the FDM publishes them
+on /aircraft/decision_state; a bag of any version has /aircraft/state): first every obstacle map
+the sensor stamped at or before state k (the live planner decided on state k with the sensor's
+map of it), and, in the sensor's place (the run's `sensor_node`), its LockstepAck of state k
+naming the latest map's revision; then state k on /aircraft/decision_state; then it waits for
+the planner's LockstepAck of step k (resending state k, and the sensor's ack, after a timeout: a
+duplicate is a no-op for the planner). The planner runs
 with the run's parameters (summary.json beside the bag), with its budgets on the counting clock.
 Compared: per plan its id, stamp and primitive ids; per event its stamp, success, plan ids,
 primitives and switch samples.
@@ -91,7 +93,7 @@ class ReplayDriver(Node):
 
     def __init__(self, **kwargs) -> None:
         super().__init__('mi_replay_driver', **kwargs)
-        self.state_pub = self.create_publisher(AircraftState, '/aircraft/state', 10)
+        self.state_pub = self.create_publisher(AircraftState, '/aircraft/decision_state', 10)
         self.obstacles_pub = self.create_publisher(ObstacleArray, '/obstacles', LATCHED)
         self.acked = -1
         self.plans: list[tuple] = []
@@ -178,8 +180,7 @@ def replay_planner(bag: Path, planner_parameters: dict, log_dir: Path) -> Replay
                     driver.obstacles_pub.publish(map_data)
                     sent_maps += 1
                 if not cadence.on_grid(stamp_ns):
-                    driver.state_pub.publish(data)  # the planner skips it
-                    continue
+                    continue  # not a decision state: the FDM sends it to the controller only
                 ack = LockstepAck(node=sensor, step=step, revision=revision)
                 ack.header.stamp = time_msg(stamp_ns)
                 for attempt in range(MAX_RESENDS + 1):

@@ -51,7 +51,8 @@ RATE_HZ = 100.0           # [Hz] FDM rate (graph.yaml default)
 TURBULENCE = ('none', 'light', 'moderate', 'severe')  # mi_fdm.air's intensities
 LOCKSTEP_TIMEOUT = 5.0    # [s] wall: a slow planner decision is waited for, never skipped
 LOCKSTEP_ACKS = ('mi_sensor_node', 'mi_planner')
-STATE_SUBSCRIBERS = 5     # sensor, planner, controller, recorder, the run monitor
+STATE_SUBSCRIBERS = 3     # of /aircraft/state: controller, recorder, the run monitor
+DECISION_SUBSCRIBERS = 3  # of /aircraft/decision_state: sensor, planner, recorder
 QUIET_TIME = 0.5          # [s] wall without messages after the FDM stopped: nothing in flight
 STOP_TIMEOUT = 10.0       # [s] from SIGINT to SIGKILL
 START_TIMEOUT = 60.0      # [s] wall for the nodes to load their libraries and subscribe
@@ -292,8 +293,9 @@ def node_parameters(options: RunOptions, field,
         'fdm': {'pacing': options.pacing, 'initial_altitude': float(field.start_altitude),
                 'max_steps': options.max_steps, 'lockstep_timeout': LOCKSTEP_TIMEOUT,
                 'lockstep_acks': list(LOCKSTEP_ACKS) if lockstep else [],
-                'lockstep_ack_period': profile.decision_period,
-                'wait_for_subscribers': STATE_SUBSCRIBERS if lockstep else 0,
+                'decision_period': profile.decision_period,
+                'wait_for_subscribers': (STATE_SUBSCRIBERS + DECISION_SUBSCRIBERS) if lockstep
+                else 0,
                 'wind': [float(w) for w in options.wind], 'turbulence': options.turbulence,
                 'air_seed': options.air_seed, 'mismatch_seed': options.mismatch_seed},
         'sensor': sensor,
@@ -364,10 +366,13 @@ def _failure(graph, deadline: float, what: str, logs: Path, executor, *more) -> 
 
 
 def _listening(monitor, lockstep: bool) -> bool:
-    """The sensor, planner, controller and recorder take the state; in lockstep also the
-    planner and the controller each other's predecessor's LockstepAck (sensor -> planner ->
-    controller: a decision state waits for them), so no ack of state 0 is lost."""
+    """The controller and the monitor take the states, the sensor and the planner the decision
+    states (the recorder subscribes once the FDM publishes; the FDM's wait_for_subscribers
+    counts it); in lockstep also the planner and the controller each other's predecessor's
+    LockstepAck (sensor -> planner -> controller: a decision state waits for them), so no ack
+    of state 0 is lost."""
     return (monitor.count_subscribers('/aircraft/state') >= STATE_SUBSCRIBERS - 1
+            and monitor.count_subscribers('/aircraft/decision_state') >= DECISION_SUBSCRIBERS - 1
             and (not lockstep or (monitor.count_subscribers('/lockstep/ack') >= 2
                                   and monitor.count_publishers('/lockstep/ack') >= 2)))
 

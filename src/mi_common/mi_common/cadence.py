@@ -2,9 +2,11 @@
 on, and on which ones lockstep waits for their word (the harness's dt, mi_planner.profile).
 
 Decision states are those stamped at a whole multiple of the period (state k at the FDM's 100 Hz
-and the default 0.1 s: every k divisible by 10). In lockstep every state arrives, so a node acts
-on exactly those; in real time a dropped decision state moves the decision to the next state.
-Integer nanoseconds throughout, so no sum of floats drifts off the multiples.
+and the default 0.1 s: every k divisible by 10); the FDM publishes them on a topic of their own,
+aircraft/decision_state, which is all the sensor and the planner take. In lockstep every one
+arrives, so a node acts on exactly those; in real time a decision state missed (the node was
+still busy) moves the decision to the next state that comes. Integer nanoseconds throughout, so
+no sum of floats drifts off the multiples.
 """
 
 from mi_common.errors import MiError
@@ -24,11 +26,6 @@ class Cadence:
     def on_grid(self, stamp_ns: int) -> bool:
         """The state stamped `stamp_ns` [ns] is a decision state (lockstep waits for it)."""
         return stamp_ns % self.period_ns == 0
-
-    def wants(self, stamp_ns: int) -> bool:
-        """The state is due or a decision state (a re-offered one is answered again); the others
-        a node skips without decoding them."""
-        return stamp_ns >= self.next_ns or self.on_grid(stamp_ns)
 
     def due(self, stamp_ns: int) -> bool:
         """Act on the state stamped `stamp_ns` [ns]: True once per period (module docstring)."""

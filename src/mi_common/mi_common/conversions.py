@@ -60,7 +60,8 @@ def nanoseconds(stamp: Time) -> int:
 
 def cdr_stamp_ns(data: bytes) -> int:
     """header.stamp [ns] of a serialized message whose first field is a std_msgs/Header (an
-    AircraftState): a node that acts on some states only skips the others undecoded."""
+    AircraftState): a reader that needs only the stamp (bench/graph.py's observer of every
+    state) skips decoding the rest."""
     sec, nanosec = struct.unpack_from('<iI', data, 4)  # after the 4-byte CDR encapsulation
     return sec * NS_PER_S + nanosec
 

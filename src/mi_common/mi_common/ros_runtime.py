@@ -43,6 +43,11 @@ HEALTH_PERIOD = 1.0  # [s] wall, between two ~/health messages
 # that falls a moment behind the lockstep graph (hundreds of steps a second) must catch up from
 # here; 10 lost 35 states of a CI run.
 STREAM_DEPTH = 1000
+# Subscription of the sensor and the planner to aircraft/decision_state (the FDM's decision
+# states, 10 Hz of sim time): reliable, so none is lost on the way, and keep last 1, so a node
+# still busy with one decision when the next comes (real time) takes the latest one, not a
+# backlog; in lockstep the next decision state waits for its ack, so every one is taken.
+DECISION_STATES = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE)
 SPIN_PERIOD = 0.1    # [s] wall, longest wait of one spin_once (the signal handlers run between)
 
 
@@ -141,15 +146,15 @@ class InputHealth:
     def count_received(self, topic: str) -> None:
         self.received[topic] = self.received.get(topic, 0) + 1
 
-    def checked_state(self, msg, last_stamp_ns: int) -> int | None:
-        """Count an AircraftState received on `aircraft/state` and check it
+    def checked_state(self, msg, last_stamp_ns: int, topic: str = 'aircraft/state') -> int | None:
+        """Count an AircraftState received on `topic` and check it
         (mi_common.conversions.check_state_msg): its stamp [ns], or None when it was dropped
-        (counted as `aircraft/state.<field>`)."""
-        self.count_received('aircraft/state')
+        (counted as `<topic>.<field>`)."""
+        self.count_received(topic)
         try:
             return check_state_msg(msg, last_stamp_ns)
         except InvalidMessageError as error:
-            self.drop(f'aircraft/state.{error.field}', str(error))
+            self.drop(f'{topic}.{error.field}', str(error))
             return None
 
     def count_published(self, topic: str, count: int = 1) -> None:
@@ -200,14 +205,18 @@ class StateGate:
     is in (the sensor's map for the planner, the planner's plan for the controller), at most
     `timeout` wall seconds; then it is answered anyway and `expired` counts it.
 
-    `hold(msg)` holds a state (the latest one); `release()` hands it to `answer` once, called
-    when the awaited input has come (the timer calls it when time is up). One steady-clock timer,
-    reset per hold: no timer is created per state.
+    `hold(msg)` holds a state (the latest one; it has a `step`); `ack` is the (step, revision)
+    of that node's latest LockstepAck; `release_if_acked(revision)`, called when an ack or an
+    input comes, hands the held state to `answer` once the ack is of the held state and names
+    `revision`, the latest input in hand (the map's revision, the plan's id). `release()` hands
+    it over unconditionally (the timer calls it when time is up). One steady-clock timer, reset
+    per hold: no timer is created per state.
     """
 
     def __init__(self, node: Node, timeout: float, answer: Callable[[object], None]) -> None:
         self.answer = answer
         self.held = None
+        self.ack = (-1, 0)  # (step, revision) of the node before's latest LockstepAck
         self.expired = 0
         self._timer = node.create_timer(timeout, self._expire,
                                         clock=Clock(clock_type=ClockType.STEADY_TIME))
@@ -216,6 +225,11 @@ class StateGate:
     def hold(self, msg: object) -> None:
         self.held = msg
         self._timer.reset()
+
+    def release_if_acked(self, revision: int) -> None:
+        """Release the held state if `ack` is of it and names `revision` (class docstring)."""
+        if self.held is not None and self.ack == (self.held.step, revision):
+            self.release()
 
     def release(self) -> None:
         self._timer.cancel()

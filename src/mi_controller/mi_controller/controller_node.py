@@ -99,8 +99,7 @@ class ControllerNode(Node):
         self.health = InputHealth(self, self.settings.warn_period)
         self.plan_wait = LatchedWait(self, PLAN_WAIT, self.after_planner)
         self.cadence = Cadence(self.settings.step_period)
-        self.planner_wait = StateGate(self, PLANNER_WAIT, self.answer)
-        self.planner_ack = (-1, 0)  # (step, revision = plan id) of the planner's latest ack
+        self.planner_wait = StateGate(self, PLANNER_WAIT, self.answer)  # ack revision: plan id
         # transient local: a (re)started controller gets the latest plan; depth 10: a burst of
         # plans from several publishers cannot push the latest good one out before it is taken
         latched = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
@@ -144,18 +143,13 @@ class ControllerNode(Node):
 
     def ack_callback(self, msg: LockstepAck) -> None:
         if msg.node == self.settings.planner_node:
-            self.planner_ack = (msg.step, msg.revision)
+            self.planner_wait.ack = (msg.step, msg.revision)
             self.release_when_planned()
 
     def release_when_planned(self) -> None:
         """Answer the held decision state once the planner's word and plan on it are in."""
-        held = self.planner_wait.held
-        if held is None:
-            return
-        step, plan_id = self.planner_ack
-        latest = self.pending_plan[0] if self.pending_plan else self.plan_id
-        if step == held.step and plan_id == latest:
-            self.planner_wait.release()
+        self.planner_wait.release_if_acked(
+            self.pending_plan[0] if self.pending_plan else self.plan_id)
 
     def state_callback(self, msg: AircraftState) -> None:
         if self.health.checked_state(msg, self.last_state_ns) is None:

@@ -4,15 +4,20 @@ The flight itself (simulator, command clamping, stamp and step checks, failsafe,
 checkpoint contents) is a ROS-free mi_fdm.session.FlightSession; this node wires it to
 parameters, topics and timers, converts the messages and reports on /fdm/status and ~/health.
 
+Decision states: a state stamped at a multiple of `decision_period` (the sensor's and the
+planner's decision period, mi_common.cadence; 0.1 s, every 10th state at 100 Hz) goes out on
+`aircraft/decision_state` too, the sensor's and the planner's only state input, so they are not
+woken by the 9 states in 10 they do not act on.
+
 Pacing `realtime`: a wall timer steps at `rate_hz` with the latest command. Pacing `lockstep`:
 step k+1 is integrated as soon as the ControlSurfaces answering state k (its `step` field) has
-arrived and, on a state stamped at a multiple of `lockstep_ack_period` (the sensor's and the
-planner's decision period, mi_common.cadence), every node named in `lockstep_acks` has answered
-state k on `lockstep/ack` (LockstepAck); if that takes longer than `lockstep_timeout` wall
-seconds the model steps on the last command and warns, and awaits the node that did not answer
-on every state until it answers again (a node away holds the sim as it did before the decision
-period). Before the first command, and until
-`wait_for_subscribers` nodes subscribe to the state, the node keeps re-publishing state 0.
+arrived and, on a decision state, every node named in `lockstep_acks` has answered state k on
+`lockstep/ack` (LockstepAck); if that takes longer than `lockstep_timeout` wall seconds the
+model steps on the last command and warns, and awaits the node that did not answer on every
+state until it answers again (a node away holds the sim as it did before the decision period).
+Before the first command, and until `wait_for_subscribers` subscriptions take the states (those
+of `aircraft/state` and `aircraft/decision_state` together), the node keeps re-publishing
+state 0.
 The node is the clock source: it never uses sim time itself. It announces the sim time of every
 `clock_period`-th step on /clock, just before that state (default 10: 10 Hz of sim time at
 100 Hz, the rate gazebo_ros publishes its /clock at by default): each /clock costs every node
@@ -93,8 +98,10 @@ class FdmNodeSettings:
     pacing: str = 'realtime'             # 'realtime' or 'lockstep'
     lockstep_timeout: float = 0.5        # [s] wall time to wait for the answering command
     lockstep_acks: tuple[str, ...] = ()  # lockstep: also wait for these nodes' LockstepAck
-    lockstep_ack_period: float = 0.1     # [s] sim: the acks only on states stamped at multiples
-    wait_for_subscribers: int = 0        # lockstep: hold state 0 until this many subscribe to it
+    decision_period: float = 0.1         # [s] sim: states stamped at its multiples also go out on
+    #                                      aircraft/decision_state; lockstep acks only on them
+    wait_for_subscribers: int = 0        # lockstep: hold state 0 until this many subscriptions
+    #                                      (aircraft/state and aircraft/decision_state) take it
     initial_airspeed: float = 22.0       # [m/s] start in level trim at this airspeed
     initial_altitude: float = 100.0      # [m] above the ground
     initial_north: float = 0.0           # [m] start position, world NED x
@@ -161,14 +168,14 @@ def make_simulator(settings: FdmNodeSettings):
 
 
 def session_settings(settings: FdmNodeSettings) -> SessionSettings:
-    """The flight session's settings among the node's (lockstep_ack_period in steps as its
+    """The flight session's settings among the node's (decision_period in steps as its
     ack_period); raises FdmError naming a bad one."""
     session = SessionSettings(**{f.name: getattr(settings, f.name)
                                  for f in fields(SessionSettings) if f.name != 'ack_period'})
-    steps = settings.lockstep_ack_period * settings.rate_hz
+    steps = settings.decision_period * settings.rate_hz
     if not (steps >= 1 and abs(steps - round(steps)) < 1e-6):
-        raise FdmError(f'lockstep_ack_period must be a whole number of steps of '
-                       f'{1 / settings.rate_hz:g} s, got {settings.lockstep_ack_period} s')
+        raise FdmError(f'decision_period must be a whole number of steps of '
+                       f'{1 / settings.rate_hz:g} s, got {settings.decision_period} s')
     return dataclasses.replace(session, ack_period=round(steps))
 
 
@@ -192,7 +199,8 @@ def flight_identity(settings: FdmNodeSettings, params: DriftParams = DRIFT) -> d
 
 
 class FdmNode(Node):
-    """Adapter between a FlightSession and the topics /controls, /aircraft/state, /clock."""
+    """Adapter between a FlightSession and the topics /controls, /aircraft/state,
+    /aircraft/decision_state, /clock."""
 
     def __init__(self) -> None:
         super().__init__('mi_fdm')
@@ -207,6 +215,8 @@ class FdmNode(Node):
         self.health = InputHealth(self, s.warn_period)
 
         self.state_pub = self.create_publisher(AircraftState, 'aircraft/state', STREAM_DEPTH)
+        self.decision_pub = self.create_publisher(AircraftState, 'aircraft/decision_state',
+                                                  STREAM_DEPTH)
         self.odom_pub = self.create_publisher(Odometry, 'aircraft/odom', STREAM_DEPTH)
         # one message of each, refilled every step (a publish copies it): skips building
         # their nested messages anew, about 30 us of the node's CPU per step
@@ -314,8 +324,10 @@ class FdmNode(Node):
             self.advance()
 
     def subscribers_ready(self) -> bool:
-        """Lockstep: enough subscribers (e.g. a bag recorder) see the state before it moves."""
-        return self.state_pub.get_subscription_count() >= self.settings.wait_for_subscribers
+        """Lockstep: enough subscriptions (the nodes, a bag recorder) see the first state before
+        it moves: those of aircraft/state and aircraft/decision_state together."""
+        return (self.state_pub.get_subscription_count()
+                + self.decision_pub.get_subscription_count()) >= self.settings.wait_for_subscribers
 
     def realtime_callback(self) -> None:
         self.advance()
@@ -384,6 +396,9 @@ class FdmNode(Node):
             self.health.count_published('/clock')
         self.state_pub.publish(msg)
         self.health.count_published('aircraft/state')
+        if k % self.session.settings.ack_period == 0:  # a decision state (module docstring)
+            self.decision_pub.publish(msg)
+            self.health.count_published('aircraft/decision_state')
         if self.odom_pub.get_subscription_count():
             self.odom_pub.publish(conversions.odometry_msg(msg, state[3:6], out=self.odom_msg))
             self.health.count_published('aircraft/odom')

@@ -1,7 +1,8 @@
 """The planner node: Hybrid A* over the Maneuver Automaton with Algorithm 1 (interruption).
 
-Holds the primitive and connection libraries; subscribes `aircraft/state` (AircraftState) and
-`obstacles` (ObstacleArray, LATCHED); every `step_period` of sim time runs one Algorithm 1 step
+Holds the primitive and connection libraries; subscribes `aircraft/decision_state` (the FDM's
+decision states, AircraftState; mi_common.ros_runtime.DECISION_STATES QoS) and `obstacles`
+(ObstacleArray, LATCHED); every `step_period` of sim time runs one Algorithm 1 step
 (mi_planner.interruption.Replanner, with the node's start, failsafe and obstacle-merge policy
 in mi_planner.planner_session.PlannerSession) and publishes, when the plan changes, `plan`
 (MotionPlan, reliable + transient local), `plan/path` (nav_msgs/Path) and `plan/markers`; and
@@ -18,8 +19,8 @@ what it has, and replans when the map comes. `fdm/status` says when the FDM flie
 
 A map of a restarted planner arrives at once (LATCHED). Bad input is dropped and counted on
 `~/health` (mi_common.ros_runtime.InputHealth): states with a non-finite field
-(`aircraft/state.<field>`) or a stamp before the last state used
-(`aircraft/state.header.stamp`), which are then not acknowledged; maps with an invalid
+(`aircraft/decision_state.<field>`) or a stamp before the last state used
+(`aircraft/decision_state.header.stamp`), which are then not acknowledged; maps with an invalid
 obstacle (`obstacles.obstacles.<field>`) or more than MAX_OBSTACLES obstacles
 (`obstacles.obstacles`).
 """
@@ -33,15 +34,15 @@ from pathlib import Path as FilePath
 
 from nav_msgs.msg import Path
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
-from rclpy.serialization import deserialize_message
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from visualization_msgs.msg import MarkerArray
 
-from mi_common.conversions import cdr_stamp_ns, flight_state_from_msg, nanoseconds
+from mi_common.conversions import flight_state_from_msg, nanoseconds
 from mi_common.errors import MiError
 from mi_common.fileio import package_path
 from mi_common.frames import enu_to_ned
 from mi_common.ros_runtime import (
+    DECISION_STATES,
     LATCHED,
     STREAM_DEPTH,
     InputHealth,
@@ -103,7 +104,7 @@ class PlannerNodeSettings:
 
 
 class PlannerNode(Node):
-    """Adapter between the Replanner and the topics aircraft/state, obstacles, plan."""
+    """Adapter between the Replanner and the topics aircraft/decision_state, obstacles, plan."""
 
     def __init__(self) -> None:
         super().__init__('mi_planner')
@@ -129,9 +130,8 @@ class PlannerNode(Node):
         self.session = PlannerSession(replanner, names[s.start_trim], s.step_period)
         self.library = library
         self.map_wait = LatchedWait(self, MAP_WAIT, self.decide)
-        self.sensor_wait = StateGate(self, SENSOR_WAIT, self.answer)
+        self.sensor_wait = StateGate(self, SENSOR_WAIT, self.answer)  # ack revision: the map's
         self.map_revision = 0      # ObstacleArray.revision of the latest map received
-        self.sensor_ack = (-1, 0)  # (step, revision) of the sensor's latest LockstepAck
         self.last_state_ns = -1
         self.published_plan_id = 0
         self.counters = {'interruptions': 0, 'replans': 0, 'failed_decisions': 0}
@@ -148,8 +148,8 @@ class PlannerNode(Node):
         self.create_subscription(ObstacleArray, 'obstacles', self.obstacles_callback,
                                  QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
                                             durability=DurabilityPolicy.TRANSIENT_LOCAL))
-        self.create_subscription(AircraftState, 'aircraft/state', self.state_callback,
-                                 qos_profile_sensor_data, raw=True)
+        self.create_subscription(AircraftState, 'aircraft/decision_state', self.state_callback,
+                                 DECISION_STATES)
         self.create_subscription(FdmStatus, 'fdm/status', self.status_callback, LATCHED)
         if s.sensor_node:
             self.create_subscription(LockstepAck, 'lockstep/ack', self.ack_callback, 100)
@@ -179,14 +179,12 @@ class PlannerNode(Node):
 
     def ack_callback(self, msg: LockstepAck) -> None:
         if msg.node == self.settings.sensor_node:
-            self.sensor_ack = (msg.step, msg.revision)
+            self.sensor_wait.ack = (msg.step, msg.revision)
             self.release_when_mapped()
 
     def release_when_mapped(self) -> None:
         """Decide on the held decision state once the sensor's map of it is in."""
-        held = self.sensor_wait.held
-        if held is not None and self.sensor_ack == (held.step, self.map_revision):
-            self.sensor_wait.release()
+        self.sensor_wait.release_if_acked(self.map_revision)
 
     def status_callback(self, msg: FdmStatus) -> None:
         self.health.count_received('fdm/status')
@@ -194,14 +192,9 @@ class PlannerNode(Node):
             self.get_logger().info(f'FDM failsafe at step {msg.step}: planning from the '
                                    'aircraft\'s pose while it lasts')
 
-    def state_callback(self, data: bytes) -> None:
-        """A serialized AircraftState: the states between decision states are only counted,
-        not decoded (9 in 10 at 100 Hz)."""
-        if not self.session.cadence.wants(cdr_stamp_ns(data)):
-            self.health.count_received('aircraft/state')
-            return
-        msg = deserialize_message(data, AircraftState)
-        if self.health.checked_state(msg, self.last_state_ns) is None:
+    def state_callback(self, msg: AircraftState) -> None:
+        if self.health.checked_state(msg, self.last_state_ns,
+                                     'aircraft/decision_state') is None:
             return  # not acknowledged
         if not self.session.planning and msg.step > 0 and not self.map_wait.done:
             self.map_wait.hold(msg)  # started mid-flight: the LATCHED map is on its way

@@ -1,15 +1,17 @@
 """mi_sensor_node: the 100 m range sensor on the graph.
 
 Loads a field (`field_file`, or generated from `field_seed` and the field settings), subscribes
-mi_interfaces/AircraftState on aircraft/state (topic names are relative: /aircraft/state in the
-root namespace; sensor-data QoS: best effort, keep last 5) and
+mi_interfaces/AircraftState on aircraft/decision_state, the FDM's decision states (topic names
+are relative: /aircraft/decision_state in the root namespace; mi_common.ros_runtime's
+DECISION_STATES QoS: reliable, keep last 1) and
 publishes what has been seen as mi_interfaces/ObstacleArray on /obstacles (reliable,
 transient-local, depth 1: once at start, the empty map, then only when something new was seen)
 and a visualization_msgs/MarkerArray on /obstacles/markers (same QoS; on news and every
 `marker_period` seconds for the moving sensing circle).
 
 It senses on the decision states only (mi_common.cadence: every `step_period` of sim time, the
-planner's decision period; 0.1 s, every 10th state at 100 Hz), as the in-process harness does.
+planner's decision period; 0.1 s, every 10th state at 100 Hz), as the in-process harness does;
+the FDM publishes those on their own topic, so the states between never reach this node.
 With `lockstep_ack` it answers every decision state on /lockstep/ack (LockstepAck, `revision`
 the map's after that state) once it has published what the state revealed: the planner decides
 on that map, and the FDM's lockstep pacing waits for it.
@@ -17,8 +19,9 @@ on that map, and the FDM's lockstep pacing waits for it.
 Parameters: one per field of SensorNodeSettings (field_file, field_seed, frame_id, ...), of
 SensorSettings (sensing_range, wall_growth_step) and of FieldSettings (length, ...).
 They are read at start; a bad value or field file logs one clear error and the node exits with
-status 1. A state with a non-finite field (`aircraft/state.<field>`) or a stamp before the last
-state used (`aircraft/state.header.stamp`) is dropped, not acknowledged, counted on `~/health`
+status 1. A state with a non-finite field (`aircraft/decision_state.<field>`) or a stamp before
+the last state used (`aircraft/decision_state.header.stamp`) is dropped, not acknowledged,
+counted on `~/health`
 (mi_common.ros_runtime.InputHealth) and warned about (rate-limited).
 
 A restarted sensor starts from an empty map again and re-publishes what it sees; the planner
@@ -33,13 +36,12 @@ import numpy as np
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.duration import Duration
 from rclpy.node import Node
-from rclpy.qos import qos_profile_sensor_data
-from rclpy.serialization import deserialize_message
 from visualization_msgs.msg import MarkerArray
 
 from mi_common.cadence import Cadence
-from mi_common.conversions import cdr_stamp_ns, flight_state_from_msg
+from mi_common.conversions import flight_state_from_msg
 from mi_common.ros_runtime import (
+    DECISION_STATES,
     LATCHED,
     STREAM_DEPTH,
     InputHealth,
@@ -77,7 +79,8 @@ class SensorNodeSettings:
 
 
 class SensorNode(Node):
-    """Range sensor emulator: AircraftState in, ObstacleArray and MarkerArray out."""
+    """Range sensor emulator: decision states (AircraftState) in, ObstacleArray and MarkerArray
+    out."""
 
     def __init__(self) -> None:
         super().__init__('mi_sensor_node')
@@ -105,8 +108,8 @@ class SensorNode(Node):
         self.markers_pub = self.create_publisher(MarkerArray, 'obstacles/markers', LATCHED)
         self.ack_pub = (self.create_publisher(LockstepAck, 'lockstep/ack', STREAM_DEPTH)
                         if s.lockstep_ack else None)
-        self.create_subscription(AircraftState, 'aircraft/state', self._state_callback,
-                                 qos_profile_sensor_data, raw=True)
+        self.create_subscription(AircraftState, 'aircraft/decision_state', self._state_callback,
+                                 DECISION_STATES)
         now = self.get_clock().now()
         self._publish(now.to_msg(), None)
         self.last_markers = now
@@ -138,18 +141,11 @@ class SensorNode(Node):
         self.health.count_published('obstacles/markers')
         self.last_markers = self.get_clock().now()
 
-    def _state_callback(self, data: bytes) -> None:
-        """A serialized AircraftState: the states between decision states are only counted,
-        not decoded (9 in 10 at 100 Hz)."""
-        if not self.cadence.wants(cdr_stamp_ns(data)):
-            self.health.count_received('aircraft/state')
-            return
-        msg = deserialize_message(data, AircraftState)
-        stamp_ns = self.health.checked_state(msg, self.last_state_ns)
+    def _state_callback(self, msg: AircraftState) -> None:
+        stamp_ns = self.health.checked_state(msg, self.last_state_ns, 'aircraft/decision_state')
         if stamp_ns is None:
             return
         self.last_state_ns = stamp_ns
-        self.cadence.due(stamp_ns)
         if not self._process_state(msg):
             return
         if self.ack_pub is not None and self.cadence.on_grid(stamp_ns):
@@ -164,7 +160,7 @@ class SensorNode(Node):
         try:
             news = self.sensor.update(position)
         except InvalidPositionError as error:
-            self.health.drop('aircraft/state.position', f'state {msg.step}: {error}')
+            self.health.drop('aircraft/decision_state.position', f'state {msg.step}: {error}')
             return False
         if news:
             self._publish(msg.header.stamp, position)
