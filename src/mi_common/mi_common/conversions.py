@@ -4,11 +4,13 @@ core values, and builtin_interfaces/Time <-> integer nanoseconds.
 Positions, velocities, the quaternion and `angular_velocity` go to ENU/FLU through
 mi_common.frames; the named aerospace angles and rates keep their NED/FRD meaning (see msg/).
 The FDM encodes states and decodes commands; the sensor, planner and controller decode states
-(`flight_state_from_msg`) and the controller encodes commands.
+(`flight_state_from_msg`; the controller, which takes every state, from the serialized bytes
+through `aircraft_state_from_cdr`) and the controller encodes commands (`controls_cdr`).
 """
 
 import math
 import struct
+from collections import namedtuple
 from operator import attrgetter
 from typing import Protocol
 
@@ -28,6 +30,23 @@ STATE_FIELDS = ('position.x', 'position.y', 'position.z', 'velocity.x', 'velocit
                 'roll', 'pitch', 'heading', 'roll_rate', 'pitch_rate', 'yaw_rate', 'alpha',
                 'beta', 'airspeed', 'u')  # the floats of an AircraftState its readers use
 _STATE_VALUES = attrgetter(*STATE_FIELDS)  # their values at C speed (the check of every state)
+
+# A serialized AircraftState decoded without building the message (aircraft_state_from_cdr):
+# namedtuples with the message's field names, so the readers of a message read it alike.
+_Stamp = namedtuple('_Stamp', 'sec nanosec')
+_Header = namedtuple('_Header', 'stamp frame_id')
+_Vector = namedtuple('_Vector', 'x y z')
+_Quaternion = namedtuple('_Quaternion', 'x y z w')
+AircraftStateView = namedtuple('AircraftStateView', (
+    'header child_frame_id step position velocity orientation angular_velocity roll pitch '
+    'heading roll_rate pitch_rate yaw_rate alpha beta airspeed u'))
+CDR_LE = b'\x00\x01'  # encapsulation of little-endian plain CDR (XCDR1), what rmw sends here
+# After the two strings: step (uint64), then position, velocity, orientation (x y z w),
+# angular_velocity and the 10 named floats (float64), all 8-aligned and contiguous.
+_STATE_BODY = struct.Struct('<Q23d')
+# ControlSurfaces: CDR_LE + 2 option bytes, stamp (int32, uint32), frame_id '' (length 1, NUL,
+# 3 bytes of padding), step (uint64), elevator aileron rudder throttle (float64).
+_CONTROLS = struct.Struct('<2s2xiII4xQ4d')
 
 
 class Observed(Protocol):
@@ -66,6 +85,46 @@ def cdr_stamp_ns(data: bytes) -> int:
     return sec * NS_PER_S + nanosec
 
 
+def _cdr_string(data: bytes, offset: int) -> tuple[str, int]:
+    """A CDR string at `offset` (its uint32 length, NUL included, 4-aligned): the text and
+    the offset past it."""
+    offset += -(offset - 4) % 4  # alignment counts from after the 4-byte encapsulation
+    (length,) = struct.unpack_from('<I', data, offset)
+    end = offset + 4 + length
+    if length < 1 or end > len(data):
+        raise struct.error(f'string of {length} bytes at {offset} past the end')
+    return data[offset + 4:end - 1].decode(), end
+
+
+def aircraft_state_from_cdr(data: bytes) -> AircraftStateView:
+    """The fields of a serialized AircraftState the readers use (all but `surfaces`), with the
+    message's names and values, at a tenth of deserialize_message's cost (a reader of every
+    state, the controller); raises InvalidMessageError for bytes that are not one."""
+    if data[:2] != CDR_LE:
+        raise InvalidMessageError('header', f'not little-endian CDR (encapsulation '
+                                            f'{bytes(data[:2]).hex()})')
+    try:
+        sec, nanosec = struct.unpack_from('<iI', data, 4)
+        frame_id, offset = _cdr_string(data, 12)
+        child_frame_id, offset = _cdr_string(data, offset)
+        offset += -(offset - 4) % 8
+        step, *v = _STATE_BODY.unpack_from(data, offset)
+    except (struct.error, UnicodeDecodeError) as error:
+        raise InvalidMessageError('header', f'not a serialized AircraftState: {error}') from None
+    return AircraftStateView(
+        _Header(_Stamp(sec, nanosec), frame_id), child_frame_id, step, _Vector(*v[0:3]),
+        _Vector(*v[3:6]), _Quaternion(*v[6:10]), _Vector(*v[10:13]), *v[13:23])
+
+
+def controls_cdr(controls: np.ndarray, step: int, stamp_ns: int) -> bytes:
+    """A serialized ControlSurfaces of [elevator aileron rudder throttle] (rad, rad, rad, 0..1)
+    answering state `step` stamped `stamp_ns` [ns], frame_id empty, to publish as is: no
+    message is built, converted and serialized (deserialize_message reads it back)."""
+    sec, nanosec = divmod(stamp_ns, NS_PER_S)
+    return _CONTROLS.pack(CDR_LE, sec, nanosec, 1, int(step), float(controls[0]),
+                          float(controls[1]), float(controls[2]), float(controls[3]))
+
+
 def first_nonfinite(msg: object, names: tuple[str, ...]) -> str | None:
     """The first of the dotted field names (e.g. 'position.x') whose value is not finite."""
     for name in names:
@@ -92,18 +151,6 @@ def check_state_msg(msg: AircraftState, last_stamp_ns: int) -> int:
 
 def set_xyz(target: Point | Vector3, v: np.ndarray) -> None:
     target.x, target.y, target.z = float(v[0]), float(v[1]), float(v[2])
-
-
-def controls_msg(controls: np.ndarray, step: int, stamp_ns: int,
-                 out: ControlSurfaces | None = None) -> ControlSurfaces:
-    """ControlSurfaces from [elevator aileron rudder throttle] (rad, rad, rad, 0..1); with
-    `out`, that message is filled in place and returned (as aircraft_state_msg)."""
-    msg = ControlSurfaces() if out is None else out
-    msg.step = int(step)
-    msg.elevator, msg.aileron, msg.rudder, msg.throttle = (
-        float(controls[0]), float(controls[1]), float(controls[2]), float(controls[3]))
-    msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp_ns, NS_PER_S)
-    return msg
 
 
 def controls_from_msg(msg: ControlSurfaces) -> np.ndarray:

@@ -22,7 +22,7 @@ class FlightState:
             if value.shape != (size,):
                 raise InvalidStateError(f'FlightState.{name} has shape {value.shape}, '
                                         f'expected ({size},)')
-            if not np.all(np.isfinite(value)):
+            if not np.isfinite(value).all():
                 raise InvalidStateError(f'FlightState.{name} holds non-finite values: '
                                         f'{value.tolist()}')
             object.__setattr__(self, name, value)

@@ -5,6 +5,8 @@ and the aerospace literature do. Topics use REP-103: world ENU (`map`) and body 
 Every conversion module calls these functions; nothing else swaps axes or flips signs.
 """
 
+import math
+
 import numpy as np
 
 # Rotation from NED to ENU coordinates, as a unit quaternion [w, x, y, z] (a proper rotation:
@@ -17,6 +19,8 @@ _Q_FRD_FROM_FLU = np.array([0.0, 1.0, 0.0, 0.0])
 def ned_to_enu(vector: np.ndarray) -> np.ndarray:
     """World vector(s) NED -> ENU; shape (..., 3). Positions [m] or velocities [m/s]."""
     v = np.asarray(vector, dtype=float)
+    if v.ndim == 1:  # one vector (every message): a third of np.stack's time
+        return np.array((v[1], v[0], -v[2]))
     return np.stack([v[..., 1], v[..., 0], -v[..., 2]], axis=-1)
 
 
@@ -28,6 +32,8 @@ def enu_to_ned(vector: np.ndarray) -> np.ndarray:
 def frd_to_flu(vector: np.ndarray) -> np.ndarray:
     """Body vector(s) FRD -> FLU; shape (..., 3). Body rates [rad/s] or body velocities [m/s]."""
     v = np.asarray(vector, dtype=float)
+    if v.ndim == 1:
+        return np.array((v[0], -v[1], -v[2]))
     return np.stack([v[..., 0], -v[..., 1], -v[..., 2]], axis=-1)
 
 
@@ -48,6 +54,8 @@ def yaw_to_heading(yaw: np.ndarray | float) -> np.ndarray | float:
 
 def wrap_angle(angle: np.ndarray | float) -> np.ndarray | float:
     """Wrap angle(s) [rad] to (-pi, pi]."""
+    if isinstance(angle, float):  # a float (np.float64 too): Python's % is NumPy's mod, bit
+        return math.pi - (math.pi - angle) % (2 * math.pi)  # for bit, at a tenth of the time
     a = np.asarray(angle, dtype=float)
     wrapped = np.pi - np.mod(np.pi - a, 2 * np.pi)
     return float(wrapped) if wrapped.ndim == 0 else wrapped

@@ -1,7 +1,8 @@
 """The controller node: tracks the latest MotionPlan, answering every AircraftState with controls.
 
-Subscribes `plan` (MotionPlan, latched) and `aircraft/state` (AircraftState); publishes
-`controls` (ControlSurfaces, `step` = the state's step, for lockstep pacing) and `tracking_error`
+Subscribes `plan` (MotionPlan, latched) and `aircraft/state` (AircraftState, taken raw and read
+by mi_common.conversions.aircraft_state_from_cdr); publishes `controls` (ControlSurfaces, `step` =
+the state's step, for lockstep pacing; serialized by controls_cdr) and `tracking_error`
 (TrackingError, built only while something subscribes) once per state. Plan time is the state
 stamp minus the plan's stamp. Before the first plan it holds level flight at `hold_airspeed`
 along the first state's heading. A plan is tracked from the state it is stamped with (the
@@ -37,7 +38,9 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from mi_common.cadence import Cadence
 from mi_common.catalogue import read_catalogue
 from mi_common.conversions import (
-    controls_msg,
+    AircraftStateView,
+    aircraft_state_from_cdr,
+    controls_cdr,
     flight_state_from_msg,
     nanoseconds,
 )
@@ -105,10 +108,12 @@ class ControllerNode(Node):
         latched = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self.controls_pub = self.create_publisher(ControlSurfaces, 'controls', STREAM_DEPTH)
-        self.controls_out = ControlSurfaces()  # refilled per state (a publish copies it)
         self.tracking_pub = self.create_publisher(TrackingError, 'tracking_error', STREAM_DEPTH)
         self.create_subscription(MotionPlan, 'plan', self.plan_callback, latched)
-        self.create_subscription(AircraftState, 'aircraft/state', self.state_callback, 10)
+        # raw: the controller takes every state, and decoding the CDR bytes itself
+        # (mi_common.conversions.aircraft_state_from_cdr) costs a tenth of building the message
+        self.create_subscription(AircraftState, 'aircraft/state', self.state_callback, 10,
+                                 raw=True)
         if self.settings.planner_node:
             self.create_subscription(LockstepAck, 'lockstep/ack', self.ack_callback, 100)
         self.get_logger().info('tracking plans; holding level flight at '
@@ -151,7 +156,14 @@ class ControllerNode(Node):
         self.planner_wait.release_if_acked(
             self.pending_plan[0] if self.pending_plan else self.plan_id)
 
-    def state_callback(self, msg: AircraftState) -> None:
+    def state_callback(self, data: bytes) -> None:
+        """A serialized AircraftState (read as an AircraftStateView, the message's fields)."""
+        try:
+            msg = aircraft_state_from_cdr(data)
+        except InvalidMessageError as error:
+            self.health.count_received('aircraft/state')
+            self.health.drop(f'aircraft/state.{error.field}', str(error))
+            return
         if self.health.checked_state(msg, self.last_state_ns) is None:
             return
         if (self.reference is None and self.pending_plan is None and msg.step > 0
@@ -160,7 +172,7 @@ class ControllerNode(Node):
             return
         self.after_planner(msg)
 
-    def after_planner(self, msg: AircraftState) -> None:
+    def after_planner(self, msg: AircraftStateView) -> None:
         """Answer a checked state; a new decision state, with `planner_node`, once the
         planner's plan on it is in (module docstring)."""
         stamp_ns = nanoseconds(msg.header.stamp)
@@ -174,7 +186,7 @@ class ControllerNode(Node):
         self.planner_wait.hold(msg)
         self.release_when_planned()
 
-    def answer(self, msg: AircraftState) -> None:
+    def answer(self, msg: AircraftStateView) -> None:
         """Answer one checked state with controls (module docstring)."""
         stamp_ns = nanoseconds(msg.header.stamp)
         if stamp_ns == self.last_state_ns and self.last_answer is not None:
@@ -204,7 +216,7 @@ class ControllerNode(Node):
         self.publish_answer(msg.step, stamp_ns, controls, tracking)
 
     def publish_answer(self, step: int, stamp_ns: int, controls, tracking) -> None:
-        self.controls_pub.publish(controls_msg(controls, step, stamp_ns, self.controls_out))
+        self.controls_pub.publish(controls_cdr(controls, step, stamp_ns))  # serialized here
         self.health.count_published('controls')
         if self.tracking_pub.get_subscription_count():
             self.tracking_pub.publish(conversions.tracking_error_msg(

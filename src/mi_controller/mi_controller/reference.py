@@ -15,6 +15,7 @@ path's, while the eq. 1 states (attitude, air-relative alpha, beta, u) stay the 
 controller crabs into the wind without a wind of its own; the turbulence stays unknown to it.
 """
 
+from bisect import bisect_left, bisect_right
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -59,9 +60,11 @@ class Reference:
     position: np.ndarray
     state: np.ndarray
     controls: np.ndarray
-    _state_unwrapped: np.ndarray = field(init=False, repr=False, compare=False)
     _velocity: np.ndarray = field(init=False, repr=False, compare=False)
-    _geometry: np.ndarray = field(init=False, repr=False, compare=False)
+    # per sample [position 3, velocity 3, unwrapped state 9, course, flight path, controls 4]:
+    # one interpolation per `sample` instead of five
+    _rows: np.ndarray = field(init=False, repr=False, compare=False)
+    _times: list = field(init=False, repr=False, compare=False)  # `time` as floats, to bisect
 
     def __post_init__(self) -> None:
         arrays = {}
@@ -92,11 +95,12 @@ class Reference:
         horizontal = np.hypot(velocity[:, 0], velocity[:, 1])
         course = np.unwrap(np.arctan2(velocity[:, 1], velocity[:, 0]))
         flight_path = np.arctan2(-velocity[:, 2], horizontal)
-        geometry = np.column_stack([course, flight_path])
-        for name, value in (('_state_unwrapped', unwrapped), ('_velocity', velocity),
-                            ('_geometry', geometry)):
+        rows = np.column_stack([arrays['position'], velocity, unwrapped, course, flight_path,
+                                arrays['controls']])
+        for name, value in (('_velocity', velocity), ('_rows', rows)):
             value.setflags(write=False)
             object.__setattr__(self, name, value)
+        object.__setattr__(self, '_times', arrays['time'].tolist())
 
     @property
     def duration(self) -> float:
@@ -105,26 +109,22 @@ class Reference:
 
     def sample(self, t: float) -> ReferencePoint:
         """The reference at plan time `t` [s] (interpolated; held or extrapolated outside)."""
-        times = self.time
-        i = min(max(int(np.searchsorted(times, t, side='right')) - 1, 0), len(times) - 2)
-        f = min(max(float((t - times[i]) / (times[i + 1] - times[i])), 0.0), 1.0)
-
-        def lerp(values: np.ndarray) -> np.ndarray:
-            return (1.0 - f) * values[i] + f * values[i + 1]
-
+        times = self._times
+        i = min(max(bisect_right(times, t) - 1, 0), len(times) - 2)
+        f = min(max((t - times[i]) / (times[i + 1] - times[i]), 0.0), 1.0)
+        row = (1.0 - f) * self._rows[i] + f * self._rows[i + 1]
         if t > times[-1]:
             position = self.position[-1] + self._velocity[-1] * (t - times[-1])
         elif t < times[0]:
             position = self.position[0] + self._velocity[0] * (t - times[0])
         else:
-            position = lerp(self.position)
-        state = lerp(self._state_unwrapped)
+            position = row[0:3]
+        state = row[6:15]
         state[ANGLE_COLUMNS] = wrap_angle(state[ANGLE_COLUMNS])
-        course, flight_path = lerp(self._geometry)
         return ReferencePoint(
-            time=float(t), position=position, velocity=lerp(self._velocity), state=state,
-            controls=lerp(self.controls), course=float(wrap_angle(course)),
-            flight_path=float(flight_path))
+            time=float(t), position=position, velocity=row[3:6], state=state,
+            controls=row[17:21], course=wrap_angle(float(row[15])),
+            flight_path=float(row[16]))
 
     def closest_time(self, position: np.ndarray, t: float, window: float) -> float:
         """Plan time of the path point closest to `position` (NED [m]) within `t +- window` [s].
@@ -134,19 +134,21 @@ class Reference:
         crosses itself (loops, circles).
         """
         times, points = self.time, self.position
-        lo = max(int(np.searchsorted(times, t - window, side='right')) - 1, 0)
-        hi = min(int(np.searchsorted(times, t + window, side='left')) + 1, len(times))
+        lo = max(bisect_right(self._times, t - window) - 1, 0)
+        hi = min(bisect_left(self._times, t + window) + 1, len(times))
         seg_times, seg_points = times[lo:hi], points[lo:hi]
+        head_times, head_points, tail_times, tail_points = [], [], [], []
         if t + window > times[-1]:
             end = max(t + window, times[-1] + 1e-3)
-            seg_times = np.append(seg_times, end)
-            seg_points = np.vstack([seg_points,
-                                    points[-1] + self._velocity[-1] * (end - times[-1])])
+            tail_times, tail_points = [end], [points[-1] + self._velocity[-1] * (end - times[-1])]
         if t - window < times[0]:
             start = min(t - window, times[0] - 1e-3)
-            seg_times = np.insert(seg_times, 0, start)
-            seg_points = np.vstack([points[0] + self._velocity[0] * (start - times[0]),
-                                    seg_points])
+            head_times = [start]
+            head_points = [points[0] + self._velocity[0] * (start - times[0])]
+        if head_times or tail_times:  # one concatenation each (np.insert is 10x its cost)
+            seg_times = np.concatenate([head_times, seg_times, tail_times])
+            seg_points = np.concatenate([np.reshape(head_points, (-1, 3)), seg_points,
+                                         np.reshape(tail_points, (-1, 3))])
         if len(seg_times) < 2:
             return min(max(float(t), float(times[0])), float(times[-1]))
         seg = np.diff(seg_points, axis=0)
