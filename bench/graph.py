@@ -64,8 +64,10 @@ def _start(graph, options: RunOptions, observers: int) -> dict:
     listeners = 1 + observers
     others, fdm = graph_specs(options, field_from_seed(SEED), Path('/nonexistent'))
     waits = listeners + 2 if options.pacing == 'lockstep' else 0
-    argv = tuple(re.sub(r'^wait_for_subscribers:=\d+$', f'wait_for_subscribers:={waits}', a)
-                 for a in fdm[0].argv)
+    wait_for = {'wait_for_subscribers': waits,
+                'wait_for_odometry_subscribers': 0}  # no recorder: nobody takes the odometry
+    argv = tuple(re.sub(r'^(\w+):=\d+$', lambda m: f'{m[1]}:={wait_for[m[1]]}', a)
+                 if a.split(':=')[0] in wait_for else a for a in fdm[0].argv)
     processes = {spec.name: graph.start(spec.argv, spec.name) for spec in others
                  if spec.name != 'recorder'}
     graph.wait_for_subscribers('/aircraft/state', listeners, timeout=60)

@@ -195,9 +195,13 @@ def test_the_watchdog_reoffers_the_first_state_then_steps_on_timeouts():
     assert s.watchdog().action is Watch.WAIT
     clock.t += 1.5 * REOFFER_PERIOD
     assert s.watchdog().action is Watch.REOFFER
-    s.receive(command(s, 0), 0, 0)
-    assert s.watchdog().action is Watch.WAIT  # answered by the controller: the timeout now
-    clock.t += 0.5
+    s.state_published(lambda: True)
+    s.receive(command(s, 0), 0, 0)  # the controller answered, the sensor not yet
+    assert s.watchdog().action is Watch.WAIT
+    clock.t += 1.5 * REOFFER_PERIOD
+    assert s.watchdog().action is Watch.REOFFER  # re-offered: the sensor may have missed it
+    s.state_published(lambda: True)
+    clock.t += 0.5  # lockstep_timeout after it first reached every subscriber
     watch = s.watchdog()
     assert (watch.action, watch.step, watch.missing) == (Watch.STEP, 0, ('sensor',))
     assert s.lockstep_timeouts == 1

@@ -337,8 +337,8 @@ def test_thousands_of_malformed_messages_do_not_stop_the_flight(graph):
     field = field_from_seed(FIELD_SEED)
 
     def fuzzing() -> bool:
-        for _ in range(2):  # two per spin: with acks on decision states only the graph flies
-            if fuzzer.total() < FUZZ_MESSAGES:  # faster (issue 16), one per spin fell short
+        for _ in range(4):  # four per spin: the graph flies faster than it did (issue 16, the
+            if fuzzer.total() < FUZZ_MESSAGES:  # decision period), two per spin fell short
                 fuzzer.publish()
         return flight.crossed(field.length) or flight.fdm_stopped()
 

@@ -34,6 +34,12 @@ EVERY_TOPIC = ('/aircraft/state', '/aircraft/decision_state', '/aircraft/odom', 
                '/fdm/status')
 
 
+def _flown_path(record) -> np.ndarray:
+    """The recorded positions by step, one per step (a re-offered state 0 once)."""
+    steps, first = np.unique(record.steps, return_index=True)
+    return record.path[first]
+
+
 def _mi_run(graph, bags: Path, name: str):
     process = graph.run(graph.mi('run', '--field', str(FIELD), '--bags-dir', str(bags),
                                  '--max-time', str(MAX_TIME), '--name', name), name, 240)
@@ -103,30 +109,36 @@ def test_the_bag_holds_every_topic_with_the_expected_counts(flight):
     counts = {t.name: t.count for t in read_info(bag).topics}
     assert set(EVERY_TOPIC) <= set(counts), set(EVERY_TOPIC) - set(counts)
     record = load_flight(bag)
-    # every state the FDM integrated, from step 0, none lost and none twice
+    # every state the FDM integrated, from step 0, none lost and none twice but state 0 (the
+    # FDM re-offers it until every node has answered it)
     steps = np.sort(record.steps)
-    assert np.array_equal(steps, np.arange(steps[-1] + 1))
-    assert counts['/aircraft/state'] == steps[-1] + 1
+    assert np.array_equal(np.unique(steps), np.arange(steps[-1] + 1))
+    assert np.all(steps[1:][np.diff(steps) == 0] == 0)
+    states = steps[-1] + 1
     # the FDM publishes state k, then its odometry: a stop can fall between the two
-    assert counts['/aircraft/state'] - 1 <= counts['/aircraft/odom'] <= counts['/aircraft/state']
+    store = project_typestore()
+    odometry = set()
+    for _, msgtype, _, data in read_messages(bag, ['/aircraft/odom']):
+        stamp = store.deserialize_cdr(data, msgtype).header.stamp
+        odometry.add(stamp.sec * 10**9 + stamp.nanosec)
+    assert odometry in ({k * 10**7 for k in range(states)}, {k * 10**7 for k in range(states - 1)})
     # the controller answered and the sensor and planner acknowledged every state but the last
     # ones in flight when the FDM was stopped
-    # (a state 0 re-offered before the recorder listened may be answered more than once)
-    states = counts['/aircraft/state']
-    store = project_typestore()
-    answered = {topic: set() for topic in ('/controls', '/lockstep/ack',
-                                           '/aircraft/decision_state')}
+    # (a re-offered state 0 may be answered more than once)
+    answered = {topic: [] for topic in ('/controls', '/lockstep/ack',
+                                        '/aircraft/decision_state')}
     for topic, msgtype, _, data in read_messages(bag, answered):
         msg = store.deserialize_cdr(data, msgtype)
-        answered[topic].add((msg.step, getattr(msg, 'node', '')))
+        answered[topic].append((msg.step, getattr(msg, 'node', '')))
     assert set(range(states - 2)) <= {k for k, _ in answered['/controls']}
     for node in ('mi_sensor_node', 'mi_planner'):  # on the decision states only (0.1 s)
         acked = {k for k, n in answered['/lockstep/ack'] if n == node}
         assert set(range(0, states - 2, 10)) <= acked <= set(range(0, states, 10))
-    # the decision states went out on their own topic too, each once (a stop may fall between)
-    decided = {k for k, _ in answered['/aircraft/decision_state']}
-    assert set(range(0, states - 1, 10)) <= decided <= set(range(0, states, 10))
-    assert counts['/aircraft/decision_state'] == len(decided)
+    # the decision states went out on their own topic too, each once but a re-offered state 0
+    # (a stop may fall between)
+    decided = [k for k, _ in answered['/aircraft/decision_state']]
+    assert set(range(0, states - 1, 10)) <= set(decided) <= set(range(0, states, 10))
+    assert len([k for k in decided if k]) == len(set(decided) - {0})
     assert counts['/tracking_error'] == counts['/controls']
     # sim time everywhere: state k is stamped k x 10 ms, the nodes' stamps follow /clock
     np.testing.assert_allclose(record.times[np.argsort(record.steps)], steps * 0.01, atol=1e-9)
@@ -160,7 +172,7 @@ def test_the_outcome_matches_the_bag_and_the_true_field(flight):
     record = load_flight(bag)
     assert outcome['crossed'] and outcome['collided_with'] == []
     end = outcome['end_step']
-    path = record.path[np.argsort(record.steps)][:end + 1]
+    path = _flown_path(record)[:end + 1]
     # the first state past the goal line ends the flight, and nothing was hit before it
     assert path[-1, 0] >= field.length > path[-2, 0]
     assert field.obstacle_set().first_collision(path, 0.0) is None
@@ -191,7 +203,7 @@ def test_a_lockstep_run_repeats_to_the_step(flight):
     a, b = load_flight(flight['bag']), load_flight(bag)
     assert [p.primitives for p in a.plans] == [p.primitives for p in b.plans]
     n = first['end_step'] + 1
-    assert np.array_equal(a.path[np.argsort(a.steps)][:n], b.path[np.argsort(b.steps)][:n])
+    assert np.array_equal(_flown_path(a)[:n], _flown_path(b)[:n])
 
 
 def test_the_graph_flies_exactly_as_the_in_process_harness(flight):

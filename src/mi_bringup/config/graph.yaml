@@ -21,6 +21,7 @@ mi_fdm:
                                   # /aircraft/decision_state; lockstep acks only on those
     wait_for_subscribers: 0       # lockstep: hold state 0 until this many subscriptions take it
                                   # (/aircraft/state and /aircraft/decision_state together)
+    wait_for_odometry_subscribers: 0  # lockstep: and this many take /aircraft/odom (a recorder)
     initial_airspeed: 22.0        # [m/s] start in level trim at this airspeed
     initial_altitude: 100.0       # [m] above the ground
     initial_north: 0.0            # [m] start position, world NED x

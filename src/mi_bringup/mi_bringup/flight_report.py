@@ -156,6 +156,7 @@ def assess(record: FlightRecord, field: Field, max_time: float = math.inf) -> Fl
     """The outcome of the recorded flight over `field` (module docstring); max_time [s] is the
     run's limit, naming the end of a flight cut there."""
     order = np.argsort(record.steps, kind='stable')
+    order = order[np.diff(record.steps[order], prepend=-1) > 0]  # a re-offered state 0 once
     path, times, steps = record.path[order], record.times[order], record.steps[order]
     candidates = []  # (index, reason, obstacle ids)
     crossed = np.flatnonzero(path[:, 0] >= field.length)

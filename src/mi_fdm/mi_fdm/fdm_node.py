@@ -15,9 +15,12 @@ arrived and, on a decision state, every node named in `lockstep_acks` has answer
 `lockstep/ack` (LockstepAck); if that takes longer than `lockstep_timeout` wall seconds the
 model steps on the last command and warns, and awaits the node that did not answer on every
 state until it answers again (a node away holds the sim as it did before the decision period).
-Before the first command, and until `wait_for_subscribers` subscriptions take the states (those
-of `aircraft/state` and `aircraft/decision_state` together), the node keeps re-publishing
-state 0.
+Until `wait_for_subscribers` subscriptions take the states (those of `aircraft/state` and
+`aircraft/decision_state` together) and `wait_for_odometry_subscribers` take `aircraft/odom`,
+and until every node has answered it (at most `lockstep_timeout` after that, and never before a
+first command), the node re-publishes state 0 every 0.1 s (mi_fdm.session.REOFFER_PERIOD): a
+subscriber whose side of the DDS match was not complete misses a state, so a re-offered state 0
+may be recorded more than once.
 The node is the clock source: it never uses sim time itself. It announces the sim time of every
 `clock_period`-th step on /clock, just before that state (default 10: 10 Hz of sim time at
 100 Hz, the rate gazebo_ros publishes its /clock at by default): each /clock costs every node
@@ -102,6 +105,8 @@ class FdmNodeSettings:
     #                                      aircraft/decision_state; lockstep acks only on them
     wait_for_subscribers: int = 0        # lockstep: hold state 0 until this many subscriptions
     #                                      (aircraft/state and aircraft/decision_state) take it
+    wait_for_odometry_subscribers: int = 0  # lockstep: and this many take aircraft/odom (a bag
+    #                                         recorder: odometry goes out only when subscribed)
     initial_airspeed: float = 22.0       # [m/s] start in level trim at this airspeed
     initial_altitude: float = 100.0      # [m] above the ground
     initial_north: float = 0.0           # [m] start position, world NED x
@@ -326,8 +331,10 @@ class FdmNode(Node):
     def subscribers_ready(self) -> bool:
         """Lockstep: enough subscriptions (the nodes, a bag recorder) see the first state before
         it moves: those of aircraft/state and aircraft/decision_state together."""
+        s = self.settings
         return (self.state_pub.get_subscription_count()
-                + self.decision_pub.get_subscription_count()) >= self.settings.wait_for_subscribers
+                + self.decision_pub.get_subscription_count() >= s.wait_for_subscribers
+                and self.odom_pub.get_subscription_count() >= s.wait_for_odometry_subscribers)
 
     def realtime_callback(self) -> None:
         self.advance()
@@ -335,7 +342,7 @@ class FdmNode(Node):
     def lockstep_watchdog_callback(self) -> None:
         watch = self.session.watchdog()
         if watch.action is Watch.REOFFER:
-            self.publish_state()  # nobody is answering yet: re-offer the first state
+            self.publish_state()  # the first state is not answered yet: re-offer it
         elif watch.action is Watch.STEP:
             self.warn('timeout', f'step {watch.step}: no answer from {", ".join(watch.missing)} '
                                  f'within {self.settings.lockstep_timeout:g} s: stepping on the '

@@ -42,8 +42,8 @@ from mi_fdm.simulator import Simulator, body_to_ned
 from mi_fdm.trim import trim
 
 PACINGS = ('realtime', 'lockstep')
-# [s] wall: lockstep re-offers the first state this often until every node answers it (a state
-# published before a subscriber's side of the DDS match is complete is lost to that subscriber)
+# [s] wall: lockstep re-offers the first state this often until every node has answered it (a
+# state published before a subscriber's side of the DDS match is complete is lost to it)
 REOFFER_PERIOD = 0.1
 
 
@@ -106,7 +106,7 @@ class Watch(enum.Enum):
     """The lockstep watchdog's verdict."""
 
     WAIT = 'wait'        # within lockstep_timeout of the last publication (or stopped)
-    REOFFER = 'reoffer'  # nobody is answering yet: publish the first state again (every
+    REOFFER = 'reoffer'  # the first state is not answered yet: publish it again (every
     #                      REOFFER_PERIOD)
     STEP = 'step'        # timed out: step on the last command (counted in lockstep_timeouts)
 
@@ -180,6 +180,7 @@ relative to the air mass, its ground velocity the trim's plus the wind); the sta
         self.running = True
         self.first_step = 0          # 0, or the step of the checkpoint resumed
         self.offered_to_all = False  # lockstep: the first state went out to every subscriber
+        self.offered_to_all_wall = 0.0  # [s] wall: when it first did
         self.last_publish_wall = wall_clock()
 
     # --- the flight ---
@@ -248,8 +249,9 @@ relative to the air mass, its ground velocity the trim's plus the wind); the sta
         """The current state went out; `subscribers_ready()` tells, for the first state,
         whether every expected subscriber saw it (asked only then)."""
         self.last_publish_wall = self._wall_clock()
-        if self.sim.step_index == self.first_step:
+        if self.sim.step_index == self.first_step and not self.offered_to_all:
             self.offered_to_all = subscribers_ready()
+            self.offered_to_all_wall = self.last_publish_wall
 
     # --- input ---
 
@@ -305,13 +307,18 @@ relative to the air mass, its ground velocity the trim's plus the wind); the sta
         """Lockstep: what to do when the answers of a step are late (Watch)."""
         if not self.running:
             return WAITING
-        waited = self._wall_clock() - self.last_publish_wall
-        starting = not self.any_command or not self.offered_to_all
-        if waited < (min(REOFFER_PERIOD, self.settings.lockstep_timeout) if starting
-                     else self.settings.lockstep_timeout):
-            return WAITING
-        if starting:
+        now = self._wall_clock()
+        timeout = self.settings.lockstep_timeout
+        first = self.sim.step_index == self.first_step
+        waited = now - (self.offered_to_all_wall if first else self.last_publish_wall)
+        if first and (not self.any_command or not self.offered_to_all or waited < timeout):
+            # the first state: re-offered until every node answered it, for lockstep_timeout
+            # after it reached every subscriber (and never stepped on before a first command)
+            if now - self.last_publish_wall < min(REOFFER_PERIOD, timeout):
+                return WAITING
             return WatchdogOutcome(Watch.REOFFER)
+        if waited < timeout:
+            return WAITING
         self.lockstep_timeouts += 1
         k = self.sim.step_index
         missing = sorted(self.awaited(k) - self.acks.pop(k, set()))
