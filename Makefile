@@ -20,7 +20,7 @@ CONNECTIONS := src/mi_planner/mi_planner/data/connections.npz
 AGILE_LIBRARY := src/mi_planner/mi_planner/data/library_agile.npz
 AGILE_CONNECTIONS := src/mi_planner/mi_planner/data/connections_agile.npz
 
-setup: $(STAMPS)/interfaces $(STAMPS)/packages $(CONNECTIONS) $(AGILE_CONNECTIONS)
+setup: $(STAMPS)/interfaces $(STAMPS)/packages $(STAMPS)/kernels $(CONNECTIONS) $(AGILE_CONNECTIONS)
 
 $(STAMPS)/deps: requirements.lock tools/system_packages.sh
 	@tools/system_packages.sh $(PYTHON)
@@ -49,6 +49,14 @@ $(STAMPS)/packages: $(STAMPS)/deps $(PY_PACKAGE_META)
 	$(PY) -m pip install --quiet --disable-pip-version-check --no-deps --no-build-isolation \
 	  $(foreach p,$(PY_PACKAGES),-e src/$(p))
 	@for exe in $(VENV)/lib/mi_*/*; do ln -sf "$$(realpath $$exe)" $(VENV)/bin/; done
+	@touch $@
+
+# The flight model's numba kernels, compiled into their cache once (mi_fdm.compile_kernels);
+# otherwise the first node and test processes of a fresh checkout each compile them at start.
+FDM_KERNELS := $(addprefix src/mi_fdm/mi_fdm/,air.py atmosphere.py model.py simulator.py \
+  compile_kernels.py)
+$(STAMPS)/kernels: $(FDM_KERNELS) | $(STAMPS)/packages
+	$(PY) -m mi_fdm.compile_kernels
 	@touch $@
 
 # The full eq. 1 connection library is derived data (deterministic, ~30 s): built here, not committed.

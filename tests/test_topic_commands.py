@@ -87,7 +87,7 @@ def test_list_and_echo_the_live_fdm_and_sensor(graph, tmp_path):
     graph.start(graph.mi('launch', '--nodes', 'fdm,sensor', '--log-dir', str(tmp_path / 'run')),
                 'launcher')
     for topic in ('/aircraft/state', '/aircraft/odom', '/clock', '/fdm/status', '/obstacles'):
-        graph.wait_for_publishers(topic)
+        graph.wait_for_publishers(topic, timeout=60)  # the nodes' start on a loaded machine
     graph.wait_for_subscribers('/controls')
 
     # a fresh participant discovers the graph in pieces; 5 s covers a loaded 2-core machine
