@@ -29,7 +29,8 @@ class FakeClock:
 def lockstep(acks: tuple[str, ...] = ('sensor',), clock=None, **settings) -> FlightSession:
     session = FlightSession(SessionSettings(pacing='lockstep', lockstep_acks=acks, **settings),
                             wall_clock=clock or FakeClock())
-    session.state_published(lambda: True)  # state 0 went out to every subscriber
+    session.state_published(lambda: True)  # state 0 went out to every subscriber, matched
+    session.state_published(lambda: True)  # at the offer before too
     return session
 
 
@@ -177,7 +178,9 @@ def test_lockstep_the_first_state_must_reach_every_subscriber_before_the_flight_
     s = FlightSession(SessionSettings(pacing='lockstep'))
     s.state_published(lambda: False)  # published, the bag recorder not there yet
     assert not s.receive(command(s, 0), 0, 0).answered
-    s.state_published(lambda: True)  # re-offered with everyone in
+    s.state_published(lambda: True)  # re-offered with everyone in: their side of the match
+    assert not s.receive(command(s, 0), 0, 0).answered  # may still be incomplete
+    s.state_published(lambda: True)  # re-offered with everyone in at the offer before too
     assert s.receive(command(s, 0), 0, 0).answered
     s.step()
     asked = []
@@ -294,7 +297,8 @@ def test_a_restored_session_continues_bit_for_bit(tmp_path):
     assert second.first_step == first.step_index == 230
     assert checkpoint_text(second.checkpoint(IDENTITY)) == checkpoint_text(
         first.checkpoint(IDENTITY))
-    second.state_published(lambda: True)  # the resumed state goes out again
+    second.state_published(lambda: True)  # the resumed state goes out again (re-offered:
+    second.state_published(lambda: True)  # every subscriber matched at the offer before too)
     fly(second, clock, range(230, 400), rng)
     assert second.step_index == straight.step_index == 400
     assert np.array_equal(second.sim.state, straight.sim.state)  # every bit

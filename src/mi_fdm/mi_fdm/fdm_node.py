@@ -244,16 +244,6 @@ class FdmNode(Node):
         else:
             self.timer = self.create_timer(min(s.lockstep_timeout / 4, REOFFER_PERIOD),
                                            self.lockstep_watchdog_callback)
-        self.publish_state()
-        if resumed:
-            text = (f'resumed from checkpoint {self.checkpoint_path} at step '
-                    f'{self.session.step_index} (t = {self.session.sim.time:.2f} s)')
-            self.publish_status(self.status, text)
-            self.get_logger().info(text)
-            if self.session.reached_max_steps:
-                self.stop(FdmStatus.RUNNING, f'reached max_steps {s.max_steps}')
-        else:
-            self.publish_status(FdmStatus.RUNNING, 'running')
         engine = ('' if s.backend == 'mi_fdm' else
                   f' on JSBSim ({s.jsbsim_aircraft or "the exported Drift"})')
         air = air_settings(s)
@@ -266,6 +256,16 @@ class FdmNode(Node):
         self.get_logger().info(
             f'Drift FDM{engine} at {s.rate_hz:g} Hz, pacing {s.pacing}, level trim '
             f'{s.initial_airspeed:g} m/s at {s.initial_altitude:g} m; {world}; {model}')
+        self.publish_state()
+        if resumed:
+            text = (f'resumed from checkpoint {self.checkpoint_path} at step '
+                    f'{self.session.step_index} (t = {self.session.sim.time:.2f} s)')
+            self.publish_status(self.status, text)
+            self.get_logger().info(text)
+            if self.session.reached_max_steps:
+                self.stop(FdmStatus.RUNNING, f'reached max_steps {s.max_steps}')
+        else:
+            self.publish_status(FdmStatus.RUNNING, 'running')
 
     @property
     def status(self) -> int:

@@ -181,6 +181,7 @@ relative to the air mass, its ground velocity the trim's plus the wind); the sta
         self.first_step = 0          # 0, or the step of the checkpoint resumed
         self.offered_to_all = False  # lockstep: the first state went out to every subscriber
         self.offered_to_all_wall = 0.0  # [s] wall: when it first did
+        self._ready_before = False   # every subscriber was matched at the previous offer
         self.last_publish_wall = wall_clock()
 
     # --- the flight ---
@@ -250,7 +251,12 @@ relative to the air mass, its ground velocity the trim's plus the wind); the sta
         whether every expected subscriber saw it (asked only then)."""
         self.last_publish_wall = self._wall_clock()
         if self.sim.step_index == self.first_step and not self.offered_to_all:
-            self.offered_to_all = subscribers_ready()
+            # offered to all once they were all matched at the offer before too: the FDM sees a
+            # subscriber before the subscriber's side of the match is complete, and a state
+            # sent in between is lost to it (a recorder's bag would start at step 1)
+            ready = subscribers_ready()
+            self.offered_to_all = ready and self._ready_before
+            self._ready_before = ready
             self.offered_to_all_wall = self.last_publish_wall
 
     # --- input ---
@@ -380,6 +386,6 @@ relative to the air mass, its ground velocity the trim's plus the wind); the sta
             if name in c.counters:
                 setattr(self, name, c.counters[name])
         self.first_step = c.step
-        self.offered_to_all = False
+        self.offered_to_all = self._ready_before = False
         self.acks.clear()
         self.running = not self.reached_max_steps
