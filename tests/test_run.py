@@ -36,8 +36,7 @@ EVERY_TOPIC = ('/aircraft/state', '/aircraft/decision_state', '/aircraft/odom', 
 
 def _flown_path(record) -> np.ndarray:
     """The recorded positions by step, one per step (a re-offered state 0 once)."""
-    steps, first = np.unique(record.steps, return_index=True)
-    return record.path[first]
+    return record.path[record.by_step()]
 
 
 def _mi_run(graph, bags: Path, name: str):

@@ -81,6 +81,12 @@ class FlightRecord:
     tracking_errors: np.ndarray
     counts: dict[str, int]
 
+    def by_step(self) -> np.ndarray:
+        """Indices of the states in step order, one per step (lockstep re-offers state 0 until
+        every node has answered it, so the bag may hold it more than once)."""
+        order = np.argsort(self.steps, kind='stable')
+        return order[np.diff(self.steps[order], prepend=-1) > 0]
+
 
 @dataclass(frozen=True)
 class FlightOutcome:
@@ -155,8 +161,7 @@ def load_flight(bag: str | os.PathLike) -> FlightRecord:
 def assess(record: FlightRecord, field: Field, max_time: float = math.inf) -> FlightOutcome:
     """The outcome of the recorded flight over `field` (module docstring); max_time [s] is the
     run's limit, naming the end of a flight cut there."""
-    order = np.argsort(record.steps, kind='stable')
-    order = order[np.diff(record.steps[order], prepend=-1) > 0]  # a re-offered state 0 once
+    order = record.by_step()
     path, times, steps = record.path[order], record.times[order], record.steps[order]
     candidates = []  # (index, reason, obstacle ids)
     crossed = np.flatnonzero(path[:, 0] >= field.length)

@@ -85,10 +85,8 @@ def first_difference(record: FlightRecord, twin) -> tuple[str | None, str]:
     from mi_bringup.replay_node import plan_key
 
     end = twin.outcome.flight_time
-    order = np.argsort(record.steps, kind='stable')
+    order = record.by_step()
     steps, path = record.steps[order], record.path[order]
-    keep = np.flatnonzero(np.diff(steps, prepend=-1) > 0)  # a re-offered state once
-    steps, path = steps[keep], path[keep]
     n = min(len(twin.path), int(np.searchsorted(steps, len(twin.path))))
     if not np.array_equal(steps[:n], np.arange(n)):
         return f'the bag misses states (steps {steps[:n][[0, -1]].tolist()})', ''

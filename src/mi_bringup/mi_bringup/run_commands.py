@@ -511,9 +511,9 @@ def _run(args: argparse.Namespace) -> int:
     _say(f'crossed: {"yes" if outcome.crossed else "no"}; distance flown {outcome.distance:.1f} '
          f'm; interruptions {outcome.interruptions}; mean tracking error '
          f'{outcome.mean_tracking_error:.2f} m')
-    _say(f'{len(set(record.steps.tolist()))} states (steps 0..{int(record.steps.max())}), '
+    _say(f'{len(record.by_step())} states (steps 0..{int(record.steps.max())}), '
          f'{sum(record.counts.values())} messages on {len(record.counts)} topics; '
-         f'{wall:.1f} s wall')  # states: one per step (a re-offered state 0 once)
+         f'{wall:.1f} s wall')
     _say(f'bag:     {run_dir / "bag"}')
     _say(f'png:     {run_dir / "flight.png"}')
     _say(f'summary: {run_dir / "summary.md"} ({run_dir / "summary.json"})')
