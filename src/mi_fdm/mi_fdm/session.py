@@ -248,7 +248,7 @@ relative to the air mass, its ground velocity the trim's plus the wind); the sta
 
     def state_published(self, subscribers_ready: Callable[[], bool]) -> None:
         """The current state went out; `subscribers_ready()` tells, for the first state,
-        whether every expected subscriber saw it (asked only then)."""
+        whether every expected subscriber is matched (asked only until it went out to all)."""
         self.last_publish_wall = self._wall_clock()
         if self.sim.step_index == self.first_step and not self.offered_to_all:
             # offered to all once they were all matched at the offer before too: the FDM sees a
