@@ -15,6 +15,7 @@ from mi_lab.montecarlo import (
     LibraryFiles,
     MonteCarloError,
     MonteCarloSettings,
+    code_files,
     code_version,
     fly_counted,
     is_replanning_decision,
@@ -163,6 +164,15 @@ def test_checkpoint_of_other_code_is_refused(files, library, connections, tmp_pa
         run_on(1, files, checkpoint)
     assert '\n' not in str(error.value) and '0123456789abcdef' in str(error.value)
     assert code_version() in str(error.value)
+
+
+def test_code_version_covers_the_planner_but_not_its_node():
+    """Editing the planner's search invalidates a checkpoint; editing its ROS node does not."""
+    files = {(name, path.name) for name, path in code_files()}
+    assert ('mi_planner', 'hybrid_astar.py') in files
+    assert ('mi_planner', 'planner_session.py') in files
+    assert ('mi_lab.harness', 'harness.py') in files
+    assert not any(path.endswith('_node.py') for _, path in files)
 
 
 def test_skipping_unchanged_retries_is_another_run(library, connections):

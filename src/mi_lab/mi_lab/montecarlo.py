@@ -56,7 +56,8 @@ from mi_sensor.field import Field, generate_field
 TALLY_FORMAT = 'mi-montecarlo-tally'
 TALLY_VERSION = 3  # 3: settings hold the flight profile (mi_planner.profile)
 # The code a tally depends on (`code_version`): the planner, what it senses and flies through,
-# and the Monte Carlo loop itself. A package stands for every module in it.
+# and the Monte Carlo loop itself. A package stands for every module in it but its ROS node
+# (`*_node.py`), which the in-process Monte Carlo never imports.
 CODE_MODULES = ('mi_planner', 'mi_sensor.geometry', 'mi_sensor.sensor', 'mi_sensor.field',
                 'mi_lab.montecarlo', 'mi_lab.harness')
 
@@ -196,19 +197,28 @@ def connections_id(connections: ConnectionLibrary) -> str:
     return h.hexdigest()[:16]
 
 
-@functools.lru_cache(maxsize=1)
-def code_version() -> str:
-    """Hash (16 hex digits) of the source of CODE_MODULES (every .py file of a package), so
-    a checkpoint flown by other code is told apart from this code's."""
-    h = hashlib.sha256()
+def code_files() -> list[tuple[str, Path]]:
+    """(module name, source file) of CODE_MODULES: every .py file of a package but its node
+    module, in a fixed order."""
+    files = []
     for name in CODE_MODULES:
         spec = importlib.util.find_spec(name)
         origin = Path(spec.origin)
-        files = (sorted(origin.parent.glob('*.py')) if spec.submodule_search_locations
-                 else [origin])
-        for path in files:
-            h.update(f'{name}:{path.name}:'.encode())
-            h.update(path.read_bytes())
+        paths = ([path for path in sorted(origin.parent.glob('*.py'))
+                  if not path.name.endswith('_node.py')]
+                 if spec.submodule_search_locations else [origin])
+        files.extend((name, path) for path in paths)
+    return files
+
+
+@functools.lru_cache(maxsize=1)
+def code_version() -> str:
+    """Hash (16 hex digits) of the source of `code_files()`, so a checkpoint flown by other
+    code is told apart from this code's."""
+    h = hashlib.sha256()
+    for name, path in code_files():
+        h.update(f'{name}:{path.name}:'.encode())
+        h.update(path.read_bytes())
     return h.hexdigest()[:16]
 
 
