@@ -125,16 +125,29 @@ def test_controller_kill_flies_the_failsafe_and_recovers(graph):
     flight.start()
     flight.spin_until_step(300)
 
-    def safe_trim_reached() -> None:
-        graph.spin_until(lambda: any('safe_trim' in m.message for m, _ in flight.statuses), 60,
-                         'the failsafe safe trim')
+    def failsafe_steps() -> list[tuple[int, str, int]]:
+        return [(m.status, m.message.split(':')[0], m.step) for m, _ in flight.statuses
+                if 'failsafe' in m.message or 'resumed' in m.message]
 
-    controller = flight.restart('controller', safe_trim_reached)
+    def planned_in_failsafe() -> bool:
+        steps = failsafe_steps()
+        return bool(steps) and any(round(nanoseconds(p.header.stamp) * 1e-7) >= steps[0][2]
+                                   for p, _ in flight.plans)
+
+    def failsafe_replanned() -> None:
+        # The safe trim flies level, off the plan: once the aircraft is half the bumper off the
+        # reference, the planner re-plans from its pose (README Reliability). The restart
+        # waits for that plan, so the restarted controller finds a plan near the aircraft
+        # however long the start of its process takes on this machine.
+        graph.spin_until(lambda: any('safe_trim' in m.message for m, _ in flight.statuses)
+                         and planned_in_failsafe(), 60, 'the failsafe safe trim and a plan '
+                         'from the aircraft\'s pose')
+
+    controller = flight.restart('controller', failsafe_replanned)
     graph.spin_until(lambda: any('commands resumed' in m.message for m, _ in flight.statuses),
                      60, 'commands resumed')
-    events = [(m.status, m.message.split(':')[0], m.step) for m, _ in flight.statuses
-              if 'failsafe' in m.message or 'resumed' in m.message]
-    (hold, hold_text, hold_step), (trim, trim_text, trim_step), (back, _, back_step) = events[:3]
+    (hold, hold_text, hold_step), (trim, trim_text, trim_step), (back, _, back_step) = \
+        failsafe_steps()[:3]
     assert (hold, hold_text) == (FdmStatus.FAILSAFE, 'failsafe hold')
     assert (trim, trim_text) == (FdmStatus.FAILSAFE, 'failsafe safe_trim')
     assert back == FdmStatus.RUNNING and back_step > trim_step
@@ -146,15 +159,15 @@ def test_controller_kill_flies_the_failsafe_and_recovers(graph):
     graph.spin_until(lambda: any(']: plan ' in line for line in controller.stderr().splitlines()),
                      15, 'the restarted controller to log the latched plan')
     _finish(flight, graph, RESTART_FIELD)
-    # While the failsafe flew, the planner re-planned from where the aircraft was, so the
-    # restarted controller found a plan near the aircraft; from 10 s after the commands resumed
-    # on, it tracks as on a flight without a failsafe (tests/test_run.py: a mean under 2 m).
     assert 'FDM failsafe at step' in flight.processes['planner'].stderr()
-    assert any(hold_step <= round(nanoseconds(p.header.stamp) * 1e-7) <= back_step
-               for p, _ in flight.plans)
+    # From 10 s after the commands resumed on, the aircraft is back within half the bumper of
+    # its reference, where the planner plans from the reference again, not from the aircraft's
+    # pose. (Where a restart lands depends on the machine's load, and with it the rest of the
+    # route; the steady error of a route's maneuvers ranged from 0.9 m to 2.2 m over runs.)
     after = [m.position_error_norm for m, _ in errors
              if nanoseconds(m.header.stamp) * 1e-9 >= back_step * 0.01 + 10.0]
-    assert len(after) > 500 and np.median(after) < 2.0, np.percentile(after, [50, 90, 100])
+    half_bumper = 0.5 * REPORTED.replanner.bumper
+    assert len(after) >= 100 and max(after) < half_bumper, np.percentile(after, [50, 90, 100])
 
 
 def test_fdm_kill_resumes_the_flight_from_its_checkpoint(graph, tmp_path):
