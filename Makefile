@@ -20,7 +20,7 @@ CONNECTIONS := src/mi_planner/mi_planner/data/connections.npz
 AGILE_LIBRARY := src/mi_planner/mi_planner/data/library_agile.npz
 AGILE_CONNECTIONS := src/mi_planner/mi_planner/data/connections_agile.npz
 
-setup: $(STAMPS)/interfaces $(STAMPS)/packages $(STAMPS)/kernels $(CONNECTIONS) $(AGILE_CONNECTIONS)
+setup: $(STAMPS)/interfaces $(STAMPS)/tf2_msgs $(STAMPS)/packages $(STAMPS)/kernels $(CONNECTIONS) $(AGILE_CONNECTIONS)
 
 $(STAMPS)/deps: requirements.lock tools/system_packages.sh
 	@tools/system_packages.sh $(PYTHON)
@@ -34,14 +34,24 @@ $(STAMPS)/deps: requirements.lock tools/system_packages.sh
 
 # mi_interfaces is built with CMake straight into the venv prefix, which the wheels already use as
 # their ROS prefix (libraries in .venv/lib, Python modules in site-packages, ament index in share).
-$(STAMPS)/interfaces: $(STAMPS)/deps $(MSGS) src/mi_interfaces/CMakeLists.txt src/mi_interfaces/package.xml
+# $(call install_interfaces,<package source dir>,<package name>)
+define install_interfaces
 	AMENT_PREFIX_PATH=$(abspath $(VENV)) CMAKE_PREFIX_PATH=$(abspath $(VENV)) \
-	  cmake -S src/mi_interfaces -B $(VENV)/build/mi_interfaces -DBUILD_TESTING=OFF \
+	  cmake -S $(1) -B $(VENV)/build/$(2) -DBUILD_TESTING=OFF \
 	    -DCMAKE_INSTALL_PREFIX=$(abspath $(VENV)) -DPython3_EXECUTABLE=$(abspath $(PY)) \
-	    --log-level=WARNING > $(VENV)/build-mi_interfaces.log
-	cmake --build $(VENV)/build/mi_interfaces -j2 >> $(VENV)/build-mi_interfaces.log
-	cmake --install $(VENV)/build/mi_interfaces >> $(VENV)/build-mi_interfaces.log
+	    --log-level=WARNING > $(VENV)/build-$(2).log
+	cmake --build $(VENV)/build/$(2) -j2 >> $(VENV)/build-$(2).log
+	cmake --install $(VENV)/build/$(2) >> $(VENV)/build-$(2).log
 	@touch $@
+endef
+INTERFACE_CMAKE := src/mi_interfaces/cmake/wheel_include_dirs.cmake
+$(STAMPS)/interfaces: $(STAMPS)/deps $(MSGS) src/mi_interfaces/CMakeLists.txt src/mi_interfaces/package.xml $(INTERFACE_CMAKE)
+	$(call install_interfaces,src/mi_interfaces,mi_interfaces)
+
+# tf2_msgs (for /tf), which the wheels lack: tools/pip_interfaces/README.md
+TF2_MSGS := tools/pip_interfaces/tf2_msgs
+$(STAMPS)/tf2_msgs: $(STAMPS)/deps $(wildcard $(TF2_MSGS)/msg/*.msg) $(TF2_MSGS)/CMakeLists.txt $(TF2_MSGS)/package.xml $(INTERFACE_CMAKE)
+	$(call install_interfaces,$(TF2_MSGS),tf2_msgs)
 
 # The Python packages are installed editable: source changes need no reinstall. Their setup.cfg
 # puts executables into lib/<package> (where `ros2 run` looks); link them onto the venv's PATH.

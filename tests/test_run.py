@@ -22,6 +22,7 @@ from support.graph import graph_session
 
 from mi_bringup.bag_io import project_typestore, read_info, read_messages
 from mi_bringup.flight_report import load_flight
+from mi_common.conversions import nanoseconds
 from mi_sensor.field import load_field
 
 pytestmark = [pytest.mark.graph, pytest.mark.slow]
@@ -31,7 +32,7 @@ MAX_TIME = 30.0  # [s] sim time; the field is crossed after about 12 s
 EVERY_TOPIC = ('/aircraft/state', '/aircraft/decision_state', '/aircraft/odom', '/clock',
                '/controls', '/tracking_error', '/lockstep/ack', '/plan', '/plan/path',
                '/plan/markers', '/interruptions', '/obstacles', '/obstacles/markers',
-               '/fdm/status')
+               '/fdm/status', '/tf', '/aircraft/marker')
 
 
 def _flown_path(record) -> np.ndarray:
@@ -115,12 +116,28 @@ def test_the_bag_holds_every_topic_with_the_expected_counts(flight):
     assert np.all(steps[1:][np.diff(steps) == 0] == 0)
     states = steps[-1] + 1
     # the FDM publishes state k, then its odometry: a stop can fall between the two
+    # and its /tf: map -> base_link at the odometry's pose
     store = project_typestore()
-    odometry = set()
-    for _, msgtype, _, data in read_messages(bag, ['/aircraft/odom']):
-        stamp = store.deserialize_cdr(data, msgtype).header.stamp
-        odometry.add(stamp.sec * 10**9 + stamp.nanosec)
-    assert odometry in ({k * 10**7 for k in range(states)}, {k * 10**7 for k in range(states - 1)})
+    odometry, transforms = {}, {}
+    for topic, msgtype, _, data in read_messages(bag, ['/aircraft/odom', '/tf']):
+        msg = store.deserialize_cdr(data, msgtype)
+        if topic == '/tf':
+            (msg,) = msg.transforms
+            assert (msg.header.frame_id, msg.child_frame_id) == ('map', 'base_link')
+            p, q = msg.transform.translation, msg.transform.rotation
+            transforms[nanoseconds(msg.header.stamp)] = (p.x, p.y, p.z, q.x, q.y, q.z, q.w)
+        else:
+            p, q = msg.pose.pose.position, msg.pose.pose.orientation
+            odometry[nanoseconds(msg.header.stamp)] = (p.x, p.y, p.z, q.x, q.y, q.z, q.w)
+    every = ({k * 10**7 for k in range(states)}, {k * 10**7 for k in range(states - 1)})
+    assert set(odometry) in every and set(transforms) in every
+    assert all(transforms[t] == odometry[t] for t in set(transforms) & set(odometry))
+    assert len(set(odometry).symmetric_difference(transforms)) <= 1  # a stop in between
+    # the Drift drawn in base_link, latched, for RViz and Foxglove
+    (marker,) = [store.deserialize_cdr(data, msgtype)
+                 for _, msgtype, _, data in read_messages(bag, ['/aircraft/marker'])]
+    assert marker.header.frame_id == 'base_link' and marker.frame_locked
+    assert len(marker.points) % 3 == 0 and max(abs(p.y) for p in marker.points) == 0.435
     # the controller answered and the sensor and planner acknowledged every state but the last
     # ones in flight when the FDM was stopped
     # (a re-offered state 0 may be answered more than once)

@@ -60,17 +60,19 @@ def _finish(process: subprocess.Popen) -> tuple[str, tuple, dict]:
 
 def _flown(summary: dict, summary_path: Path) -> tuple[dict, dict]:
     """The outcome and the bag's message counts, a message the lockstep start may send twice
-    (state 0, its /clock and its odometry are offered again until every node has answered, and
+    (state 0, its /clock, odometry and /tf are offered again until every node has answered, and
     answered again) once."""
     from mi_bringup.bag_io import project_typestore, read_messages
 
     counts = {t: n for t, n in summary['run']['bag_counts'].items() if t not in WALL_TIMED}
     store = project_typestore()
     keys = {'/aircraft/state': set(), '/aircraft/decision_state': set(), '/aircraft/odom': set(),
-            '/clock': set(), '/controls': set(), '/tracking_error': set(), '/lockstep/ack': set()}
+            '/tf': set(), '/clock': set(), '/controls': set(), '/tracking_error': set(),
+            '/lockstep/ack': set()}
     for topic, msgtype, _, data in read_messages(summary_path.parent / 'bag', keys):
         msg = store.deserialize_cdr(data, msgtype)
-        stamped = msg.clock if topic == '/clock' else msg.header.stamp
+        stamped = (msg.clock if topic == '/clock' else
+                   msg.transforms[0].header.stamp if topic == '/tf' else msg.header.stamp)
         stamp = stamped.sec * 10**9 + stamped.nanosec
         keys[topic].add((getattr(msg, 'node', ''), stamp))
     counts.update({topic: len(seen) for topic, seen in keys.items()})

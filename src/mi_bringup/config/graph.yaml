@@ -21,7 +21,9 @@ mi_fdm:
                                   # /aircraft/decision_state; lockstep acks only on those
     wait_for_subscribers: 0       # lockstep: hold state 0 until this many subscriptions take it
                                   # (/aircraft/state and /aircraft/decision_state together)
-    wait_for_odometry_subscribers: 0  # lockstep: and this many take /aircraft/odom (a recorder)
+    wait_for_pose_subscribers: 0  # lockstep: and this many take /aircraft/odom and /tf (a
+                                  # recorder: the pose goes out only when subscribed)
+    aircraft_marker_scale: 1.0    # size of /aircraft/marker (the Drift in base_link) [x true]
     initial_airspeed: 22.0        # [m/s] start in level trim at this airspeed
     initial_altitude: 100.0       # [m] above the ground
     initial_north: 0.0            # [m] start position, world NED x

@@ -296,7 +296,7 @@ def node_parameters(options: RunOptions, field,
                 'decision_period': profile.decision_period,
                 'wait_for_subscribers': (STATE_SUBSCRIBERS + DECISION_SUBSCRIBERS) if lockstep
                 else 0,
-                'wait_for_odometry_subscribers': 1 if lockstep else 0,  # the recorder
+                'wait_for_pose_subscribers': 1 if lockstep else 0,  # the recorder
                 'wind': [float(w) for w in options.wind], 'turbulence': options.turbulence,
                 'air_seed': options.air_seed, 'mismatch_seed': options.mismatch_seed},
         'sensor': sensor,

@@ -16,7 +16,8 @@ arrived and, on a decision state, every node named in `lockstep_acks` has answer
 model steps on the last command and warns, and awaits the node that did not answer on every
 state until it answers again (a node away holds the sim as it did before the decision period).
 Until `wait_for_subscribers` subscriptions take the states (those of `aircraft/state` and
-`aircraft/decision_state` together) and `wait_for_odometry_subscribers` take `aircraft/odom`,
+`aircraft/decision_state` together) and `wait_for_pose_subscribers` take `aircraft/odom` and
+`/tf`,
 and until every node has answered it (at most `lockstep_timeout` after that, and never before a
 first command), the node re-publishes state 0 every 0.1 s (mi_fdm.session.REOFFER_PERIOD): a
 subscriber whose side of the DDS match was not complete misses a state, so a re-offered state 0
@@ -25,8 +26,10 @@ The node is the clock source: it never uses sim time itself. It announces the si
 `clock_period`-th step on /clock, just before that state (default 10: 10 Hz of sim time at
 100 Hz, the rate gazebo_ros publishes its /clock at by default): each /clock costs every node
 with use_sim_time a message, and the planner and controller stamp and decide by the states'
-stamps, not by their clocks. Odometry (for viewers and bags) is built and published only while
-something subscribes to it.
+stamps, not by their clocks. The pose for viewers and bags, `aircraft/odom` (nav_msgs/Odometry)
+and `/tf` (`frame_id` -> `child_frame_id`, map -> base_link), is built and published only while
+something subscribes to it; `aircraft/marker` (latched) draws the Drift in `child_frame_id`, so
+RViz and Foxglove show it where /tf puts the aircraft.
 
 Failsafe (mi_fdm.failsafe): once commands have started, `command_timeout` sim seconds without an
 accepted command switch to holding the last command for `failsafe_hold` s, then to the
@@ -68,6 +71,8 @@ import numpy as np
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
+from tf2_msgs.msg import TFMessage
+from visualization_msgs.msg import Marker
 
 from mi_common import conversions as codec
 from mi_common.errors import InvalidMessageError, MiError
@@ -105,8 +110,9 @@ class FdmNodeSettings:
     #                                      aircraft/decision_state; lockstep acks only on them
     wait_for_subscribers: int = 0        # lockstep: hold state 0 until this many subscriptions
     #                                      (aircraft/state and aircraft/decision_state) take it
-    wait_for_odometry_subscribers: int = 0  # lockstep: and this many take aircraft/odom (a bag
-    #                                         recorder: odometry goes out only when subscribed)
+    wait_for_pose_subscribers: int = 0   # lockstep: and this many take aircraft/odom and /tf
+    #                                      (a recorder: the pose goes out only when subscribed)
+    aircraft_marker_scale: float = 1.0   # [-] aircraft/marker's size, times the Drift's
     initial_airspeed: float = 22.0       # [m/s] start in level trim at this airspeed
     initial_altitude: float = 100.0      # [m] above the ground
     initial_north: float = 0.0           # [m] start position, world NED x
@@ -193,6 +199,8 @@ def validate(settings: FdmNodeSettings) -> None:
         raise FdmError(f'clock_period must be >= 1, got {settings.clock_period}')
     if settings.checkpoint_period < 1:
         raise FdmError(f'checkpoint_period must be >= 1, got {settings.checkpoint_period}')
+    if not settings.aircraft_marker_scale > 0:
+        raise FdmError(f'aircraft_marker_scale must be > 0, got {settings.aircraft_marker_scale}')
 
 
 def flight_identity(settings: FdmNodeSettings, params: DriftParams = DRIFT) -> dict:
@@ -205,7 +213,7 @@ def flight_identity(settings: FdmNodeSettings, params: DriftParams = DRIFT) -> d
 
 class FdmNode(Node):
     """Adapter between a FlightSession and the topics /controls, /aircraft/state,
-    /aircraft/decision_state, /clock."""
+    /aircraft/decision_state, /clock, /aircraft/odom, /tf, /aircraft/marker."""
 
     def __init__(self) -> None:
         super().__init__('mi_fdm')
@@ -223,9 +231,14 @@ class FdmNode(Node):
         self.decision_pub = self.create_publisher(AircraftState, 'aircraft/decision_state',
                                                   STREAM_DEPTH)
         self.odom_pub = self.create_publisher(Odometry, 'aircraft/odom', STREAM_DEPTH)
+        self.tf_pub = self.create_publisher(TFMessage, '/tf', STREAM_DEPTH)
         # one message of each, refilled every step (a publish copies it): skips building
         # their nested messages anew, about 30 us of the node's CPU per step
         self.state_msg, self.odom_msg = AircraftState(), Odometry()
+        self.tf_msg = conversions.tf_msg(self.state_msg)
+        self.marker_pub = self.create_publisher(Marker, 'aircraft/marker', LATCHED)
+        self.marker_pub.publish(conversions.aircraft_marker(
+            self.session.sim.params, s.child_frame_id, s.aircraft_marker_scale))
         self.status_pub = self.create_publisher(FdmStatus, 'fdm/status', LATCHED)
         self.clock_pub = (self.create_publisher(Clock, '/clock', STREAM_DEPTH)
                           if s.publish_clock else None)
@@ -334,7 +347,8 @@ class FdmNode(Node):
         s = self.settings
         return (self.state_pub.get_subscription_count()
                 + self.decision_pub.get_subscription_count() >= s.wait_for_subscribers
-                and self.odom_pub.get_subscription_count() >= s.wait_for_odometry_subscribers)
+                and self.odom_pub.get_subscription_count() >= s.wait_for_pose_subscribers
+                and self.tf_pub.get_subscription_count() >= s.wait_for_pose_subscribers)
 
     def realtime_callback(self) -> None:
         self.advance()
@@ -409,6 +423,9 @@ class FdmNode(Node):
         if self.odom_pub.get_subscription_count():
             self.odom_pub.publish(conversions.odometry_msg(msg, state[3:6], out=self.odom_msg))
             self.health.count_published('aircraft/odom')
+        if self.tf_pub.get_subscription_count():
+            self.tf_pub.publish(conversions.tf_msg(msg, out=self.tf_msg))
+            self.health.count_published('/tf')
         if self.flightgear is not None:
             try:
                 self.flightgear.update(stamp_ns * 1e-9, state, sim.controls,

@@ -1,0 +1,32 @@
+# Workaround for the ROS 2 wheels from PyPI (see README, "Building against the pip wheels"):
+# their exported <pkg>__rosidl_generator_py targets name the Python include directory of the
+# machine that built the wheels. Replace any include directory that does not exist here with the
+# local Python's. On a normal ROS 2 install every path exists and nothing changes.
+# Call after find_package() of the interface dependencies; needs find_package(Python3 ...).
+function(fix_wheel_include_dirs)
+  foreach(_dep IN LISTS ARGN)
+    set(_target ${_dep}::${_dep}__rosidl_generator_py)
+    if(NOT TARGET ${_target})
+      continue()
+    endif()
+    get_target_property(_dirs ${_target} INTERFACE_INCLUDE_DIRECTORIES)
+    if(NOT _dirs)
+      continue()
+    endif()
+    set(_fixed "")
+    set(_changed FALSE)
+    foreach(_dir IN LISTS _dirs)
+      if(EXISTS "${_dir}")
+        list(APPEND _fixed "${_dir}")
+      else()
+        list(APPEND _fixed ${Python3_INCLUDE_DIRS})
+        set(_changed TRUE)
+      endif()
+    endforeach()
+    if(_changed)
+      list(REMOVE_DUPLICATES _fixed)
+      set_target_properties(${_target} PROPERTIES INTERFACE_INCLUDE_DIRECTORIES "${_fixed}")
+      message(STATUS "${PROJECT_NAME}: replaced missing include directories of ${_target}")
+    endif()
+  endforeach()
+endfunction()

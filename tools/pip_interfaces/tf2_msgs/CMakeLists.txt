@@ -1,0 +1,18 @@
+cmake_minimum_required(VERSION 3.16)
+project(tf2_msgs)
+
+find_package(ament_cmake REQUIRED)
+find_package(rosidl_default_generators REQUIRED)
+find_package(geometry_msgs REQUIRED)
+
+find_package(Python3 REQUIRED COMPONENTS Interpreter Development.Module)
+include(${CMAKE_CURRENT_LIST_DIR}/../../../src/mi_interfaces/cmake/wheel_include_dirs.cmake)
+fix_wheel_include_dirs(builtin_interfaces std_msgs geometry_msgs)
+
+rosidl_generate_interfaces(${PROJECT_NAME}
+  "msg/TFMessage.msg"
+  DEPENDENCIES geometry_msgs
+)
+
+ament_export_dependencies(rosidl_default_runtime)
+ament_package()
