@@ -119,9 +119,13 @@ def _wait_for_file(path: Path, process, timeout: float = 30.0) -> None:
         time.sleep(0.05)
 
 
+SENT_NS: dict[str, list[int]] = {}  # the recording's send times [ns] per topic
+
+
 @pytest.fixture(scope='module')
 def recording(tmp_path_factory):
-    """(bag directory, published records per topic): one recording shared by the tests."""
+    """(bag directory, published bytes per topic): one recording shared by the tests; the
+    publisher's send times [ns, system clock] per topic in `recording_sent_ns`."""
     root = tmp_path_factory.mktemp('recording')
     bag, sent = root / 'bag', root / 'sent.jsonl'
     with graph_session(root / 'logs') as graph:
@@ -137,6 +141,7 @@ def recording(tmp_path_factory):
     records = [json.loads(line) for line in sent.read_text().splitlines()]
     published = {t: [bytes.fromhex(r['hex']) for r in records if r['topic'] == t]
                  for t in TOPICS}
+    SENT_NS.update({t: [r['time_ns'] for r in records if r['topic'] == t] for t in TOPICS})
     return bag, published
 
 
@@ -156,10 +161,13 @@ def test_recording_holds_every_published_message_byte_for_byte(recording):
     assert {t: [d for _, d in m] for t, m in stored.items()} == published
     with Reader(bag) as reader:
         assert {c.topic: c.msgtype for c in reader.connections} == TOPICS
-    stamps = np.array([s for s, _ in stored['/state']]) / 1e9
-    # receive-time stamps: increasing, and spaced like the publisher's RATE
+    stamps = np.array([s for s, _ in stored['/state']])
+    sent = np.array(SENT_NS['/state'])  # taken just after each publish
+    # receive-time stamps (system clock): increasing, each after the message before it was
+    # sent and within a second of its own send (a loaded host delays the recorder, not the
+    # stamps' meaning)
     assert np.all(np.diff(stamps) > 0)
-    assert abs((stamps[-1] - stamps[0]) - (N - 1) / RATE) < 0.1
+    assert np.all(stamps[1:] > sent[:-1]) and np.all(stamps < sent + 10**9)
 
 
 def test_recording_reads_back_with_mcap_ros2_support(recording):
