@@ -41,6 +41,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         help='connections tried per decision (default: reported, 400)')
     fields.add_argument('--bumper', type=float, default=None,
                         help='obstacle bumper [m] (default 10)')
+    fields.add_argument('--replan-from', choices=('reference', 'flown'), default=None,
+                        help="where re-plans start (default: reported, 'flown')")
     fields.add_argument('--kinematic', action='store_true',
                         help='perfect tracking instead of the FDM (for comparison)')
     fields.add_argument('--backend', choices=('mi_fdm', 'jsbsim'), default='mi_fdm',
@@ -103,7 +105,9 @@ def _field_settings(args: argparse.Namespace):
 
     changes = {name: value for name, value in (('t_h', args.t_h),
                                                ('max_connections', args.max_connections),
-                                               ('bumper', args.bumper)) if value is not None}
+                                               ('bumper', args.bumper),
+                                               ('replan_from', args.replan_from))
+               if value is not None}
     profile = dataclasses.replace(REPORTED, replanner=dataclasses.replace(REPORTED.replanner,
                                                                           **changes))
     return FieldFlightSettings(profile=profile, fdm=not args.kinematic, backend=args.backend)
@@ -134,7 +138,7 @@ def _command_line(args: argparse.Namespace) -> str:
     words = ['mi experiment fields', f'--fields {args.fields}', f'--seed-base {args.seed_base}',
              f'--workers {args.workers}', f'--plots {args.plots}', f'--out {args.out}']
     for option, value in (('--t-h', args.t_h), ('--max-connections', args.max_connections),
-                          ('--bumper', args.bumper)):
+                          ('--bumper', args.bumper), ('--replan-from', args.replan_from)):
         if value is not None:
             words.append(f'{option} {value}')
     if args.kinematic:

@@ -106,7 +106,8 @@ def run_field(seed: int, interruption: bool, library: Library,
     profile = settings.profile
     replanner = dataclasses.replace(profile.replanner, interruption=interruption)
     field = field_from_seed(seed, profile.field)
-    connections = connections if interruption else None
+    # without interruption the flight uses only the connections' eq. 1 weights (the flown-state
+    # re-plans of mi_lab.harness.fly)
     clock = CountingClock(profile.clock_tick)
     harness = HarnessSettings.of(profile)
     if settings.fdm:

@@ -64,7 +64,7 @@ from mi_planner import conversions
 from mi_planner.clock import CountingClock
 from mi_planner.connections import load_connections
 from mi_planner.errors import PlanningError
-from mi_planner.interruption import Corridor, DecisionKind, Replanner
+from mi_planner.interruption import REPLAN_FROM_FLOWN, Corridor, DecisionKind, Replanner
 from mi_planner.library import DEFAULT_CONNECTIONS, DEFAULT_LIBRARY, load_library
 from mi_planner.planner_session import Measured, PlannerSession
 from mi_planner.profile import REPORTED
@@ -114,8 +114,9 @@ class PlannerNode(Node):
         s = self.settings
         library = load_library(package_path(s.library_file) if s.library_file
                                else DEFAULT_LIBRARY, fdm_hash=params_hash(DRIFT))
+        # the connections for interruption, their eq. 1 weights for re-plans from the flown state
         connections = None
-        if replanner_settings.interruption:
+        if replanner_settings.interruption or replanner_settings.replan_from == REPLAN_FROM_FLOWN:
             connections = load_connections(FilePath(s.connections_file or DEFAULT_CONNECTIONS),
                                            library.library_id)
         names = {t.name: t.id for t in library.trims}
@@ -125,8 +126,10 @@ class PlannerNode(Node):
         corridor = Corridor(goal_x=s.field_length, x_min=0.0, y_min=-s.field_width / 2,
                             y_max=s.field_width / 2)
         clock = CountingClock(s.clock_tick) if s.clock_tick > 0 else time.perf_counter
-        replanner = Replanner(library, connections, corridor, replanner_settings,
-                              search_settings, clock=clock, wind=tuple(enu_to_ned(s.wind)))
+        replanner = Replanner(library, connections if replanner_settings.interruption else None,
+                              corridor, replanner_settings, search_settings, clock=clock,
+                              weights=None if connections is None or connections.weights is None
+                              else connections.weights.w, wind=tuple(enu_to_ned(s.wind)))
         self.session = PlannerSession(replanner, names[s.start_trim], s.step_period)
         self.library = library
         self.map_wait = LatchedWait(self, MAP_WAIT, self.decide)

@@ -6,6 +6,8 @@ A `PlannerSession` wraps the Replanner (mi_planner.interruption) with the node's
 - start: the first plan starts from the first state, in the start trim when that state is step 0
   (a fresh flight), else (a planner restarted mid-flight) in the library trim nearest to the
   aircraft's airspeed, flight-path angle and turn rate (mi_planner.recovery), at its pose;
+- re-plans: every step hands the Replanner the state as flown, where a re-plan starts with
+  `replan_from='flown'` (its pose and eq. 1 state, as the harness hands it the FDM's);
 - failsafe: while the FDM flies its failsafe (the controller is silent) the reference no longer
   says where the aircraft is, so every step that finds the aircraft more than half the bumper off
   the reference re-plans from its pose, in the trim nearest its motion;
@@ -23,7 +25,7 @@ import numpy as np
 
 from mi_common.cadence import NS_PER_S, Cadence
 from mi_common.flight_state import FlightState
-from mi_planner.interruption import Decision, Replanner
+from mi_planner.interruption import Decision, FlownState, Replanner
 from mi_planner.library import PSI
 from mi_planner.plan import reference_pose
 from mi_planner.recovery import nearest_trim, turn_rate_of
@@ -91,7 +93,8 @@ class PlannerSession:
             return self.replanner.start(now, self.trim_of_motion(state), flight.position,
                                         heading, self.obstacles,
                                         'FDM failsafe: re-planned from the aircraft')
-        return self.replanner.step(now, self.obstacles, self.revision)
+        return self.replanner.step(now, self.obstacles, self.revision,
+                                   FlownState(flight.position, heading, flight.state))
 
     def off_plan(self, now: float, position: np.ndarray) -> bool:
         """The aircraft at position (3,) NED [m] is more than half the bumper off the plan."""

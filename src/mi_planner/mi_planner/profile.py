@@ -15,7 +15,10 @@ Named profiles:
   connections reach further down the queue within the same 80 ms budget; the bumper stays 10 m
   (the FDM's largest tracking error on those seeds is about half of it); 50 us per clock call,
   about the wall time per call on this 2-core machine (mean planning time / clock calls over
-  kinematic flights of seeds 0-4).
+  kinematic flights of seeds 0-4). Re-plans start from the flown state (`replan_from`
+  'flown', issue 14 point 4): on the development seeds 0-19 it was never behind the reference
+  start in any air (calm 95 % against 90 %, moderate turbulence with mismatch 80 % against
+  70 %; docs/results/robustness/development/README.md).
 - `montecarlo`: the Monte Carlo tally and the Fig. 6 pruning experiment (docs/results/pruning),
   which were run with the Replanner's defaults (t_h 2 s, 200 connections) and 30 us per call
   (35 us per call measured under load: the 50 ms search budget is ~1,700 calls, ~800
@@ -28,7 +31,7 @@ from dataclasses import dataclass
 
 from mi_planner.errors import PlanningError
 from mi_planner.hybrid_astar import SearchSettings
-from mi_planner.interruption import ReplannerSettings
+from mi_planner.interruption import REPLAN_FROM_FLOWN, ReplannerSettings
 from mi_sensor.field import FieldSettings
 
 
@@ -63,7 +66,8 @@ class FlightProfile:
 
 
 REPORTED = FlightProfile(name='reported',
-                         replanner=ReplannerSettings(t_h=1.0, max_connections=400),
+                         replanner=ReplannerSettings(t_h=1.0, max_connections=400,
+                                                     replan_from=REPLAN_FROM_FLOWN),
                          clock_tick=50e-6)
 MONTECARLO = FlightProfile(name='montecarlo', clock_tick=30e-6)
 PROFILES = {p.name: p for p in (REPORTED, MONTECARLO)}
