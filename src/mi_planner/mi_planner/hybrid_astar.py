@@ -14,8 +14,11 @@ width), plus `maneuver_penalty` for a maneuver. Time is what the search minimise
 favours forward traversal (backward or sideways flight buys no progress toward the goal line);
 the centreline term keeps room on both sides for what the sensor has not seen yet.
 Heuristic: `heuristic_weight` (x_goal - x) / v_max with v_max the largest horizontal speed of any
-primitive sample, admissible for the time part of the cost at weight 1 (a weight > 1 trades
-optimality for speed, as weighted A*). Goal: any node with x >= x_goal.
+primitive sample relative to the air, admissible for the time part of the cost at weight 1 in
+still air, a headwind or a crosswind (a weight > 1 trades optimality for speed, as weighted A*).
+In a tailwind w_x > 0 (NED x, towards the goal) the ground speed reaches v_max + w_x, so at
+weight 1 it may overestimate by up to (v_max + w_x) / v_max (1.20 in a 6 m/s tailwind for the
+gentle library's 29.4 m/s); the planner runs at weight 2, inadmissible by choice anyway. Goal: any node with x >= x_goal.
 
 Validity: every sample of an edge and every straight piece between consecutive samples is
 checked against the known obstacles inflated by the bumper (unknown space is free), the corridor
