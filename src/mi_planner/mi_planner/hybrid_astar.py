@@ -18,7 +18,8 @@ primitive sample relative to the air, admissible for the time part of the cost a
 still air, a headwind or a crosswind (a weight > 1 trades optimality for speed, as weighted A*).
 In a tailwind w_x > 0 (NED x, towards the goal) the ground speed reaches v_max + w_x, so at
 weight 1 it may overestimate by up to (v_max + w_x) / v_max (1.20 in a 6 m/s tailwind for the
-gentle library's 29.4 m/s); the planner runs at weight 2, inadmissible by choice anyway. Goal: any node with x >= x_goal.
+gentle library's 29.4 m/s); the planner runs at weight 2, inadmissible by choice anyway.
+Goal: any node with x >= x_goal.
 
 Validity: every sample of an edge and every straight piece between consecutive samples is
 checked against the known obstacles inflated by the bumper (unknown space is free), the corridor
