@@ -7,10 +7,11 @@ import math
 
 import numpy as np
 import pytest
-from support.synthetic_library import LEVEL_BANKS, STRAIGHT
+from support.synthetic_library import LEVEL_BANKS, STRAIGHT, WEIGHTS
 
 from mi_common.flight_state import FlightState
 from mi_planner.interruption import Corridor, DecisionKind, Replanner, ReplannerSettings
+from mi_planner.plan import reference_pose
 from mi_planner.planner_session import Measured, PlannerSession
 from mi_sensor.geometry import Circle
 
@@ -19,10 +20,11 @@ V = 22.0
 G = 9.80665
 
 
-def session(library, connections, step_period: float = 0.1) -> PlannerSession:
+def session(library, connections, step_period: float = 0.1,
+            settings: ReplannerSettings | None = None) -> PlannerSession:
     ticks = itertools.count()
-    replanner = Replanner(library, connections, CORRIDOR, ReplannerSettings(),
-                          clock=lambda: next(ticks) * 1e-6)
+    replanner = Replanner(library, connections, CORRIDOR, settings or ReplannerSettings(),
+                          clock=lambda: next(ticks) * 1e-6, weights=WEIGHTS)
     return PlannerSession(replanner, STRAIGHT, step_period)
 
 
@@ -77,6 +79,21 @@ def test_failsafe_replans_from_the_aircraft_only_when_it_is_off_the_plan(library
     assert not s.set_failsafe(False)
     s.step(measured(30, position=(0.3 * V, 30.0, -50.0)))  # far off, but commands are back
     assert s.replanner.plan.plan_id == replanned
+
+
+@pytest.mark.parametrize(('replan_from', 'east'), [('reference', 0.0), ('flown', 3.0)])
+def test_a_replan_starts_from_the_state_as_flown_with_replan_from_flown(library, connections,
+                                                                        replan_from, east):
+    s = session(library, connections, settings=ReplannerSettings(replan_from=replan_from))
+    s.step(measured(0))
+    first = s.replanner.plan.plan_id
+    s.merge_obstacles([Circle(id=1, cx=150.0, cy=0.0, radius=20.0)])  # cuts the plan ahead
+    s.step(measured(10, position=(0.1 * V, 3.0, -50.0)))  # 3 m east of the reference
+    plan = s.replanner.plan
+    assert plan.plan_id > first
+    # the new plan's reference now: at the aircraft (flown), or on the old reference
+    now = reference_pose(s.replanner.trajectory, 0.1 - plan.start_time).position
+    np.testing.assert_allclose(now[:2], (0.1 * V, east), atol=0.05)
 
 
 def test_obstacle_maps_merge_by_id(library, connections):
