@@ -122,6 +122,22 @@ def test_summary_row_has_the_issue_names():
                                            'other': 0}
 
 
+def test_the_cache_key_ignores_the_profiles_own_replan_from(monkeypatch):
+    """The matrix flies its own replan_from, never the profile's: the flights cached before the
+    reported profile's default became 'flown' keep their key; the matrix's own setting is in
+    it."""
+    class Rows(list):
+        library_id = 'L'
+
+    monkeypatch.setattr(matrix, 'cell_libraries', lambda inputs: (Rows(), Rows([1, 2])))
+    cell, inputs = Cell('gentle', 'calm', 'mi_extended'), matrix.CellInputs('a', 'b', None)
+    keys = {matrix.fingerprint(inputs, cell, MatrixSettings(profile=dataclasses.replace(
+        REPORTED, replanner=dataclasses.replace(REPORTED.replanner, replan_from=start))))
+        for start in ('reference', 'flown')}
+    assert len(keys) == 1
+    assert matrix.fingerprint(inputs, cell, MatrixSettings(replan_from='reference')) not in keys
+
+
 def test_run_cells_caches_each_flight_and_resumes(tmp_path, monkeypatch):
     flown = []
 

@@ -62,6 +62,7 @@ from mi_fdm.simulator import Simulator
 from mi_planner.connections import ConnectionLibrary, load_connections
 from mi_planner.interruption import (
     REPLAN_FROM_FLOWN,
+    REPLAN_FROM_REFERENCE,
     TRIGGER_EXTENDED,
     TRIGGER_LITERAL,
     ReplannerSettings,
@@ -348,10 +349,15 @@ def fingerprint(inputs: CellInputs, cell: Cell, settings: MatrixSettings) -> str
     """Identity of a cell's flights: library and connection ids, the cell, the settings (not
     the number of fields or the seed base: a flight depends on its own seed only)."""
     library, connections = cell_libraries(inputs)
+    # The profile's own replan_from never reaches a flight (settings.replan_from replaces it:
+    # replanner_settings); it is keyed at its former default, so the flights cached before the
+    # reported profile's default became 'flown' keep their key.
+    profile = dataclasses.replace(settings.profile, replanner=dataclasses.replace(
+        settings.profile.replanner, replan_from=REPLAN_FROM_REFERENCE))
     text = json.dumps({'version': CACHE_VERSION, 'library': library.library_id,
                        'connections': connections.library_id, 'rows': len(connections),
                        'cell': dataclasses.asdict(cell), 'drift': params_hash(DRIFT),
-                       'profile': repr(settings.profile), 'controller': repr(settings.controller),
+                       'profile': repr(profile), 'controller': repr(settings.controller),
                        'replan_from': settings.replan_from, 'stall_time': STALL_TIME,
                        # only when known: the unknown-wind flights cached before the option
                        # keep their key
