@@ -128,10 +128,8 @@ def fly(field: Field, library: Library, connections: ConnectionLibrary | None,
     tracker = tracker or KinematicTracker()
     sensor = RangeSensor(field, sensor_settings or SensorSettings())
     truth = PackedObstacles(field.obstacle_set())
-    replanner = Replanner(library, connections if settings.interruption else None,
-                          corridor_of(field), settings, search_settings, clock, planner,
-                          weights=None if connections is None or connections.weights is None
-                          else connections.weights.w, wind=wind)
+    replanner = Replanner(library, connections, corridor_of(field), settings, search_settings,
+                          clock, planner, wind=wind)
     flown_state = (getattr(tracker, 'flown_state', None)
                    if settings.replan_from == REPLAN_FROM_FLOWN else None)
     position = np.array([0.0, 0.0, -field.start_altitude])

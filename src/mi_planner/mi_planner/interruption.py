@@ -252,9 +252,11 @@ class Replanner:
                  planner: HybridAStar | None = None,
                  weights: np.ndarray | None = None,
                  wind: tuple[float, float, float] = CALM) -> None:
-        """weights: eq. 1 weights (9,) for `replan_from='flown'`; None: the connection
-        library's (its metadata). wind: the steady wind NED [m/s] the plans are made in
-        (module docstring); still air by default."""
+        """connections: the eq. 1 connection library, used for interruptions only with
+        settings.interruption (and for its weights). weights: eq. 1 weights (9,) for
+        `replan_from='flown'`; None: the connection library's (its metadata). wind: the
+        steady wind NED [m/s] the plans are made in (module docstring); still air by
+        default."""
         if settings.interruption and connections is None:
             raise PlanningError('maneuver interruption needs a connection library')
         self.library_id = library.library_id  # a content hash: computed once

@@ -126,10 +126,8 @@ class PlannerNode(Node):
         corridor = Corridor(goal_x=s.field_length, x_min=0.0, y_min=-s.field_width / 2,
                             y_max=s.field_width / 2)
         clock = CountingClock(s.clock_tick) if s.clock_tick > 0 else time.perf_counter
-        replanner = Replanner(library, connections if replanner_settings.interruption else None,
-                              corridor, replanner_settings, search_settings, clock=clock,
-                              weights=None if connections is None or connections.weights is None
-                              else connections.weights.w, wind=tuple(enu_to_ned(s.wind)))
+        replanner = Replanner(library, connections, corridor, replanner_settings,
+                              search_settings, clock=clock, wind=tuple(enu_to_ned(s.wind)))
         self.session = PlannerSession(replanner, names[s.start_trim], s.step_period)
         self.library = library
         self.map_wait = LatchedWait(self, MAP_WAIT, self.decide)
