@@ -277,7 +277,13 @@ def test_play_rate_two_halves_the_duration_and_clock_carries_bag_time(graph, rec
     span = _span(recorded) / 2
     assert abs(_span(np.array([s for _, s in received['/state']])) - span) < (
         SPAN_TOLERANCE + 0.02 * span)
-    bag_times = np.array([m.clock.sec * 10**9 + m.clock.nanosec for m, _ in clock])
+    def bag_ns(message) -> int:
+        return message.clock.sec * 10**9 + message.clock.nanosec
+
+    # the player exits once /clock is acknowledged; its callbacks here may still be queued
+    graph.spin_until(lambda: clock and bag_ns(clock[-1][0]) == recorded[-1], 10,
+                     'the clock at the last message')
+    bag_times = np.array([bag_ns(m) for m, _ in clock])
     assert np.all(np.diff(bag_times) >= 0)
     with Reader(bag) as reader:
         bag_start = reader.start_time  # the clock starts at the bag's first message (any topic)

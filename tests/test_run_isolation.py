@@ -87,6 +87,9 @@ def test_a_lease_is_exclusive_and_a_user_domain_is_kept(tmp_path):
     finally:
         first.release()
         second.release()
+    again = DomainLease()  # the released ids are free, but a process goes round
+    again.release()
+    assert again.domain_id not in (first.domain_id, second.domain_id)
     env = {'ROS_DOMAIN_ID': '42'}
     with run_domain('subnet', env) as domain:
         assert (domain.domain_id, domain.leased) == (42, False)

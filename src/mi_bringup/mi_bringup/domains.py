@@ -41,14 +41,23 @@ def lock_dir() -> Path:
 
 
 class DomainLease:
-    """Exclusive ROS domain id, held by an flock on a file until `release()`."""
+    """Exclusive ROS domain id, held by an flock on a file until `release()`.
+
+    A process' leases go round the ids (its first from its pid): one that leases again, as a
+    pytest worker does per test, gets another domain than its last. A node SIGKILLed in a graph
+    can leave Fast DDS shared-memory ports of its domain in a state that delays the next
+    graph's discovery there.
+    """
+
+    _next_index: int | None = None  # this process' next id to try, an index into DOMAIN_IDS
 
     def __init__(self) -> None:
         directory = lock_dir()
         directory.mkdir(exist_ok=True)
-        start = os.getpid() % len(DOMAIN_IDS)
+        start = os.getpid() if DomainLease._next_index is None else DomainLease._next_index
         for offset in range(len(DOMAIN_IDS)):
-            domain = DOMAIN_IDS[(start + offset) % len(DOMAIN_IDS)]
+            index = (start + offset) % len(DOMAIN_IDS)
+            domain = DOMAIN_IDS[index]
             handle = open(directory / f'{domain}.lock', 'w')  # noqa: SIM115 (held while leased)
             try:
                 fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
@@ -56,6 +65,7 @@ class DomainLease:
                 handle.close()
                 continue
             self.domain_id, self._handle = domain, handle
+            DomainLease._next_index = index + 1
             return
         raise DomainError(f'every ROS domain id {DOMAIN_IDS.start}..{DOMAIN_IDS.stop - 1} is '
                           f'leased by another process (locks in {directory})')

@@ -100,10 +100,13 @@ class BagPlayer(Node):
         self.counts[topic] += 1
 
     def wait_for_acks(self, timeout: float) -> bool:
+        """Wait up to `timeout` [s] until every reliable reader acknowledged every message
+        (the replayed topics and /clock): exiting earlier can lose the last ones."""
         deadline = time.monotonic() + timeout
+        publishers = [*self._outputs.values(), *filter(None, [self._clock_output])]
         return all(p.wait_for_all_acked(Duration(nanoseconds=max(
             int((deadline - time.monotonic()) * _NS_PER_S), 0)))
-            for p in self._outputs.values())
+            for p in publishers)
 
 
 def play(settings: PlayerSettings, args: Sequence[str] | None = None) -> dict[str, int]:
