@@ -298,6 +298,10 @@ def test_experiment_writes_pass_rates(files, scheduler, tmp_path):
         ('mc', '0', str(top)), ('random', '1', str(top)), ('random', '2', str(top))]
     entry = summary_json['libraries']['library']
     assert entry['connections_total'] == total and entry['fields'] == 3
+    # pass rates in % to 10 significant digits, without float noise (100 * 0.14 is 14)
+    for kind, key in (('full', 'full_pass'), ('none', 'none_pass')):
+        passed = next(int(r['passed']) for r in rows if r['library'] == kind)
+        assert repr(entry[key]) == repr(float(f'{100 * passed / 3:.10g}'))
     assert [s['connections'] for s in entry['sizes']] == [3, top]
     for s in entry['sizes']:  # the random curve is the mean of its seeds
         assert s['random_pass'] == pytest.approx(np.mean(list(s['random_pass_by_seed'].values())))

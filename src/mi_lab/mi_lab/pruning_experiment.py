@@ -350,8 +350,21 @@ def write_summary_json(path: Path, name: str, entry: dict) -> None:
         except (json.JSONDecodeError, KeyError, TypeError) as error:
             raise MonteCarloError(f'{path}: not a pruning summary ({error!r})') from None
     libraries[name] = entry
-    text = json.dumps({'libraries': dict(sorted(libraries.items()))}, indent=1) + '\n'
+    text = json.dumps({'libraries': _significant(dict(sorted(libraries.items())))},
+                      indent=1) + '\n'
     atomic_write(path, lambda f: f.write(text.encode()), True)
+
+
+def _significant(value, digits: int = 10):
+    """`value` with every float to `digits` significant digits (100 * 0.14 is 14, not
+    14.000000000000002), through dicts and lists."""
+    if isinstance(value, float):
+        return float(f'{value:.{digits}g}')
+    if isinstance(value, dict):
+        return {k: _significant(v, digits) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_significant(v, digits) for v in value]
+    return value
 
 
 def pass_rates_csv(rows: list[dict]) -> str:
