@@ -61,12 +61,14 @@ $(STAMPS)/packages: $(STAMPS)/deps $(PY_PACKAGE_META)
 	@for exe in $(VENV)/lib/mi_*/*; do ln -sf "$$(realpath $$exe)" $(VENV)/bin/; done
 	@touch $@
 
-# The flight model's numba kernels, compiled into their cache once (mi_fdm.compile_kernels);
-# otherwise the first node and test processes of a fresh checkout each compile them at start.
-FDM_KERNELS := $(addprefix src/mi_fdm/mi_fdm/,air.py atmosphere.py model.py simulator.py \
-  compile_kernels.py)
-$(STAMPS)/kernels: $(FDM_KERNELS) | $(STAMPS)/packages
+# The numba kernels of the flight model and the controller, compiled into their caches once
+# (mi_fdm.compile_kernels, mi_controller.compile_kernels); otherwise the first node and test
+# processes of a fresh checkout each compile them at start.
+KERNELS := $(addprefix src/mi_fdm/mi_fdm/,air.py atmosphere.py model.py simulator.py \
+  compile_kernels.py) $(addprefix src/mi_controller/mi_controller/,reference.py compile_kernels.py)
+$(STAMPS)/kernels: $(KERNELS) | $(STAMPS)/packages
 	$(PY) -m mi_fdm.compile_kernels
+	$(PY) -m mi_controller.compile_kernels
 	@touch $@
 
 # The full eq. 1 connection library is derived data (deterministic, ~30 s): built here, not committed.

@@ -17,6 +17,7 @@
   <exec_depend>mi_common</exec_depend>
   <exec_depend>mi_fdm</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>python3-numba</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
 
   <test_depend>python3-pytest</test_depend>

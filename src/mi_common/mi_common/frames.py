@@ -102,8 +102,8 @@ def euler_to_quat(phi: float, theta: float, psi: float) -> np.ndarray:
 
 def quat_to_euler(q: np.ndarray) -> tuple[float, float, float]:
     """Body-to-world quaternion [w x y z] -> 3-2-1 Euler angles (roll, pitch, heading) [rad]."""
-    w, x, y, z = q
-    phi = np.arctan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
-    theta = np.arcsin(np.clip(2 * (w * y - z * x), -1.0, 1.0))
-    psi = np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
-    return float(phi), float(theta), float(psi)
+    w, x, y, z = np.asarray(q, dtype=float).tolist()  # Python floats: NumPy's bits, faster
+    phi = math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
+    theta = math.asin(min(max(2 * (w * y - z * x), -1.0), 1.0))
+    psi = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+    return phi, theta, psi

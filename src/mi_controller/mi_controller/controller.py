@@ -182,8 +182,8 @@ def _clamp(value: float, low: float, high: float) -> float:
 
 def euler_rate_matrix(phi: float, theta: float) -> np.ndarray:
     """The 4x4 matrix M of eq. 2: Euler-angle rates (and speed) to body rates (and speed)."""
-    sp, cp = np.sin(phi), np.cos(phi)
-    st, ct = np.sin(theta), np.cos(theta)
+    sp, cp = math.sin(phi), math.cos(phi)
+    st, ct = math.sin(theta), math.cos(theta)
     return np.array([
         [1.0, 0.0, -st, 0.0],
         [0.0, cp, sp * ct, 0.0],
@@ -199,9 +199,20 @@ def state_feedback(gains: np.ndarray, phi: float, theta: float,
     `error` is `[phi_d - phi, theta_d - theta, psi_d - psi, u_d - u]`; the roll and heading
     errors are wrapped to (-pi, pi] here, so a target across +-pi takes the short way.
     """
-    e = np.array(error, dtype=float)
-    e[[0, 2]] = wrap_angle(e[[0, 2]])
-    return np.asarray(gains, dtype=float) * (euler_rate_matrix(phi, theta) @ e)
+    return np.array(_state_feedback(*np.asarray(gains, dtype=float).tolist(), phi, theta,
+                                    *np.asarray(error, dtype=float).tolist()))
+
+
+def _state_feedback(g_p: float, g_q: float, g_r: float, g_a: float, phi: float, theta: float,
+                    e_roll: float, e_pitch: float, e_heading: float,
+                    e_speed: float) -> tuple[float, float, float, float]:
+    """`state_feedback` on Python floats, M's rows written out (the bits of the 4x4 product:
+    its zeros add exactly nothing)."""
+    e_roll, e_heading = wrap_angle(e_roll), wrap_angle(e_heading)
+    sp, cp = math.sin(phi), math.cos(phi)
+    st, ct = math.sin(theta), math.cos(theta)
+    return (g_p * (e_roll + -st * e_heading), g_q * (cp * e_pitch + sp * ct * e_heading),
+            g_r * (-sp * e_pitch + cp * ct * e_heading), g_a * e_speed)
 
 
 def l1_distance(speed: float, period: float, damping: float,
@@ -247,34 +258,40 @@ class OuterLoopCommand:
 
 def outer_loop(settings: ControllerSettings, t: float, aircraft: FlightState,
                reference: Reference) -> OuterLoopCommand:
-    """Eq. 2 state feedback on the blend of reference states and L1 guidance (module docstring)."""
+    """Eq. 2 state feedback on the blend of reference states and L1 guidance (module docstring).
+
+    Scalars are Python floats and math functions: the same IEEE operations as NumPy's on
+    scalars, at a fraction of their call cost (the controller runs every FDM step).
+    """
     s = settings
     x = aircraft.state
-    phi, theta, psi, u = x[2], x[3], x[4], x[5]
+    phi, theta, psi, u = x[2:6].tolist()
     ref = reference.sample(t)
     tau = reference.closest_time(aircraft.position, t, s.path_window)
     path = reference.sample(tau)
-    miss = aircraft.position - path.position
-    cross_track = float(-np.sin(path.course) * miss[0] + np.cos(path.course) * miss[1])
-    height = float(-miss[2])
-    path_distance = float(np.linalg.norm(miss))
+    px, py, pz = aircraft.position.tolist()
+    mx, my, mz = px - path.position[0], py - path.position[1], pz - path.position[2]
+    cross_track = float(-math.sin(path.course) * mx + math.cos(path.course) * my)
+    height = float(-mz)
+    path_distance = math.sqrt(mx * mx + my * my + mz * mz)
     position_error = ref.position - aircraft.position
-    m = euler_rate_matrix(phi, theta)
+    ex, ey, ez = position_error.tolist()
 
-    phi_d, theta_d, psi_d, u_d = ref.state[2:6]
+    phi_d, theta_d, psi_d, u_d = ref.state[2:6].tolist()
     rate_ff = ref.state[6:9].copy()
     weight = 0.0
     if s.position_feedback:
         weight = blend_weight(path_distance, s.blend_low, s.blend_high)
-        groundspeed = float(np.hypot(aircraft.velocity[0], aircraft.velocity[1]))
-        speed = float(np.linalg.norm(aircraft.velocity))
-        course = float(np.arctan2(aircraft.velocity[1], aircraft.velocity[0]))
-        climb = float(np.arctan2(-aircraft.velocity[2], groundspeed))
-        lateral_fade = max(float(np.cos(path.flight_path)), 0.0)
+        vx, vy, vz = aircraft.velocity.tolist()
+        groundspeed = float(np.hypot(vx, vy))  # libm's hypot: math.hypot rounds otherwise
+        speed = math.sqrt(vx * vx + vy * vy + vz * vz)
+        course = math.atan2(vy, vx)
+        climb = math.atan2(-vz, groundspeed)
+        lateral_fade = max(math.cos(path.flight_path), 0.0)
         l1_lateral = l1_distance(groundspeed, s.l1_period, s.l1_damping, s.l1_min, s.l1_max)
         l1_vertical = l1_distance(speed, s.l1_period, s.l1_damping, s.l1_min, s.l1_max)
         a_lateral = lateral_fade * l1_acceleration(
-            cross_track, float(wrap_angle(course - path.course)), groundspeed, l1_lateral,
+            cross_track, wrap_angle(course - path.course), groundspeed, l1_lateral,
             s.l1_damping)
         a_vertical = l1_acceleration(height, climb - path.flight_path, speed, l1_vertical,
                                      s.l1_damping)
@@ -282,7 +299,7 @@ def outer_loop(settings: ControllerSettings, t: float, aircraft: FlightState,
                                  s.max_roll_correction)
         pitch_rate = _clamp(a_vertical / max(speed, 1.0), -s.max_pitch_rate_correction,
                             s.max_pitch_rate_correction)
-        heading_rate = GRAVITY * np.tan(roll_correction) / max(groundspeed, 1.0)
+        heading_rate = GRAVITY * math.tan(roll_correction) / max(groundspeed, 1.0)
         heading_aim = lateral_fade * _clamp(
             -math.asin(_clamp(cross_track / l1_lateral, -1.0, 1.0)), -s.max_heading_aim,
             s.max_heading_aim)
@@ -291,23 +308,28 @@ def outer_loop(settings: ControllerSettings, t: float, aircraft: FlightState,
         phi_d = phi_d + weight * roll_correction
         theta_d = theta_d + weight * climb_aim
         psi_d = psi_d + weight * heading_aim
-        rate_ff += weight * (m[:3, :3] @ np.array([0.0, pitch_rate, heading_rate]))
-        along = ref.velocity @ position_error / max(ref.speed, 1e-6)
+        # NumPy's product on purpose: BLAS fuses its multiply-adds, a written-out sum would not
+        m3 = euler_rate_matrix(phi, theta)[:3, :3]
+        rate_ff += weight * (m3 @ np.array([0.0, pitch_rate, heading_rate]))
+        wx, wy, wz = ref.velocity.tolist()
+        along = (wx * ex + wy * ey + wz * ez) / max(ref.speed, 1e-6)
         u_d = u_d + _clamp(s.along_track_gain * along, -s.max_speed_correction,
                            s.max_speed_correction)
 
-    targets = np.array([wrap_angle(phi_d), theta_d, wrap_angle(psi_d), u_d])
-    gains = np.array([s.gain_roll, s.gain_pitch, s.gain_heading, s.gain_speed])
-    command = state_feedback(gains, phi, theta, targets - np.array([phi, theta, psi, u]))
+    phi_d, psi_d = wrap_angle(phi_d), wrap_angle(psi_d)
+    command = np.array(_state_feedback(
+        s.gain_roll, s.gain_pitch, s.gain_heading, s.gain_speed, phi, theta,
+        phi_d - phi, theta_d - theta, psi_d - psi, u_d - u))
     command[:3] += rate_ff
     state_error = ref.state - x
-    state_error[ANGLE_COLUMNS] = wrap_angle(state_error[ANGLE_COLUMNS])
+    state_error[ANGLE_COLUMNS] = [wrap_angle(a) for a in state_error[ANGLE_COLUMNS].tolist()]
     tracking = TrackingError(
         reference_time=float(t), path_time=tau, position_error=position_error,
-        position_error_norm=float(np.linalg.norm(position_error)),
+        position_error_norm=math.sqrt(ex * ex + ey * ey + ez * ez),
         cross_track_error=cross_track, vertical_error=height, path_distance=path_distance,
         blend=weight, state_error=state_error)
-    return OuterLoopCommand(targets=targets, rate_feed_forward=rate_ff, command=command,
+    return OuterLoopCommand(targets=np.array([phi_d, theta_d, psi_d, u_d]),
+                            rate_feed_forward=rate_ff, command=command,
                             feed_forward=ref.controls, tracking=tracking)
 
 
@@ -319,56 +341,63 @@ class PrimitiveTracker:
     """
 
     # Sign from "more of the tracked quantity" to the control: elevator and rudder act inversely.
-    _SIGNS = np.array([-1.0, 1.0, -1.0, 1.0])
+    _SIGNS = (-1.0, 1.0, -1.0, 1.0)
 
     def __init__(self, settings: ControllerSettings = DEFAULT_SETTINGS) -> None:
         self.settings = settings
         s = settings
-        self._kp = np.array([s.pitch_rate_kp, s.roll_rate_kp, s.yaw_rate_kp, s.throttle_kp])
-        self._ki = np.array([s.pitch_rate_ki, s.roll_rate_ki, s.yaw_rate_ki, s.throttle_ki])
-        self._low = np.array([-s.surface_limit] * 3 + [s.throttle_min])
-        self._high = np.array([s.surface_limit] * 3 + [s.throttle_max])
-        span = self._high - self._low
-        self._integrator_bound = np.array([span[0] / 2, span[1] / 2, span[2] / 2, span[3]])
-        self._integrator = np.zeros(4)
+        low = [-s.surface_limit] * 3 + [s.throttle_min]
+        high = [s.surface_limit] * 3 + [s.throttle_max]
+        span = [h - lo for lo, h in zip(low, high, strict=True)]
+        bound = [span[0] / 2, span[1] / 2, span[2] / 2, span[3]]
+        kp = (s.pitch_rate_kp, s.roll_rate_kp, s.yaw_rate_kp, s.throttle_kp)
+        ki = (s.pitch_rate_ki, s.roll_rate_ki, s.yaw_rate_ki, s.throttle_ki)
+        # per channel: sign, sign * kp, sign * ki, output limits, integrator bound
+        self._channels = tuple(
+            (g, g * p, g * i, lo, h, b)
+            for g, p, i, lo, h, b in zip(self._SIGNS, kp, ki, low, high, bound, strict=True))
+        self._integrator = [0.0] * 4
 
     @property
     def integrator(self) -> np.ndarray:
         """Inner-loop integrator states [elevator, aileron, rudder, throttle] (a copy)."""
-        return self._integrator.copy()
+        return np.array(self._integrator)
 
     def reset(self) -> None:
         """Clear the inner-loop integrators (new flight)."""
-        self._integrator = np.zeros(4)
+        self._integrator = [0.0] * 4
 
     def command(self, t: float, aircraft: FlightState,
                 reference: Reference) -> tuple[np.ndarray, TrackingError]:
         """Controls (4,) `[elevator aileron rudder throttle]` at plan time `t` [s]; diagnostics."""
         outer = outer_loop(self.settings, t, aircraft, reference)
-        _, beta, _, _, _, _, p, q, r = aircraft.state
-        p_c, q_c, r_c, a_c = outer.command
-        error = np.array([q_c - q, p_c - p, r_c - r + self.settings.sideslip_gain * beta, a_c])
-        return self._inner_loop(error, outer.feed_forward), outer.tracking
+        _, beta, _, _, _, _, p, q, r = aircraft.state.tolist()
+        p_c, q_c, r_c, a_c = outer.command.tolist()
+        error = (q_c - q, p_c - p, r_c - r + self.settings.sideslip_gain * beta, a_c)
+        return self._inner_loop(error, outer.feed_forward.tolist()), outer.tracking
 
-    def _inner_loop(self, error: np.ndarray, feed_forward: np.ndarray) -> np.ndarray:
-        """PI with clamping anti-windup; `error` in the order of the controls.
+    def _inner_loop(self, error, feed_forward) -> np.ndarray:
+        """PI with clamping anti-windup; `error` (4,) in the order of the controls.
 
         In the channel's own sense z = sign * integrator, the output stays inside its limits
         for z in [room_low, room_high]; an integration step may move z towards a bound but not
         past it, and is never pulled back by it (a proportional kick past the limit freezes z).
         """
-        signs = self._SIGNS
-        old = signs * self._integrator
-        trial = old + signs * self._ki * error * self.settings.sample_period
-        proportional = feed_forward + signs * self._kp * error
-        room_high = signs * np.where(signs > 0, self._high - proportional,
-                                     self._low - proportional)
-        room_low = signs * np.where(signs > 0, self._low - proportional,
-                                    self._high - proportional)
-        rising = trial > old
-        new = np.where(rising, np.minimum(trial, np.maximum(old, room_high)),
-                       np.maximum(trial, np.minimum(old, room_low)))
-        self._integrator = np.clip(signs * new, -self._integrator_bound,
-                                   self._integrator_bound)
-        output = proportional + signs * self._integrator
-        return np.clip(output, self._low, self._high)
+        dt = self.settings.sample_period
+        integrator, output = [], []
+        for (sign, kp, ki, low, high, bound), e, ff, i in zip(
+                self._channels, error, feed_forward, self._integrator, strict=True):
+            old = sign * i
+            trial = old + ki * e * dt
+            proportional = ff + kp * e
+            if sign > 0:
+                room_high, room_low = sign * (high - proportional), sign * (low - proportional)
+            else:
+                room_high, room_low = sign * (low - proportional), sign * (high - proportional)
+            new = (min(trial, max(old, room_high)) if trial > old
+                   else max(trial, min(old, room_low)))
+            i = min(max(sign * new, -bound), bound)
+            integrator.append(i)
+            output.append(min(max(proportional + sign * i, low), high))
+        self._integrator = integrator
+        return np.array(output)

@@ -55,6 +55,7 @@ from mi_common.ros_runtime import (
     settings_from_parameters,
 )
 from mi_controller import conversions
+from mi_controller.compile_kernels import compile_kernels
 from mi_controller.controller import DEFAULT_SETTINGS, PrimitiveTracker
 from mi_controller.scenarios import level_hold_reference
 from mi_interfaces.msg import (
@@ -89,6 +90,7 @@ class ControllerNode(Node):
 
     def __init__(self) -> None:
         super().__init__('mi_controller')
+        compile_kernels()  # loads the path-match kernel now, not at the first state (~1 s)
         self.settings = settings_from_parameters(self, ControllerNodeSettings())
         self.tracker = PrimitiveTracker(settings_from_parameters(self, DEFAULT_SETTINGS))
         self.reference = None

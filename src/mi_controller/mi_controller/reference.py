@@ -15,10 +15,12 @@ path's, while the eq. 1 states (attitude, air-relative alpha, beta, u) stay the 
 controller crabs into the wind without a wind of its own; the turbulence stays unknown to it.
 """
 
+import math
 from bisect import bisect_left, bisect_right
 from dataclasses import dataclass, field
 
 import numpy as np
+from numba import njit
 
 from mi_common.frames import wrap_angle
 from mi_controller.errors import ControllerError
@@ -46,7 +48,8 @@ class ReferencePoint:
     @property
     def speed(self) -> float:
         """Inertial speed along the path [m/s]."""
-        return float(np.linalg.norm(self.velocity))
+        vn, ve, vd = self.velocity.tolist()
+        return math.sqrt(vn * vn + ve * ve + vd * vd)  # np.linalg.norm's bits
 
 
 @dataclass(frozen=True)
@@ -65,6 +68,10 @@ class Reference:
     # one interpolation per `sample` instead of five
     _rows: np.ndarray = field(init=False, repr=False, compare=False)
     _times: list = field(init=False, repr=False, compare=False)  # `time` as floats, to bisect
+    # the polyline's segments (N - 1, 3) [m] and their squared lengths (floored), for
+    # `closest_time`
+    _segments: np.ndarray = field(init=False, repr=False, compare=False)
+    _length2: np.ndarray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         arrays = {}
@@ -97,7 +104,10 @@ class Reference:
         flight_path = np.arctan2(-velocity[:, 2], horizontal)
         rows = np.column_stack([arrays['position'], velocity, unwrapped, course, flight_path,
                                 arrays['controls']])
-        for name, value in (('_velocity', velocity), ('_rows', rows)):
+        segments = np.diff(arrays['position'], axis=0)
+        length2 = _floored_length2(segments)
+        for name, value in (('_velocity', velocity), ('_rows', rows), ('_segments', segments),
+                            ('_length2', length2)):
             value.setflags(write=False)
             object.__setattr__(self, name, value)
         object.__setattr__(self, '_times', arrays['time'].tolist())
@@ -107,54 +117,110 @@ class Reference:
         """Plan time spanned by the samples [s]."""
         return float(self.time[-1] - self.time[0])
 
-    def sample(self, t: float) -> ReferencePoint:
-        """The reference at plan time `t` [s] (interpolated; held or extrapolated outside)."""
+    def _interval(self, t: float) -> tuple[int, float]:
+        """The sample interval i holding plan time `t` [s] and the fraction f along it (the
+        end intervals, f clamped to [0, 1], outside the samples)."""
         times = self._times
         i = min(max(bisect_right(times, t) - 1, 0), len(times) - 2)
-        f = min(max((t - times[i]) / (times[i + 1] - times[i]), 0.0), 1.0)
-        row = (1.0 - f) * self._rows[i] + f * self._rows[i + 1]
+        return i, min(max((t - times[i]) / (times[i + 1] - times[i]), 0.0), 1.0)
+
+    def _extrapolated(self, t: float) -> np.ndarray | None:
+        """The position (3,) NED [m] at a plan time `t` [s] outside the samples, else None."""
+        times = self._times
         if t > times[-1]:
-            position = self.position[-1] + self._velocity[-1] * (t - times[-1])
-        elif t < times[0]:
-            position = self.position[0] + self._velocity[0] * (t - times[0])
-        else:
-            position = row[0:3]
+            return self.position[-1] + self._velocity[-1] * (t - times[-1])
+        if t < times[0]:
+            return self.position[0] + self._velocity[0] * (t - times[0])
+        return None
+
+    def sample(self, t: float) -> ReferencePoint:
+        """The reference at plan time `t` [s] (interpolated; held or extrapolated outside)."""
+        i, f = self._interval(t)
+        row = (1.0 - f) * self._rows[i] + f * self._rows[i + 1]
+        position = self._extrapolated(t)
         state = row[6:15]
-        state[ANGLE_COLUMNS] = wrap_angle(state[ANGLE_COLUMNS])
+        state[ANGLE_COLUMNS] = [wrap_angle(a) for a in state[ANGLE_COLUMNS].tolist()]
         return ReferencePoint(
-            time=float(t), position=position, velocity=row[3:6], state=state,
-            controls=row[17:21], course=wrap_angle(float(row[15])),
-            flight_path=float(row[16]))
+            time=float(t), position=row[0:3] if position is None else position,
+            velocity=row[3:6], state=state, controls=row[17:21],
+            course=wrap_angle(float(row[15])), flight_path=float(row[16]))
+
+    def position_at(self, t: float) -> np.ndarray:
+        """`sample(t).position` (3,) NED [m], without the rest of the sample."""
+        position = self._extrapolated(t)
+        if position is not None:
+            return position
+        i, f = self._interval(t)
+        return (1.0 - f) * self.position[i] + f * self.position[i + 1]
 
     def closest_time(self, position: np.ndarray, t: float, window: float) -> float:
         """Plan time of the path point closest to `position` (NED [m]) within `t +- window` [s].
 
         The path is the polyline through the samples, extended along the end velocities past
         either end; searching only near `t` keeps the match on the right pass of a path that
-        crosses itself (loops, circles).
+        crosses itself (loops, circles). Ties go to the earliest segment.
         """
-        times, points = self.time, self.position
-        lo = max(bisect_right(self._times, t - window) - 1, 0)
-        hi = min(bisect_left(self._times, t + window) + 1, len(times))
-        seg_times, seg_points = times[lo:hi], points[lo:hi]
-        head_times, head_points, tail_times, tail_points = [], [], [], []
-        if t + window > times[-1]:
-            end = max(t + window, times[-1] + 1e-3)
-            tail_times, tail_points = [end], [points[-1] + self._velocity[-1] * (end - times[-1])]
-        if t - window < times[0]:
-            start = min(t - window, times[0] - 1e-3)
-            head_times = [start]
-            head_points = [points[0] + self._velocity[0] * (start - times[0])]
-        if head_times or tail_times:  # one concatenation each (np.insert is 10x its cost)
-            seg_times = np.concatenate([head_times, seg_times, tail_times])
-            seg_points = np.concatenate([np.reshape(head_points, (-1, 3)), seg_points,
-                                         np.reshape(tail_points, (-1, 3))])
-        if len(seg_times) < 2:
-            return min(max(float(t), float(times[0])), float(times[-1]))
-        seg = np.diff(seg_points, axis=0)
-        rel = np.asarray(position, dtype=float) - seg_points[:-1]
-        length2 = np.maximum(np.einsum('ij,ij->i', seg, seg), 1e-12)
-        s = np.clip(np.einsum('ij,ij->i', rel, seg) / length2, 0.0, 1.0)
-        miss = rel - s[:, None] * seg
-        k = int(np.argmin(np.einsum('ij,ij->i', miss, miss)))
-        return float(seg_times[k] + s[k] * (seg_times[k + 1] - seg_times[k]))
+        times = self._times
+        lo = max(bisect_right(times, t - window) - 1, 0)
+        hi = min(bisect_left(times, t + window) + 1, len(times))
+        return _closest_time(np.asarray(position, dtype=float), self.time, self.position,
+                             self._velocity, self._segments, self._length2, lo, hi, float(t),
+                             float(window))
+
+
+@njit(cache=True, inline='always')
+def _dot3(a0: float, a1: float, a2: float, b0: float, b1: float, b2: float) -> float:
+    """a . b of 3-vectors summed as np.einsum('ij,ij->i') sums a row, (a0 b0 + a2 b2) + a1 b1
+    (the same bits as the vectorised form of the search)."""
+    return (a0 * b0 + a2 * b2) + a1 * b1
+
+
+def _floored_length2(segments: np.ndarray) -> np.ndarray:
+    """Squared lengths (M,) of segments (M, 3), at least 1e-12 (no division by zero)."""
+    return np.maximum(np.einsum('ij,ij->i', segments, segments), 1e-12)
+
+
+@njit(cache=True, inline='always')
+def _on_segment(p0, p1, p2, a0, a1, a2, g0, g1, g2, length2):
+    """Squared distance [m^2] from p to segment a + s g, s in [0, 1], and that s."""
+    r0, r1, r2 = p0 - a0, p1 - a1, p2 - a2
+    s = min(max(_dot3(r0, r1, r2, g0, g1, g2) / length2, 0.0), 1.0)
+    m0, m1, m2 = r0 - s * g0, r1 - s * g1, r2 - s * g2
+    return _dot3(m0, m1, m2, m0, m1, m2), s
+
+
+@njit(cache=True)
+def _closest_time(position, times, points, velocity, segments, length2, lo, hi, t, window):
+    """`Reference.closest_time` over the segments lo .. hi - 2 and the end extensions."""
+    p0, p1, p2 = position[0], position[1], position[2]
+    best_d2, best_t0, best_t1, best_s, found = np.inf, 0.0, 0.0, 0.0, False
+    if t - window < times[0]:  # the extension before the first sample
+        start = min(t - window, times[0] - 1e-3)
+        h = start - times[0]
+        a0 = points[0, 0] + velocity[0, 0] * h
+        a1 = points[0, 1] + velocity[0, 1] * h
+        a2 = points[0, 2] + velocity[0, 2] * h
+        g0, g1, g2 = points[0, 0] - a0, points[0, 1] - a1, points[0, 2] - a2
+        d2, s = _on_segment(p0, p1, p2, a0, a1, a2, g0, g1, g2,
+                            max(_dot3(g0, g1, g2, g0, g1, g2), 1e-12))
+        best_d2, best_t0, best_t1, best_s, found = d2, start, times[0], s, True
+    for k in range(lo, hi - 1):
+        d2, s = _on_segment(p0, p1, p2, points[k, 0], points[k, 1], points[k, 2],
+                            segments[k, 0], segments[k, 1], segments[k, 2], length2[k])
+        if d2 < best_d2 or not found:
+            best_d2, best_t0, best_t1, best_s, found = d2, times[k], times[k + 1], s, True
+    n = times.shape[0] - 1
+    if t + window > times[n]:  # the extension past the last sample
+        end = max(t + window, times[n] + 1e-3)
+        h = end - times[n]
+        g0, g1, g2 = velocity[n, 0] * h, velocity[n, 1] * h, velocity[n, 2] * h
+        # the segment from the last sample to the extension's end point, as subtracted
+        e0, e1, e2 = points[n, 0] + g0, points[n, 1] + g1, points[n, 2] + g2
+        g0, g1, g2 = e0 - points[n, 0], e1 - points[n, 1], e2 - points[n, 2]
+        d2, s = _on_segment(p0, p1, p2, points[n, 0], points[n, 1], points[n, 2], g0, g1, g2,
+                            max(_dot3(g0, g1, g2, g0, g1, g2), 1e-12))
+        if d2 < best_d2 or not found:
+            best_d2, best_t0, best_t1, best_s, found = d2, times[n], end, s, True
+    if not found:
+        return min(max(t, times[0]), times[n])
+    return best_t0 + best_s * (best_t1 - best_t0)

@@ -180,15 +180,16 @@ def observe_state(state: np.ndarray, time: float = 0.0,
         u, v, w, _, _, _ = relative_motion(x, row)
         airspeed, alpha, beta = air_data_of(u, v, w)
         wind = row[0:3] + rotation @ row[3:6]
+    p, q, r = x[10:13].tolist()
     return Observation(time=time, alpha=alpha, beta=beta, airspeed=airspeed, phi=phi, theta=theta,
-                       psi=psi, p=float(x[10]), q=float(x[11]), r=float(x[12]), u=float(u),
+                       psi=psi, p=p, q=q, r=r, u=float(u),
                        position_ned=x[0:3].copy(), velocity_ned=rotation @ x[3:6],
                        wind_ned=wind)
 
 
 def body_to_ned(state: np.ndarray) -> np.ndarray:
     """Rotation matrix (3, 3) taking FRD body vectors to NED for the state's quaternion."""
-    e0, e1, e2, e3 = state[6:10]
+    e0, e1, e2, e3 = np.asarray(state, dtype=float)[6:10].tolist()
     return np.array([
         [e1 * e1 + e0 * e0 - e2 * e2 - e3 * e3, 2 * (e1 * e2 - e3 * e0), 2 * (e1 * e3 + e2 * e0)],
         [2 * (e1 * e2 + e3 * e0), e2 * e2 + e0 * e0 - e1 * e1 - e3 * e3, 2 * (e2 * e3 - e1 * e0)],
@@ -320,6 +321,14 @@ class Simulator(EngineState):
         if self._air is None:
             return np.zeros(ROW)
         return self._air.sample(self._step_index).copy()
+
+    def air_data(self) -> tuple[float, float, float]:
+        """Airspeed [m/s], alpha [rad] and beta [rad] of the current state in the air of the
+        current step: the observation's, without the rest of it."""
+        if self._air is None:
+            return air_data(self._x)
+        u, v, w, _, _, _ = relative_motion(self._x, self._air.sample(self._step_index))
+        return air_data_of(u, v, w)
 
     def observe(self) -> Observation:
         """Observation of the current state (in the air of the current step)."""

@@ -179,7 +179,7 @@ class FdmTracker:
                 self.failure_time = self._time[-1]
                 return AircraftPose(self._path[-1].copy(), self._last_heading)
             position = self._simulator.state[0:3]
-            target = self._reference.sample(plan_time + (k + 1) * h).position
+            target = self._reference.position_at(plan_time + (k + 1) * h)
             self._time.append(self._time[-1] + h)
             self._path.append(position)
             self._errors.append(float(np.linalg.norm(position - target)))

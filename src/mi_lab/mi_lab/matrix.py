@@ -263,7 +263,7 @@ class StallWatchSimulator(Simulator):
 
     def step(self, command: np.ndarray) -> None:
         super().step(command)
-        if self.observe().alpha > self._stall_alpha:
+        if self.air_data()[1] > self._stall_alpha:
             self._above += 1
             if self._above >= self._stall_steps:
                 raise StallError(f'stall: alpha above {math.degrees(self._stall_alpha):.1f} '
