@@ -24,16 +24,14 @@ planner. The bench prints the ratio of the two decisions per CPU second, and whe
 
 import argparse
 import hashlib
-import json
 import logging
 import os
-import subprocess
-import sys
 import time
 from pathlib import Path
 
 import numpy as np
 from distributed import Client, LocalCluster
+from worktree import ROOT, baseline_tree, run_in_tree
 
 from mi_lab.montecarlo import (
     LibraryFiles,
@@ -47,12 +45,11 @@ PAPER_DECISIONS = 400_000
 TARGET_MINUTES = 30.0
 BASELINE = 'e69cac5'
 TARGET_SPEEDUP = 2.0
-ROOT = Path(__file__).resolve().parents[1]
 
 # Run in a subprocess, by both codes alike: the chunks in one process, CPU seconds counted
 # after loading the libraries and building the planner. argv: Monte Carlo module, workload.
 _RUN_CODE = """
-import importlib, json, sys, time
+import importlib, sys, time
 mc = importlib.import_module(sys.argv[1])
 decisions, chunk_decisions, seed, library, connections = sys.argv[2:7]
 files = mc.LibraryFiles(library, connections)
@@ -63,12 +60,10 @@ planner = mc.worker_planner(files, search)
 start = time.process_time()
 done = [mc.run_chunk(lib, con, settings, int(seed), k, planner) for k in range(settings.chunks)]
 cpu = time.process_time() - start
-ours = sorted(m.__file__ for name, m in sys.modules.items()
-              if name.split('.')[0].startswith('mi_') and getattr(m, '__file__', None))
-print(json.dumps({'cpu': cpu, 'decisions': sum(c.decisions for c in done),
-                  'chunks': [[c.chunk, c.rows.tolist(), c.counts.tolist(),
-                              [c.interrupted, c.from_trim, c.failed, c.flights, c.crossed]]
-                             for c in done], 'modules': ours}))
+result = {'cpu': cpu, 'decisions': sum(c.decisions for c in done),
+          'chunks': [[c.chunk, c.rows.tolist(), c.counts.tolist(),
+                      [c.interrupted, c.from_trim, c.failed, c.flights, c.crossed]]
+                     for c in done]}
 """
 
 
@@ -103,36 +98,14 @@ def tally_digest(chunks: list) -> str:
     return h.hexdigest()
 
 
-def baseline_tree(path: Path) -> Path:
-    """A git worktree of BASELINE at `path` (added when missing)."""
-    if not (path / 'src' / 'mi_planner' / 'mi_planner' / 'montecarlo.py').is_file():
-        subprocess.run(['git', '-C', str(ROOT), 'worktree', 'add', '--detach', str(path),
-                        BASELINE], check=True, capture_output=True)
-    return path
-
-
 def measure_in_process(tree: Path, files: LibraryFiles, settings: MonteCarloSettings,
                        seed: int) -> dict:
     """The workload run by the code of `tree` (this checkout, through the editable installs,
     or the baseline's worktree, through PYTHONPATH) in one subprocess: CPU seconds, chunks."""
-    env = {k: v for k, v in os.environ.items() if k != 'PYTHONPATH'}
-    module = 'mi_lab.montecarlo'
-    if tree.resolve() != ROOT:
-        src = tree / 'src'
-        env['PYTHONPATH'] = os.pathsep.join(
-            str(p.parent.parent) for p in sorted(src.glob('*/*/__init__.py'))
-            if p.parent.name == p.parent.parent.name)
-        module = 'mi_planner.montecarlo'
-    done = subprocess.run(
-        [sys.executable, '-c', _RUN_CODE, module, str(settings.decisions),
-         str(settings.chunk_decisions), str(seed), files.library, files.connections],
-        env=env, check=True, capture_output=True, text=True, cwd=tree)
-    result = json.loads(done.stdout.splitlines()[-1])
-    foreign = [m for m in result['modules'] if not Path(m).resolve().is_relative_to(
-        tree.resolve())]
-    if foreign:
-        raise SystemExit(f'the run of {tree} imported modules outside it: {foreign[:3]}')
-    return result
+    module = 'mi_lab.montecarlo' if tree.resolve() == ROOT else 'mi_planner.montecarlo'
+    return run_in_tree(tree, _RUN_CODE, [module, str(settings.decisions),
+                                         str(settings.chunk_decisions), str(seed),
+                                         files.library, files.connections])
 
 
 def main() -> None:
@@ -176,7 +149,7 @@ def main() -> None:
         dask_chunks = [[k, c.rows.tolist(), c.counts.tolist(),
                         [c.interrupted, c.from_trim, c.failed, c.flights, c.crossed]]
                        for k, c in tallies[1].chunks.items()]
-    tree = baseline_tree(args.baseline_tree)
+    tree = baseline_tree(args.baseline_tree, BASELINE)
     rates, runs = {}, {}
     for name, where in (('this code', ROOT), (BASELINE, tree)):
         run = runs[name] = measure_in_process(where, files, settings, args.seed)

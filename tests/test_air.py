@@ -200,6 +200,7 @@ def test_observation_reports_airspeed_and_ground_velocity_apart():
     assert_allclose(o.air_velocity_ned, [22.0 * math.cos(t.gamma), 0.0, 0.0], atol=1e-6)
     assert o.ground_speed == pytest.approx(math.hypot(22.0, 6.0), abs=1e-6)
     assert o.eq1_state[5] == pytest.approx(t.state[3], abs=1e-9)  # u relative to the air
+    assert sim.air_data() == (o.airspeed, o.alpha, o.beta)  # the observation's, to the bit
 
 
 def test_still_and_calm_air_are_bit_identical():

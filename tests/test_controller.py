@@ -265,12 +265,17 @@ def test_reference_interpolates_and_wraps_heading():
     # Past the end the position continues along the end velocity; states are held.
     assert_allclose(ref.sample(3.0).position, [66, 0, 0])
     assert ref.sample(3.0).state[4] == pytest.approx(-179 * DEG)
+    for t in (-2.0, 0.0, 0.3, 1.0, 3.0):  # the position alone: the same bits
+        assert np.array_equal(ref.position_at(t), ref.sample(t).position)
 
 
 def test_reference_closest_time_on_a_line_and_circle():
     ref = straight_reference(duration=10.0)
     assert ref.closest_time(np.array([44.0, 7.0, -100.0]), 1.0, 5.0) == pytest.approx(2.0)
     assert ref.closest_time(np.array([300.0, 0.0, -100.0]), 9.0, 5.0) == pytest.approx(300 / V)
+    # past either end the path goes on along the end velocity
+    assert ref.closest_time(np.array([-44.0, 3.0, -100.0]), 0.5, 5.0) == pytest.approx(-2.0)
+    assert ref.closest_time(np.array([22.0 * 12, 0.0, -100.0]), 9.5, 5.0) == pytest.approx(12.0)
     circle = circle_reference(radius=80.0, duration=30.0)
     # A circle passes the same point every 2 pi R / V = 22.8 s; the window picks the right pass.
     lap = 2 * np.pi * 80.0 / V
