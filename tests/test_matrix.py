@@ -151,14 +151,15 @@ def test_run_cells_caches_each_flight_and_resumes(tmp_path, monkeypatch):
     cells = [Cell('gentle', 'calm', 'no_mi'), Cell('gentle', 'calm', 'mi_extended')]
     settings = MatrixSettings(fields=3, seed_base=10000)
     done = []
-    rows = matrix.run_cells(None, cells, settings, tmp_path, done.append)
-    assert len(flown) == 6 and sum(done) == 6
+    rows, new = matrix.run_cells(None, cells, settings, tmp_path, done.append)
+    assert len(flown) == 6 and sum(done) == 6 and len(new) == 6
     assert flown[:2] == [(cells[0].key, 10000), (cells[1].key, 10000)]  # seed-major
     assert [r.seed for r in rows[cells[1]]] == [10000, 10001, 10002]
     # a longer run flies only the new seeds; the cached rows come back as they were
     flown.clear()
-    more = matrix.run_cells(None, cells, dataclasses.replace(settings, fields=4), tmp_path)
+    more, new = matrix.run_cells(None, cells, dataclasses.replace(settings, fields=4), tmp_path)
     assert sorted(flown) == sorted((c.key, 10003) for c in cells)
+    assert sorted(r.seed for r in new) == [10003, 10003]
     assert more[cells[0]][:3] == rows[cells[0]]
     cached = json.loads((tmp_path / f'{cells[0].key}-ffffffffffff' / '10001.json').read_text())
     assert cached['seed'] == 10001 and cached['success'] is False
@@ -184,3 +185,20 @@ def test_run_matrix_writes_the_reports(tmp_path, monkeypatch):
     assert (tmp_path / 'matrix.png').stat().st_size > 0
     assert (tmp_path / 'sweep.png').stat().st_size > 0
     assert '| 0.25 | 1,000 | 3 |' in (tmp_path / 'sweep.md').read_text()
+    assert result['flown'] == 2 * 3 + 5 * 3 and 'flew 21 flights' in text
+
+
+def test_the_wall_time_projection_counts_only_the_flights_flown(tmp_path, monkeypatch):
+    monkeypatch.setattr(matrix, 'fly_cell_field',
+                        lambda inputs, cell, seed, settings: _row(seed, True))
+    monkeypatch.setattr(matrix, 'cell_inputs', lambda cell: matrix.CellInputs('a', 'b', None))
+    monkeypatch.setattr(matrix, 'fingerprint', lambda inputs, cell, settings: 'f' * 12)
+    cells = matrix_cells(['gentle'], ['calm'], ['no_mi'])
+    settings = MatrixSettings(fields=2)
+    matrix.run_matrix(cells, [], settings, tmp_path, workers=0)
+    again = matrix.run_matrix(cells, [], settings, tmp_path, workers=0)
+    assert again['flown'] == 0
+    assert 'flew none' in (tmp_path / 'summary.md').read_text()  # the cached 2 s are no measure
+    lines = matrix.wall_lines([_row(1, True)] * 10, workers=2, wall=10.0)  # 1 s per flight
+    assert 'about 60 min from nothing (target <= 60 min: met)' in lines[0]
+    assert '2.00 s in one worker' in lines[0]

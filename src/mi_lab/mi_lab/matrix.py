@@ -384,14 +384,14 @@ def _task(inputs: CellInputs, cell: Cell, seed: int, settings: MatrixSettings
 
 def run_cells(client, cells: list[Cell], settings: MatrixSettings, cache: Path,
               progress: Callable[[int], None] | None = None
-              ) -> dict[Cell, list[FlightRow]]:
+              ) -> tuple[dict[Cell, list[FlightRow]], list[FlightRow]]:
     """Every flight of `cells` (cached ones read, the others on `client`, a Dask client, or in
-    this process when client is None), rows by cell in seed order. `progress(n)` gets the
-    number of flights done (cached ones first, at once)."""
+    this process when client is None): the rows by cell in seed order, and the rows flown by
+    this call. `progress(n)` gets the number of flights done (cached ones first, at once)."""
     inputs = {cell: cell_inputs(cell) for cell in cells}
     fps = {cell: fingerprint(inputs[cell], cell, settings) for cell in cells}
     rows: dict[Cell, dict[int, FlightRow]] = {cell: {} for cell in cells}
-    todo = []
+    todo, flown = [], []
     for cell in cells:
         for seed in settings.seeds:
             row = _read_row(_cache_path(cache, cell, fps[cell], seed))
@@ -406,6 +406,7 @@ def run_cells(client, cells: list[Cell], settings: MatrixSettings, cache: Path,
 
     def keep(cell: Cell, row: FlightRow) -> None:
         rows[cell][row.seed] = row
+        flown.append(row)
         path = _cache_path(cache, cell, fps[cell], row.seed)
         path.parent.mkdir(parents=True, exist_ok=True)
         _write_text(path, json.dumps(dataclasses.asdict(row)))
@@ -423,7 +424,7 @@ def run_cells(client, cells: list[Cell], settings: MatrixSettings, cache: Path,
         for future in as_completed(futures):
             keep(*future.result())
             future.release()
-    return {cell: [rows[cell][s] for s in settings.seeds] for cell in cells}
+    return {cell: [rows[cell][s] for s in settings.seeds] for cell in cells}, flown
 
 
 def summarize_cell(cell: Cell, rows: list[FlightRow], connections: int | None = None
@@ -544,14 +545,18 @@ def run_matrix(cells: list[Cell], sweep: list[Cell], settings: MatrixSettings, o
     """Fly the matrix `cells` and the t_ab `sweep` (either may be empty; the sweep with
     `sweep_settings`, default `settings`) into out/cache, write out/summary.md, summary.json,
     matrix.png (and sweep.md, sweep.json, sweep.png); returns {'matrix': [CellSummary],
-    'sweep': [CellSummary], 'wall': s, 'per_flight': s}."""
+    'sweep': [CellSummary], 'wall': s, 'flown': flights flown (not read from the cache)}."""
     start = _time.perf_counter()
     out.mkdir(parents=True, exist_ok=True)
     sweep_settings = sweep_settings or settings
+    rows, flown = {}, []
     with local_client(workers) as client:
-        rows = run_cells(client, cells, settings, out / 'cache', progress) if cells else {}
-        if sweep:
-            rows.update(run_cells(client, sweep, sweep_settings, out / 'cache', progress))
+        for group, group_settings in ((cells, settings), (sweep, sweep_settings)):
+            if group:
+                group_rows, group_flown = run_cells(client, group, group_settings,
+                                                    out / 'cache', progress)
+                rows.update(group_rows)
+                flown += group_flown
     wall = _time.perf_counter() - start
     matrix = [summarize_cell(c, rows[c]) for c in cells]
     swept = [summarize_cell(c, rows[c], connection_count(c)) for c in sweep]
@@ -560,9 +565,6 @@ def run_matrix(cells: list[Cell], sweep: list[Cell], settings: MatrixSettings, o
               'wind_known': settings.wind_known,
               'profile': settings.profile.name, 'wall_s': wall,
               'development_seeds': settings.development}
-    flights = sum(len(rows[c]) for c in cells + sweep)
-    per_flight = float(np.mean([r.wall for c in cells + sweep for r in rows[c]])) \
-        if flights else math.nan
     head = _protocol(settings)
     if matrix:
         write_json(out / 'summary.json', matrix, common)
@@ -573,7 +575,7 @@ def run_matrix(cells: list[Cell], sweep: list[Cell], settings: MatrixSettings, o
                 '![matrix](matrix.png)', '',
                 '## Targets (issue 14 point 8), as measured on this run', '',
                 *target_lines(matrix), '', '## Wall time', '',
-                *wall_lines(matrix + swept, per_flight, workers, wall), '']
+                *wall_lines(flown, workers, wall), '']
         _write_text(out / 'summary.md', '\n'.join(text))
     if swept:
         common = dict(common, seeds=[sweep_settings.seeds[0], sweep_settings.seeds[-1]],
@@ -586,9 +588,9 @@ def run_matrix(cells: list[Cell], sweep: list[Cell], settings: MatrixSettings, o
                 *_paragraphs(sweep_notes), *head, '',
                 'Connections: the full connection library cut to t_ab < threshold.', '',
                 *sweep_table(swept), '', '![sweep](sweep.png)', '', '## Wall time', '',
-                *wall_lines(swept, per_flight, workers, wall), '']
+                *wall_lines(flown, workers, wall), '']
         _write_text(out / 'sweep.md', '\n'.join(text))
-    return {'matrix': matrix, 'sweep': swept, 'wall': wall, 'per_flight': per_flight}
+    return {'matrix': matrix, 'sweep': swept, 'wall': wall, 'flown': len(flown)}
 
 
 def _paragraphs(lines: Iterable[str]) -> list[str]:
@@ -629,23 +631,27 @@ def target_lines(summaries: list[CellSummary]) -> list[str]:
                      f'{_pct(calm.success_low, calm.success, calm.success_high)} '
                      + ('contains' if inside else '**does not contain**')
                      + f' 93.5 % (today\'s {PAPER_GENTLE_CALM:.1%} on 200 fields), on '
-                     f'{calm.fields} fields: a weak check at this size.')
+                     f'{calm.fields} fields'
+                     + (': a weak check at this size.' if calm.fields < 200 else '.'))
     return lines
 
 
-def wall_lines(summaries: list[CellSummary], per_flight: float, workers: int,
-               wall: float) -> list[str]:
-    """The measured wall time per flight and the projection of the full matrix."""
+def wall_lines(flown: list[FlightRow], workers: int, wall: float) -> list[str]:
+    """This invocation's wall time, and from it the full matrix's from nothing (18 cells x 200
+    fields) and the sweep's (5 thresholds x 200); `flown`: the flights it flew (not cached)."""
     n = max(workers, 1)
-    cells = 18 * 200 * per_flight / n
-    sweep = 5 * 200 * per_flight / n
-    return [f'Mean wall time per flight in this run: {per_flight:.1f} s in one worker process '
-            f'({workers} workers on 2 cores shared with other jobs). At this rate the full '
-            f'matrix, 18 cells x 200 fields = 3,600 flights, takes about {cells / 3600:.1f} h '
-            f'on {n} workers (target <= 60 min: '
+    if not flown:
+        return [f'Every flight was read from the cache: the last invocation took {wall:.0f} s '
+                'and flew none, so it measured no flight time.']
+    rate = wall / len(flown)
+    cells, sweep = 18 * 200 * rate, 5 * 200 * rate
+    return [f'The last invocation flew {len(flown)} flights in {wall:.0f} s on {n} workers '
+            f'({workers} workers on 2 cores; the others were read from the cache): '
+            f'{rate:.2f} s per flight, {np.mean([r.wall for r in flown]):.2f} s in one worker '
+            f'process. At this rate the full matrix, 18 cells x 200 fields = 3,600 flights, '
+            f'takes about {cells / 60:.0f} min from nothing (target <= 60 min: '
             + ('met' if cells <= 3600 else '**missed**')
-            + f'), the sweep at 200 fields per threshold another {sweep / 3600:.1f} h. The '
-            f'last invocation took {wall:.0f} s (cached flights are read, not flown).']
+            + f'), the sweep at 200 fields per threshold another {sweep / 60:.0f} min.']
 
 
 def _protocol(settings: MatrixSettings) -> list[str]:
@@ -742,6 +748,6 @@ def matrix_command(fields: int, seed_base: int, libraries: list[str], airs: list
         print('\n'.join(sweep_table(result['sweep'])))
     print(f'-> {out}/summary.md, summary.json, matrix.png'
           + (', sweep.md, sweep.json, sweep.png' if sweep else ''))
-    print(f'wall time {_time.perf_counter() - start:.0f} s ({total} flights, mean '
-          f'{result["per_flight"]:.1f} s per flight, {workers} workers)')
+    print(f'wall time {_time.perf_counter() - start:.0f} s ({total} flights, '
+          f'{result["flown"]} flown, the others cached; {workers} workers)')
     return 0
