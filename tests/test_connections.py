@@ -184,6 +184,21 @@ def test_connections_are_sorted_and_leaving_finds_them(library, connections):
     assert len(rows) > 0
 
 
+@pytest.mark.parametrize('literal', [False, True])
+@pytest.mark.parametrize('brute_force', [False, True])
+def test_connections_are_the_same_whatever_the_block_size(library, literal, brute_force):
+    """One source sample per block, blocks of uneven size, or one block: the same arrays."""
+    s = ConnectionSettings(literal=literal)
+    n = len(sample_points(library, s.stride))
+    one_block = find_connections(library, WEIGHTS, s, brute_force, block_pairs=n * n)
+    assert len(one_block) > 100
+    for block_pairs in (1, 37 * n):
+        blocked = find_connections(library, WEIGHTS, s, brute_force, block_pairs=block_pairs)
+        for name in ('from_maneuver', 'from_sample', 'to_maneuver', 'to_sample', 't_ab',
+                     'translation', 'yaw', 'utility'):
+            np.testing.assert_array_equal(getattr(blocked, name), getattr(one_block, name))
+
+
 def test_stride_keeps_only_every_kth_sample(library, connections):
     strided = find_connections(library, WEIGHTS, ConnectionSettings(stride=3))
     assert np.all(strided.from_sample % 3 == 0) and np.all(strided.to_sample % 3 == 0)

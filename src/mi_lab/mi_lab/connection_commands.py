@@ -31,7 +31,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                             '(default: measure them by closed-loop settling, ~10 s)')
     build.add_argument('--max-connections', type=int, default=MAX_CONNECTIONS,
                        help='refuse a search that may find more (default %(default)s, '
-                            '40 B each stored, up to ~180 B each while searching)')
+                            '40 B each stored, plus under 1 GB while searching)')
     build.add_argument('--overwrite', action='store_true', help='replace an existing --out')
     build.set_defaults(handler=_build)
 

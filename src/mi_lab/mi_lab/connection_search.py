@@ -22,6 +22,7 @@ default library (16,942 samples) has about 183 million connections at t_ab < 2.5
 """
 
 import math
+from collections.abc import Iterator
 from dataclasses import dataclass
 
 import numpy as np
@@ -34,7 +35,7 @@ from mi_planner.connections import (
     MAX_CONNECTIONS,
     ConnectionLibrary,
     ConnectionSettings,
-    from_pairs,
+    from_pair_blocks,
 )
 from mi_planner.errors import LibraryError
 from mi_planner.library import PSI, STATE_NAMES, Library
@@ -45,6 +46,8 @@ from mi_planner.weights import ConnectionWeights
 _RADIUS_MARGIN = 1e-9
 _LINEAR = tuple(k for k in range(len(STATE_NAMES)) if k != PSI)
 _PAIR_CHUNK = 1 << 22
+# Candidate pairs (block sources x candidate samples) per block of `find_connections`.
+BLOCK_PAIRS = 1 << 23
 
 
 @dataclass(frozen=True)
@@ -174,14 +177,19 @@ def connection_counts(points: SamplePoints, weights: ConnectionWeights,
 
 
 def indexed_pairs(points: SamplePoints, weights: ConnectionWeights,
-                  settings: ConnectionSettings) -> DirectedPairs:
-    """Every directed pair of points of different maneuvers with t_ab < threshold (cKDTree)."""
-    tree, radius = _tree(points, weights, settings)
-    pairs = tree.query_pairs(radius, output_type='ndarray')
-    p, q = pairs[:, 0], pairs[:, 1]
+                  settings: ConnectionSettings, sources: np.ndarray | None = None
+                  ) -> DirectedPairs:
+    """Every directed pair of points of different maneuvers with t_ab < threshold (cKDTree),
+    out of the points `sources` (indices; default all)."""
+    radius = settings.threshold * (1 + _RADIUS_MARGIN)
+    coords, box = _tree_coordinates(points, weights, settings.literal, radius)
+    sources = np.arange(len(points)) if sources is None else np.asarray(sources, dtype=np.int64)
+    found = cKDTree(coords[sources], boxsize=box).sparse_distance_matrix(
+        cKDTree(coords, boxsize=box), radius, output_type='ndarray')
+    p, q = sources[found['i']], found['j'].astype(np.int64)
+    del found
     other = points.maneuver[p] != points.maneuver[q]
-    p, q, t = _finish(points, weights, settings, p[other], q[other])
-    return DirectedPairs(np.concatenate([p, q]), np.concatenate([q, p]), np.concatenate([t, t]))
+    return DirectedPairs(*_finish(points, weights, settings, p[other], q[other]))
 
 
 def brute_force_pairs(points: SamplePoints, weights: ConnectionWeights,
@@ -247,7 +255,7 @@ def _forward_pass(columns, w, maneuver, threshold, source, target, t_ab):
 
 def streamed_pairs(points: SamplePoints, weights: ConnectionWeights,
                    settings: ConnectionSettings) -> DirectedPairs:
-    """The pairs of `indexed_pairs` (same set, same t_ab bit for bit, same layout) written
+    """The pairs of `indexed_pairs` (same set, same t_ab bit for bit) written
     straight into their output in one pass: p -> q for p < q, then the q -> p half copied
     from it. For dense thresholds (most pairs connect), where a tree search's cost is its
     output. Memory: the output (24 bytes per directed pair) is resident; the arrays are
@@ -272,12 +280,16 @@ def streamed_pairs(points: SamplePoints, weights: ConnectionWeights,
 def find_connections(library: Library, weights: ConnectionWeights,
                      settings: ConnectionSettings | None = None,
                      brute_force: bool = False,
-                     max_connections: int = MAX_CONNECTIONS) -> ConnectionLibrary:
+                     max_connections: int = MAX_CONNECTIONS,
+                     block_pairs: int = BLOCK_PAIRS) -> ConnectionLibrary:
     """The connection library of `library` by eq. 1 (cKDTree, or the brute-force baseline).
 
-    Memory: ROW_BYTES (40) bytes per connection in the result, and up to about 180 bytes per
-    connection while it is built. Raises LibraryError before searching when `count_bound`
-    exceeds `max_connections`.
+    Searches, sorts and splices the connections out of one block of source samples at a time
+    (block sources x candidate samples about `block_pairs`) into the result; the result is the
+    same for every block size. Memory: ROW_BYTES (40) bytes per connection in the result plus
+    one block's work, under 1 GB at the default `block_pairs` (the stride-5 gentle library,
+    8.2 million connections, 0.33 GB, peaks at 1.1 GB RSS in `mi connections build`).
+    Raises LibraryError before searching when `count_bound` exceeds `max_connections`.
     """
     settings = ConnectionSettings() if settings is None else settings
     if len(library.maneuvers) < 2:
@@ -292,7 +304,18 @@ def find_connections(library: Library, weights: ConnectionWeights,
                            f'raise the stride (about {stride} fits), lower the threshold or '
                            'raise the limit')
     search = brute_force_pairs if brute_force else indexed_pairs
-    pairs = search(points, weights, settings)
-    return from_pairs(library.library_id, library, points.maneuver[pairs.source],
-                      points.sample[pairs.source], points.maneuver[pairs.target],
-                      points.sample[pairs.target], pairs.t_ab, settings, weights)
+    return from_pair_blocks(library.library_id, library,
+                            _pair_blocks(points, weights, settings, search, block_pairs), bound,
+                            settings, weights)
+
+
+def _pair_blocks(points: SamplePoints, weights: ConnectionWeights, settings: ConnectionSettings,
+                 search, block_pairs: int) -> Iterator[tuple[np.ndarray, ...]]:
+    """The pairs of `search` out of consecutive blocks of source points, as the
+    (from_maneuver, from_sample, to_maneuver, to_sample, t_ab) arrays of `from_pair_blocks`."""
+    rows = max(1, block_pairs // len(points))
+    for start in range(0, len(points), rows):
+        pairs = search(points, weights, settings,
+                       sources=np.arange(start, min(start + rows, len(points))))
+        yield (points.maneuver[pairs.source], points.sample[pairs.source],
+               points.maneuver[pairs.target], points.sample[pairs.target], pairs.t_ab)

@@ -17,6 +17,7 @@ yaw within 1e-7 rad (yaw is wrapped to (-pi, pi]), t_ab within 1e-7 relative, an
 utility tallies exact below 2**24.
 """
 
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -34,7 +35,8 @@ FORMAT_VERSION = 1
 INDEX_DTYPE = np.int32
 VALUE_DTYPE = np.float32
 ROW_BYTES = 4 * 4 + 4 + 3 * 4 + 4 + 4
-# Default cap on a search's result: 20 million connections are 0.8 GB stored, ~3.6 GB while built.
+# Default cap on a search's result: 20 million connections are 0.8 GB stored, under 2 GB
+# while built (mi_lab.connection_search.find_connections).
 MAX_CONNECTIONS = 20_000_000
 
 # field name -> (dtype, trailing shape)
@@ -147,32 +149,67 @@ def from_pairs(library_id: str, library: Library, from_maneuver: np.ndarray,
                t_ab: np.ndarray, settings: ConnectionSettings,
                weights: ConnectionWeights | None) -> ConnectionLibrary:
     """Build a sorted ConnectionLibrary from directed pairs, computing the splices vectorised."""
+    return from_pair_blocks(library_id, library,
+                            [(from_maneuver, from_sample, to_maneuver, to_sample, t_ab)],
+                            len(t_ab), settings, weights)
+
+
+def from_pair_blocks(library_id: str, library: Library, blocks: Iterable[tuple[np.ndarray, ...]],
+                     capacity: int, settings: ConnectionSettings,
+                     weights: ConnectionWeights | None) -> ConnectionLibrary:
+    """`from_pairs` of the pairs of `blocks`, sorted and spliced one block at a time into the
+    result, so the memory beyond the result is one block's.
+
+    blocks: (from_maneuver, from_sample, to_maneuver, to_sample, t_ab) arrays each, every
+    block's source samples after the previous block's in (maneuver, sample) order. capacity:
+    at least the number of pairs; the arrays are reserved at it (untouched pages cost no
+    memory) and cut to the count at the end.
+    """
     offsets, position, heading = _flat_samples(library)
     owner = np.repeat(np.arange(len(library.maneuvers), dtype=INDEX_DTYPE), np.diff(offsets))
     local = (np.arange(offsets[-1]) - offsets[owner]).astype(INDEX_DTYPE)
-    t32 = np.minimum(np.asarray(t_ab, dtype=VALUE_DTYPE), _below(settings.threshold))
-    # One int64 key sorts by (maneuver, sample, t_ab, target): the global sample index of the
-    # source, the bits of the float32 t_ab (>= 0, they order like the values), then the global
-    # sample index of the target. No two pairs share a key, so the order is the same whatever
-    # the sort (NumPy's differs by CPU between equal keys) and the order of the pairs.
+    below = _below(settings.threshold)
     bits = max(1, int(offsets[-1] - 1).bit_length())
     if 2 * bits + 31 > 63:
         raise LibraryError(f'{offsets[-1]} samples: too many for the connection sort key')
-    key = (offsets[from_maneuver] + from_sample) << (31 + bits)
-    key |= t32.view(np.uint32).astype(np.int64) << bits
-    key |= offsets[to_maneuver] + to_sample
-    key.sort()
-    src = key >> (31 + bits)
-    dst = key & ((1 << bits) - 1)
-    t32 = ((key >> bits) & 0x7FFFFFFF).astype(np.uint32).view(VALUE_DTYPE)
-    translation, yaw = _splice_flat(position, heading, src, dst)
-    return ConnectionLibrary(
-        library_id=library_id, from_maneuver=owner[src], from_sample=local[src],
-        to_maneuver=owner[dst], to_sample=local[dst],
-        t_ab=t32,
-        translation=translation.astype(VALUE_DTYPE), yaw=yaw.astype(VALUE_DTYPE),
-        utility=np.zeros(len(key), VALUE_DTYPE),
-        settings=settings, weights=weights)
+    rows = {name: np.empty((capacity, *tail), dtype) for name, (dtype, tail) in _ARRAYS.items()}
+    count, last_source = 0, -1
+    for from_maneuver, from_sample, to_maneuver, to_sample, t_ab in blocks:
+        # One int64 key sorts by (maneuver, sample, t_ab, target): the global sample index of
+        # the source, the bits of the float32 t_ab (>= 0, they order like the values), then the
+        # global sample index of the target. No two pairs share a key, so the order is the same
+        # whatever the sort (NumPy's differs by CPU between equal keys) and the order of the
+        # pairs; blocks of consecutive sources are consecutive runs of keys.
+        t32 = np.minimum(np.asarray(t_ab, dtype=VALUE_DTYPE), below)
+        key = (offsets[from_maneuver] + from_sample) << (31 + bits)
+        key |= t32.view(np.uint32).astype(np.int64) << bits
+        del t32
+        key |= offsets[to_maneuver] + to_sample
+        key.sort()
+        end = count + len(key)
+        if end > capacity:
+            raise LibraryError(f'more than capacity {capacity} pairs')
+        src = key >> (31 + bits)
+        if len(key) and src[0] <= last_source:
+            raise LibraryError('pair blocks are not in order of their source samples')
+        last_source = src[-1] if len(key) else last_source
+        dst = key & ((1 << bits) - 1)
+        key >>= bits
+        key &= 0x7FFFFFFF
+        rows['t_ab'][count:end] = key.astype(np.uint32).view(VALUE_DTYPE)
+        del key
+        rows['from_maneuver'][count:end] = owner[src]
+        rows['from_sample'][count:end] = local[src]
+        rows['to_maneuver'][count:end] = owner[dst]
+        rows['to_sample'][count:end] = local[dst]
+        rows['translation'][count:end], rows['yaw'][count:end] = _splice_flat(position, heading,
+                                                                              src, dst)
+        rows['utility'][count:end] = 0
+        count = end
+    for array in rows.values():
+        # shrinks in place: realloc keeps the first `count` rows, copies nothing
+        array.resize((count, *array.shape[1:]), refcheck=False)
+    return ConnectionLibrary(library_id=library_id, settings=settings, weights=weights, **rows)
 
 
 def _below(threshold: float) -> np.float32:
