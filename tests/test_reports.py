@@ -114,6 +114,15 @@ def test_target_status_picks_the_best_small_mc_row():
     assert target_status([r for r in rows if r['library'] != 'mc'])[0] is None
 
 
+def test_pruning_summary_says_when_no_connections_pass_as_much_as_all():
+    results = dict(RESULTS)
+    results[Variant('none')] = RESULTS[Variant('full')]
+    trivial = summary_markdown(rate_rows(results, 400), SETTINGS, tally(), 1.0, 2, 'mi')
+    assert 'met trivially (no drop-off can be shown)' in trivial
+    assert 'met trivially' not in summary_markdown(rate_rows(RESULTS, 400), SETTINGS,
+                                                   tally(), 1.0, 2, 'mi')
+
+
 def test_pruning_summary_text():
     text = summary_markdown(rate_rows(RESULTS, 400), SETTINGS, tally(), 12.3, 2,
                             'mi montecarlo experiment --fields 2')

@@ -570,6 +570,11 @@ def summary_markdown(rows: list[dict], settings: PruningExperimentSettings, tall
                      f'{best["percent"]:.2f} % ({best["connections"]} connections) at '
                      f'{100 * best["pass_rate"]:.1f} %, {gap:+.1f} points below the full '
                      'library (negative: above it).')
+    if 100 * (full['pass_rate'] - none['pass_rate']) <= TARGET_POINTS:
+        lines += ['', f'**The library without connections is itself within {TARGET_POINTS:g} '
+                  'points of the full library**: on these fields the connections add '
+                  'nothing measurable, so no pruned size can fall below it, and the target is '
+                  'met trivially (no drop-off can be shown).']
     lines += ['', '## Pass rates', '',
               '| size [%] | connections | MC-pruned [%] | 95 % | random, mean [%] | 95 % |',
               '| ---: | ---: | ---: | ---: | ---: | ---: |']
