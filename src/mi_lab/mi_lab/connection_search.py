@@ -287,8 +287,8 @@ def find_connections(library: Library, weights: ConnectionWeights,
     Searches, sorts and splices the connections out of one block of source samples at a time
     (block sources x candidate samples about `block_pairs`) into the result; the result is the
     same for every block size. Memory: ROW_BYTES (40) bytes per connection in the result plus
-    one block's work, under 1 GB at the default `block_pairs` (the stride-5 gentle library,
-    8.2 million connections, 0.33 GB, peaks at 1.1 GB RSS in `mi connections build`).
+    one block's work, under 1 GB at the default `block_pairs` (measured peak RSS: 8.2 GB for
+    the stride-1 gentle library, 182.6 million connections, 7.3 GB; 1.1 GB for stride 5).
     Raises LibraryError before searching when `count_bound` exceeds `max_connections`.
     """
     settings = ConnectionSettings() if settings is None else settings
