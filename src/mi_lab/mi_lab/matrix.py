@@ -463,8 +463,8 @@ def local_client(workers: int):
         yield client
 
 
-def _pct(low: float, value: float, high: float) -> str:
-    return f'{100 * value:.0f} % [{100 * low:.0f}, {100 * high:.0f}]'
+def _pct(low: float, value: float, high: float, digits: int = 0) -> str:
+    return f'{100 * value:.{digits}f} % [{100 * low:.{digits}f}, {100 * high:.{digits}f}]'
 
 
 def matrix_table(summaries: list[CellSummary]) -> list[str]:
@@ -618,8 +618,8 @@ def target_lines(summaries: list[CellSummary]) -> list[str]:
         ratio = math.inf if base is None or base.success == 0 else ext.success / base.success
         met = ext.success >= 0.7 and ext.mean_error_m <= 5.0 and ratio >= 3.0
         lines.append(f'- agile / moderate / mi_extended: success '
-                     f'{_pct(ext.success_low, ext.success, ext.success_high)}, mean error '
-                     f'{ext.mean_error_m:.1f} m, {ratio:.1f}x no_mi: '
+                     f'{_pct(ext.success_low, ext.success, ext.success_high, 1)}, mean error '
+                     f'{ext.mean_error_m:.2f} m, {ratio:.2f}x no_mi: '
                      + ('met' if met else '**missed**') + '.')
     calm = _find(summaries, 'gentle', 'calm', 'mi_extended')
     if calm is None:
