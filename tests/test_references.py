@@ -125,6 +125,14 @@ def test_backend_has_the_simulator_interface():
     assert public <= {n for n in dir(JsbsimSimulator) if not n.startswith('_')}
 
 
+def test_backend_air_data_is_its_observations(js):
+    state, controls = fdm_check.trim_jsbsim(js, 22.0, 0.0, trim(22.0))
+    js.reset(state, controls)
+    js.step(controls)
+    o = js.observe()
+    assert js.air_data() == (o.airspeed, o.alpha, o.beta)  # what the stall watch reads
+
+
 def test_backend_flies_the_trim_steadily(js):
     t = trim(22.0)
     state, controls = fdm_check.trim_jsbsim(js, 22.0, 0.0, t)

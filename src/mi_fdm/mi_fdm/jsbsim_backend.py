@@ -38,6 +38,7 @@ from mi_fdm.errors import (
     InvalidCommandError,
 )
 from mi_fdm.jsbsim_export import CONTROL_PROPERTIES, MODEL_NAME, PLANET_FILE, export, planet_xml
+from mi_fdm.model import air_data
 from mi_fdm.params import DRIFT, DriftParams
 from mi_fdm.simulator import EngineState, Observation, observe_state
 
@@ -273,6 +274,10 @@ class JsbsimSimulator(EngineState):
     def air_row(self) -> np.ndarray:
         """Air row (9,) the next step flies in: zeros, still air (mi_fdm.air)."""
         return np.zeros(ROW)
+
+    def air_data(self) -> tuple[float, float, float]:
+        """Airspeed [m/s], alpha [rad] and beta [rad] of the current state (still air)."""
+        return air_data(self._x)
 
     def observe(self) -> Observation:
         """Observation of the current state (still air)."""
