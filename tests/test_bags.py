@@ -10,7 +10,9 @@ Timing tolerances (replay at rate 1 vs the recorded receive stamps, both rmw rec
 the median inter-message gap error within GAP_TOLERANCE and every one within GAP_OUTLIER (this
 machine is shared: a process can lose the CPU for tens of ms, and such a stall spoils a few
 consecutive gaps, over 5 % of them in one CI dry run), the first-to-last span within
-SPAN_TOLERANCE + 2 %; at rate 2 the span is half the recorded one within the same tolerance.
+SPAN_TOLERANCE + 2 %; at rate 2 the gaps are half the recorded ones (median error within
+GAP_TOLERANCE) and so is the span, within GAP_OUTLIER + 2 % (one stall of the first or last
+message: 30 ms in a CI rehearsal).
 Typical figures here: gap errors 0.1-0.5 ms, span error < 1 ms.
 """
 
@@ -274,9 +276,13 @@ def test_play_rate_two_halves_the_duration_and_clock_carries_bag_time(graph, rec
     assert player.wait(10) == 0, player.describe()
     assert [bytes(m) for m, _ in received['/state']] == published['/state']
     recorded = np.array([s for s, _ in _rosbags_messages(bag)['/state']])
+    replayed = np.array([s for _, s in received['/state']])
+    # half the recorded gaps, judged as at rate 1 (a stall of this process spoils a few gaps,
+    # and the span when it falls on the first or the last message)
+    gap_error = np.abs(np.diff(replayed) - np.diff(recorded) / 2) / 1e9
+    assert np.median(gap_error) < GAP_TOLERANCE, gap_error
     span = _span(recorded) / 2
-    assert abs(_span(np.array([s for _, s in received['/state']])) - span) < (
-        SPAN_TOLERANCE + 0.02 * span)
+    assert abs(_span(replayed) - span) < GAP_OUTLIER + 0.02 * span
     def bag_ns(message) -> int:
         return message.clock.sec * 10**9 + message.clock.nanosec
 
