@@ -3,6 +3,9 @@ ROS_DOMAIN_ID set, each take a free domain of their own and fly exactly their so
 outcome, same bag counts); `mi topic echo --run DIR` attaches to a live run's domain.
 
 Short flights: the 300 m field of seed 3 (bags/examples/seed3_300m.yaml) for 5 s of sim time.
+In lockstep such a flight lasts well under a second of wall time after its start-up, too short to
+attach to reliably, so `mi topic echo --run` attaches to a third run beside them, paced in real
+time for LIVE_TIME.
 """
 
 import json
@@ -26,6 +29,7 @@ from mi_bringup.domains import (
 
 FIELD = Path(__file__).resolve().parents[1] / 'bags' / 'examples' / 'seed3_300m.yaml'
 MAX_TIME = 5.0  # [s] sim time
+LIVE_TIME = 20.0  # [s] sim time = wall time of the real-time run that `mi topic echo` attaches to
 # published once a wall second, so their counts follow the machine's speed, not the flight
 WALL_TIMED = ('/mi_fdm/health', '/mi_sensor_node/health', '/mi_planner/health',
               '/mi_controller/health', '/rosout', '/parameter_events')
@@ -42,20 +46,27 @@ def _mi(*args: str) -> list[str]:
     return [sys.executable, '-m', 'mi_bringup.cli', *args]
 
 
-def _start_run(bags: Path, name: str) -> subprocess.Popen:
+def _start_run(bags: Path, name: str, *options: str) -> subprocess.Popen:
+    """`mi run` of FIELD for MAX_TIME (lockstep) unless `options` say otherwise."""
     return subprocess.Popen(_mi('run', '--field', str(FIELD), '--bags-dir', str(bags),
-                                '--max-time', str(MAX_TIME), '--name', name),
+                                '--max-time', str(MAX_TIME), '--name', name, *options),
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
                             env=_env())
 
 
-def _finish(process: subprocess.Popen) -> tuple[str, tuple, dict]:
+def _summary(process: subprocess.Popen) -> tuple[str, Path, dict]:
+    """A finished `mi run`'s output, summary.json path and summary (exit 0 asserted)."""
     out, _ = process.communicate(timeout=180)
     assert process.returncode == 0, out
     match = re.search(r'^mi run: summary: \S+ \((\S+)\)$', out, re.MULTILINE)
     assert match, out
     path = Path(match.group(1))
-    return out, _flown(json.loads(path.read_text()), path), json.loads(path.read_text())
+    return out, path, json.loads(path.read_text())
+
+
+def _finish(process: subprocess.Popen) -> tuple[str, tuple, dict]:
+    out, path, summary = _summary(process)
+    return out, _flown(summary, path), summary
 
 
 def _flown(summary: dict, summary_path: Path) -> tuple[dict, dict]:
@@ -106,6 +117,10 @@ def test_a_lease_is_exclusive_and_a_user_domain_is_kept(tmp_path):
     attached = {}
     assert attach(tmp_path, attached) == domain.domain_id
     assert attached == {'ROS_DOMAIN_ID': str(domain.domain_id)}
+    write_domain_file(tmp_path, domain.domain_id, 'localhost')  # the run's discovery range too
+    assert attach(tmp_path / 'bag', attached) == domain.domain_id
+    assert attached == {'ROS_DOMAIN_ID': str(domain.domain_id),
+                        'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST'}
 
 
 @pytest.mark.graph
@@ -114,27 +129,30 @@ def test_two_runs_at_once_each_fly_their_solo_run(tmp_path):
     solo_out, solo, _ = _finish(_start_run(tmp_path / 'solo', 'solo'))
     assert re.search(r'^mi run: ROS_DOMAIN_ID \d+ \(a free one, leased\), discovery localhost$',
                      solo_out, re.MULTILINE), solo_out
+    live = _start_run(tmp_path / 'live', 'live', '--pacing', 'realtime',
+                      '--max-time', str(LIVE_TIME))
     runs = [_start_run(tmp_path / name, name) for name in ('a', 'b')]
     echo = None
     try:
-        # attach to run a's domain while it flies (the run directory names it from the start)
+        # attach to the live run's domain while it flies (its run directory names it at once)
         deadline = time.monotonic() + 60
-        while not list((tmp_path / 'a').glob('*/ros_domain_id')):
-            assert time.monotonic() < deadline and runs[0].poll() is None, 'no run directory'
+        while not list((tmp_path / 'live').glob('*/ros_domain_id')):
+            assert time.monotonic() < deadline and live.poll() is None, 'no run directory'
             time.sleep(0.05)
-        run_dir = next((tmp_path / 'a').glob('*/ros_domain_id')).parent
+        run_dir = next((tmp_path / 'live').glob('*/ros_domain_id')).parent
         echo = subprocess.Popen(_mi('topic', 'echo', '/obstacles', '--once', '--wait', '60',
                                     '--run', str(run_dir)), stdout=subprocess.PIPE,
                                 stderr=subprocess.STDOUT, text=True, env=_env())
         results = [_finish(run) for run in runs]
         echoed, _ = echo.communicate(timeout=60)
+        live_summary = _summary(live)[2]
     finally:
-        for process in [*runs, echo]:
+        for process in [live, *runs, echo]:
             if process is not None and process.poll() is None:
                 process.kill()
     domains = [summary['run']['ros_domain_id'] for _, _, summary in results]
-    assert domains[0] != domains[1]
-    assert int((run_dir / 'ros_domain_id').read_text()) == domains[0]
+    assert len({*domains, live_summary['run']['ros_domain_id']}) == 3
+    assert int((run_dir / 'ros_domain_id').read_text()) == live_summary['run']['ros_domain_id']
     for out, flown, summary in results:
         assert f'ROS_DOMAIN_ID {summary["run"]["ros_domain_id"]} (a free one' in out
         assert summary['run']['ros_domain_leased'] is True

@@ -8,8 +8,9 @@ however it dies; the children do not inherit the descriptor). A user who sets RO
 keeps it (no lease: that user chose the domain). Discovery stays on this host by default
 (`ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`; `subnet` for a graph spread over several hosts).
 
-A run directory holds its domain id from the start (`ros_domain_id`), so `mi topic list|echo
---run DIR` attaches to a live run.
+A run directory holds its domain id from the start (`ros_domain_id`) and its discovery range
+(`ros_discovery`), so `mi topic list|echo --run DIR` attaches to a live run with both: a
+process of the default (subnet) range beside a localhost graph was not always discovered.
 
 No rclpy here: the ids are set in the environment that the process and its children start
 ROS with.
@@ -29,6 +30,7 @@ from mi_common.errors import MiError
 DOMAIN_IDS = range(1, 102)  # 0 stays free for interactive use; 101 is Fast DDS' safe maximum
 DISCOVERY_RANGES = {'localhost': 'LOCALHOST', 'subnet': 'SUBNET'}
 DOMAIN_FILE = 'ros_domain_id'  # in a run directory: the domain id, one line
+DISCOVERY_FILE = 'ros_discovery'  # in a run directory: its discovery range (DISCOVERY_RANGES key)
 
 
 class DomainError(MiError):
@@ -123,10 +125,13 @@ def run_domain(discovery: str = 'localhost',
             lease.release()
 
 
-def write_domain_file(run_dir: Path, domain_id: int) -> Path:
-    """`<run_dir>/ros_domain_id`, written when the run starts."""
+def write_domain_file(run_dir: Path, domain_id: int, discovery: str | None = None) -> Path:
+    """`<run_dir>/ros_domain_id` (and `ros_discovery` when given), written when the run
+    starts."""
     path = Path(run_dir) / DOMAIN_FILE
     path.write_text(f'{domain_id}\n')
+    if discovery is not None:
+        (Path(run_dir) / DISCOVERY_FILE).write_text(f'{discovery}\n')
     return path
 
 
@@ -145,7 +150,17 @@ def read_domain_file(run_dir: Path) -> int:
 
 
 def attach(run_dir: Path, environ: MutableMapping[str, str] | None = None) -> int:
-    """Set ROS_DOMAIN_ID of `environ` (default this process') to that of a run directory."""
+    """Set ROS_DOMAIN_ID of `environ` (default this process') to that of a run directory, and
+    ROS_AUTOMATIC_DISCOVERY_RANGE to its discovery range where the directory names one."""
     domain_id = read_domain_file(run_dir)
-    (os.environ if environ is None else environ)['ROS_DOMAIN_ID'] = str(domain_id)
+    env = os.environ if environ is None else environ
+    env['ROS_DOMAIN_ID'] = str(domain_id)
+    run_dir = Path(run_dir)
+    for path in (run_dir / DISCOVERY_FILE, run_dir.parent / DISCOVERY_FILE):
+        if path.is_file():
+            discovery = path.read_text().strip()
+            if discovery not in DISCOVERY_RANGES:
+                raise DomainError(f'{path}: not a discovery range: {discovery!r}')
+            env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = DISCOVERY_RANGES[discovery]
+            break
     return domain_id

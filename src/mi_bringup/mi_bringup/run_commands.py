@@ -476,7 +476,8 @@ def _run(args: argparse.Namespace) -> int:
     check_start(options, field)
     with run_domain(options.discovery) as domain:
         run_dir = new_run_dir(options)
-        write_domain_file(run_dir, domain.domain_id)  # `mi topic ... --run DIR` attaches
+        # `mi topic ... --run DIR` attaches
+        write_domain_file(run_dir, domain.domain_id, domain.discovery)
         what = options.field_file or f'seed {options.field_seed}'
         _say(f'field {what} ({len(field.obstacles)} obstacles, {field.length:g} m), '
              f'interruption {"on" if options.interruption else "off"}, {options.pacing} '
