@@ -123,9 +123,18 @@ class FourNodeFlight:
         """The FDM's states received so far (injected ones left out)."""
         return [m for m, _ in filter(None, self.states) if m.child_frame_id != FUZZ_FRAME]
 
+    def last(self) -> AircraftState | None:
+        """The last FDM state received. Spin predicates call it after every callback, so it
+        looks from the end: a copy of every state there (`flown`) made this process fall so far
+        behind the 10x lockstep graph that its queue of 1,000 states overflowed."""
+        for item in reversed(self.states):
+            if item is not None and item[0].child_frame_id != FUZZ_FRAME:
+                return item[0]
+        return None
+
     def step(self) -> int:
-        flown = self.flown()
-        return flown[-1].step if flown else -1
+        last = self.last()
+        return -1 if last is None else last.step
 
     def spin_until_step(self, step: int, timeout: float = 120.0) -> None:
         self.graph.spin_until(lambda: self.step() >= step or self.fdm_stopped(), timeout,
@@ -137,8 +146,8 @@ class FourNodeFlight:
             for m, _ in self.statuses)
 
     def crossed(self, length: float) -> bool:
-        flown = self.flown()
-        return bool(flown) and flown[-1].position.y >= length
+        last = self.last()
+        return last is not None and last.position.y >= length
 
     def restart(self, name: str, before_start=None) -> object:
         """SIGKILL the node, wait for it to die, run `before_start()`, start it again."""
