@@ -10,9 +10,10 @@ Timing tolerances (replay at rate 1 vs the recorded receive stamps, both rmw rec
 the median inter-message gap error within GAP_TOLERANCE and every one within GAP_OUTLIER (this
 machine is shared: a process can lose the CPU for tens of ms, and such a stall spoils a few
 consecutive gaps, over 5 % of them in one CI dry run), the first-to-last span within
-SPAN_TOLERANCE + 2 %; at rate 2 the gaps are half the recorded ones (median error within
-GAP_TOLERANCE) and so is the span, within GAP_OUTLIER + 2 % (one stall of the first or last
-message: 30 ms in a CI rehearsal).
+SPAN_TOLERANCE + 2 % as the median distance of the receive times from the recorded schedule
+(after the best common offset: one stall of the first or last message, up to 200 ms in CI
+rehearsals, moves the span but not that); at rate 2 the same against half the recorded gaps
+and schedule.
 Typical figures here: gap errors 0.1-0.5 ms, span error < 1 ms.
 """
 
@@ -249,6 +250,15 @@ def _span(stamps_ns) -> float:
     return (stamps_ns[-1] - stamps_ns[0]) / 1e9
 
 
+def _schedule_error(replayed_ns, recorded_ns, rate: float) -> float:
+    """Median distance [s] of the replayed receive times from the recorded ones scaled by
+    1 / rate, after the best common offset: a drift or a wrong rate moves most messages, a
+    stall of one process a few (a 200 ms one on the first or last message failed a span
+    check in a CI rehearsal)."""
+    offset = np.asarray(replayed_ns, float) - np.asarray(recorded_ns, float) / rate
+    return float(np.median(np.abs(offset - np.median(offset)))) / 1e9
+
+
 def test_play_replays_every_message_byte_for_byte_with_recorded_timing(graph, recording):
     bag, published = recording
     player, received = _play(graph, bag, list(TOPICS))
@@ -264,7 +274,7 @@ def test_play_replays_every_message_byte_for_byte_with_recorded_timing(graph, re
     assert np.median(gap_error) < GAP_TOLERANCE, gap_error
     assert gap_error.max() < GAP_OUTLIER, gap_error
     span = _span(recorded)
-    assert abs(_span(replayed) - span) < SPAN_TOLERANCE + 0.02 * span
+    assert _schedule_error(replayed, recorded, 1.0) < SPAN_TOLERANCE + 0.02 * span
 
 
 def test_play_rate_two_halves_the_duration_and_clock_carries_bag_time(graph, recording):
@@ -282,7 +292,7 @@ def test_play_rate_two_halves_the_duration_and_clock_carries_bag_time(graph, rec
     gap_error = np.abs(np.diff(replayed) - np.diff(recorded) / 2) / 1e9
     assert np.median(gap_error) < GAP_TOLERANCE, gap_error
     span = _span(recorded) / 2
-    assert abs(_span(replayed) - span) < GAP_OUTLIER + 0.02 * span
+    assert _schedule_error(replayed, recorded, 2.0) < SPAN_TOLERANCE + 0.02 * span
     def bag_ns(message) -> int:
         return message.clock.sec * 10**9 + message.clock.nanosec
 

@@ -34,6 +34,7 @@ pytestmark = [pytest.mark.graph, pytest.mark.slow]
 
 FIELD_SEED = 3
 FUZZ_MESSAGES = 2500
+FUZZ_STEPS = 2500  # [FDM steps] the fuzzing is spread over the first 25 s of the ~34 s flight
 # the state topic each node takes: the sensor and the planner only the decision states
 STATE_TOPIC = {'sensor': 'aircraft/decision_state', 'planner': 'aircraft/decision_state',
                'controller': 'aircraft/state'}
@@ -350,9 +351,11 @@ def test_thousands_of_malformed_messages_do_not_stop_the_flight(graph):
     field = field_from_seed(FIELD_SEED)
 
     def fuzzing() -> bool:
-        for _ in range(4):  # four per spin: the graph flies faster than it did (issue 16, the
-            if fuzzer.total() < FUZZ_MESSAGES:  # decision period), two per spin fell short
-                fuzzer.publish()
+        # paced by the flight's steps, not by this process' spins: the graph's speed (about 10x
+        # real time) and the host's load set how many spins a flight lasts
+        due = min(FUZZ_MESSAGES, FUZZ_MESSAGES * flight.step() // FUZZ_STEPS)
+        while fuzzer.total() < due:
+            fuzzer.publish()
         return flight.crossed(field.length) or flight.fdm_stopped()
 
     graph.spin_until(fuzzing, 240, 'the goal line under fuzzing')

@@ -5,7 +5,9 @@ outcome, same bag counts); `mi topic echo --run DIR` attaches to a live run's do
 Short flights: the 300 m field of seed 3 (bags/examples/seed3_300m.yaml) for 5 s of sim time.
 In lockstep such a flight lasts well under a second of wall time after its start-up, too short to
 attach to reliably, so `mi topic echo --run` attaches to a third run beside them, paced in real
-time for LIVE_TIME.
+time for LIVE_TIME, with subnet discovery: with localhost discovery an attaching process was not
+always discovered (2 of 2 CI rehearsals with the rest of the suite beside it, 0 of 4 alone; with
+unicast discovery Fast DDS announces to a few participant ids per host only).
 """
 
 import json
@@ -130,7 +132,7 @@ def test_two_runs_at_once_each_fly_their_solo_run(tmp_path):
     assert re.search(r'^mi run: ROS_DOMAIN_ID \d+ \(a free one, leased\), discovery localhost$',
                      solo_out, re.MULTILINE), solo_out
     live = _start_run(tmp_path / 'live', 'live', '--pacing', 'realtime',
-                      '--max-time', str(LIVE_TIME))
+                      '--max-time', str(LIVE_TIME), '--discovery', 'subnet')
     runs = [_start_run(tmp_path / name, name) for name in ('a', 'b')]
     echo = None
     try:
