@@ -85,8 +85,11 @@ lint: setup
 	$(PY) -m ruff check src tests bench tools
 
 # The suite runs on TEST_WORKERS pytest-xdist processes, a test file per worker at a time (a
-# module's fixtures are made once); most of its time is graph tests waiting on node processes.
-TEST_WORKERS ?= 2
+# module's fixtures are made once). One by default: with the graph at about 10x real time, two
+# workers' graphs on the 2 cores stalled each other's processes for tens to hundreds of ms and
+# failed timing and discovery waits (three CI rehearsals, 2026-12-22); `make test TEST_WORKERS=2`
+# on a bigger machine.
+TEST_WORKERS ?= 1
 test: lint
 	$(PY) -m pytest tests -n $(TEST_WORKERS) --dist loadfile
 

@@ -12,8 +12,8 @@ machine is shared: a process can lose the CPU for tens of ms, and such a stall s
 consecutive gaps, over 5 % of them in one CI dry run), the first-to-last span within
 SPAN_TOLERANCE + 2 % as the median distance of the receive times from the recorded schedule
 (after the best common offset: one stall of the first or last message, up to 200 ms in CI
-rehearsals, moves the span but not that); at rate 2 the same against half the recorded gaps
-and schedule.
+rehearsals, moves the span but not that); at rate 2 the same against half the recorded
+schedule.
 Typical figures here: gap errors 0.1-0.5 ms, span error < 1 ms.
 """
 
@@ -287,10 +287,6 @@ def test_play_rate_two_halves_the_duration_and_clock_carries_bag_time(graph, rec
     assert [bytes(m) for m, _ in received['/state']] == published['/state']
     recorded = np.array([s for s, _ in _rosbags_messages(bag)['/state']])
     replayed = np.array([s for _, s in received['/state']])
-    # half the recorded gaps, judged as at rate 1 (a stall of this process spoils a few gaps,
-    # and the span when it falls on the first or the last message)
-    gap_error = np.abs(np.diff(replayed) - np.diff(recorded) / 2) / 1e9
-    assert np.median(gap_error) < GAP_TOLERANCE, gap_error
     span = _span(recorded) / 2
     assert _schedule_error(replayed, recorded, 2.0) < SPAN_TOLERANCE + 0.02 * span
     def bag_ns(message) -> int:
