@@ -7,7 +7,11 @@ In lockstep such a flight lasts well under a second of wall time after its start
 attach to reliably, so `mi topic echo --run` attaches to a third run beside them, paced in real
 time for LIVE_TIME, with subnet discovery: with localhost discovery an attaching process was not
 always discovered (2 of 2 CI rehearsals with the rest of the suite beside it, 0 of 4 alone; with
-unicast discovery Fast DDS announces to a few participant ids per host only).
+unicast discovery Fast DDS announces to a few participant ids per host only). The live run and
+the echo use UDP only: after the suite's SIGKILLs of node processes the echo found no publisher
+in a leased domain in every full-suite rehearsal (never in this file alone), which fits Fast DDS
+shared-memory ports left behind by killed processes (tests/support/graph.py's leases go round the
+ids for the same reason).
 """
 
 import json
@@ -37,23 +41,27 @@ WALL_TIMED = ('/mi_fdm/health', '/mi_sensor_node/health', '/mi_planner/health',
               '/mi_controller/health', '/rosout', '/parameter_events')
 
 
-def _env() -> dict[str, str]:
-    env = dict(os.environ, PYTHONUNBUFFERED='1')
+def _env(**extra: str) -> dict[str, str]:
+    env = dict(os.environ, PYTHONUNBUFFERED='1', **extra)
     for key in ('ROS_DOMAIN_ID', 'ROS_AUTOMATIC_DISCOVERY_RANGE'):
         env.pop(key, None)
     return env
+
+
+LIVE_ENV = _env(FASTDDS_BUILTIN_TRANSPORTS='UDPv4')
 
 
 def _mi(*args: str) -> list[str]:
     return [sys.executable, '-m', 'mi_bringup.cli', *args]
 
 
-def _start_run(bags: Path, name: str, *options: str) -> subprocess.Popen:
+def _start_run(bags: Path, name: str, *options: str, env: dict | None = None
+               ) -> subprocess.Popen:
     """`mi run` of FIELD for MAX_TIME (lockstep) unless `options` say otherwise."""
     return subprocess.Popen(_mi('run', '--field', str(FIELD), '--bags-dir', str(bags),
                                 '--max-time', str(MAX_TIME), '--name', name, *options),
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-                            env=_env())
+                            env=env or _env())
 
 
 def _summary(process: subprocess.Popen) -> tuple[str, Path, dict]:
@@ -132,7 +140,7 @@ def test_two_runs_at_once_each_fly_their_solo_run(tmp_path):
     assert re.search(r'^mi run: ROS_DOMAIN_ID \d+ \(a free one, leased\), discovery localhost$',
                      solo_out, re.MULTILINE), solo_out
     live = _start_run(tmp_path / 'live', 'live', '--pacing', 'realtime',
-                      '--max-time', str(LIVE_TIME), '--discovery', 'subnet')
+                      '--max-time', str(LIVE_TIME), '--discovery', 'subnet', env=LIVE_ENV)
     runs = [_start_run(tmp_path / name, name) for name in ('a', 'b')]
     echo = None
     try:
@@ -144,7 +152,7 @@ def test_two_runs_at_once_each_fly_their_solo_run(tmp_path):
         run_dir = next((tmp_path / 'live').glob('*/ros_domain_id')).parent
         echo = subprocess.Popen(_mi('topic', 'echo', '/obstacles', '--once', '--wait', '60',
                                     '--run', str(run_dir)), stdout=subprocess.PIPE,
-                                stderr=subprocess.STDOUT, text=True, env=_env())
+                                stderr=subprocess.STDOUT, text=True, env=LIVE_ENV)
         results = [_finish(run) for run in runs]
         echoed, _ = echo.communicate(timeout=60)
         live_summary = _summary(live)[2]
