@@ -646,7 +646,7 @@ def wall_lines(flown: list[FlightRow], workers: int, wall: float) -> list[str]:
     rate = wall / len(flown)
     cells, sweep = 18 * 200 * rate, 5 * 200 * rate
     return [f'The last invocation flew {len(flown)} flights in {wall:.0f} s on {n} workers '
-            f'({workers} workers on 2 cores; the others were read from the cache): '
+            f'(on 2 cores; the others were read from the cache): '
             f'{rate:.2f} s per flight, {np.mean([r.wall for r in flown]):.2f} s in one worker '
             f'process. At this rate the full matrix, 18 cells x 200 fields = 3,600 flights, '
             f'takes about {cells / 60:.0f} min from nothing (target <= 60 min: '
