@@ -4,6 +4,13 @@ limit, or the FDM stopped), and when the graph has gone quiet after the FDM was 
 
 It runs inside the `mi run` process on the caller's context and executor; the numbers of the
 report come from the bag afterwards (mi_bringup.flight_report), not from here.
+
+A collision is judged on the piece between two consecutive states only. On a loaded machine the
+monitor can fall behind the lockstep graph (about a thousand states a second) and lose states
+from its queue; a straight line across such a gap is not the flown path, and it ended flights
+early as "collisions" that the bag's path did not have (bench/chaos.py, 2026-12-22: steps 2610
+and 4138 of two flights, their previous state at least 867 steps before). Across a gap only
+the state's own position is checked; the report still finds a collision the monitor missed.
 """
 
 from __future__ import annotations
@@ -31,7 +38,7 @@ class RunMonitor(Node):
         self.end: str | None = None
         self.last_step = -1
         self.sim_time = 0.0
-        self._previous: np.ndarray | None = None
+        self._previous: tuple[int, np.ndarray] | None = None  # (step, NED position [m])
         self._last_message = time.monotonic()
         self.create_subscription(AircraftState, '/aircraft/state', self._state_callback, 100)
         self.create_subscription(FdmStatus, '/fdm/status', self._status_callback, LATCHED)
@@ -56,11 +63,13 @@ class RunMonitor(Node):
         position = enu_to_ned(np.array([msg.position.x, msg.position.y, msg.position.z]))
         self.last_step = max(self.last_step, msg.step)
         self.sim_time = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
-        previous, self._previous = self._previous, position
+        previous, self._previous = self._previous, (msg.step, position)
+        # the piece from the previous state only when it is the step before (see the docstring)
+        piece = (np.vstack([previous[1], position])
+                 if previous is not None and msg.step == previous[0] + 1 else position)
         if position[0] >= self.field.length:
             self._finish('crossed')
-        elif previous is not None and self.obstacles.first_collision(
-                np.vstack([previous, position]), 0.0) is not None:
+        elif self.obstacles.first_collision(piece, 0.0) is not None:
             self._finish('collision')
         elif -position[2] <= 0.0:
             self._finish('ground')
