@@ -135,18 +135,25 @@ def write_domain_file(run_dir: Path, domain_id: int, discovery: str | None = Non
     return path
 
 
+def _run_file(run_dir: Path, name: str) -> Path | None:
+    """The file `name` of a run directory, given the directory or its bag/ directory; None
+    when neither holds it."""
+    run_dir = Path(run_dir)
+    return next((path for path in (run_dir / name, run_dir.parent / name) if path.is_file()),
+                None)
+
+
 def read_domain_file(run_dir: Path) -> int:
     """The domain id of a run directory (or of its bag/ directory)."""
-    run_dir = Path(run_dir)
-    for path in (run_dir / DOMAIN_FILE, run_dir.parent / DOMAIN_FILE):
-        if path.is_file():
-            text = path.read_text().strip()
-            try:
-                return int(text)
-            except ValueError:
-                raise DomainError(f'{path}: not a domain id: {text!r}') from None
-    raise DomainError(f'{run_dir / DOMAIN_FILE} not found: --run takes the directory of a '
-                      f'`mi run` (it writes the file at start)')
+    path = _run_file(run_dir, DOMAIN_FILE)
+    if path is None:
+        raise DomainError(f'{Path(run_dir) / DOMAIN_FILE} not found: --run takes the directory '
+                          f'of a `mi run` (it writes the file at start)')
+    text = path.read_text().strip()
+    try:
+        return int(text)
+    except ValueError:
+        raise DomainError(f'{path}: not a domain id: {text!r}') from None
 
 
 def attach(run_dir: Path, environ: MutableMapping[str, str] | None = None) -> int:
@@ -155,12 +162,10 @@ def attach(run_dir: Path, environ: MutableMapping[str, str] | None = None) -> in
     domain_id = read_domain_file(run_dir)
     env = os.environ if environ is None else environ
     env['ROS_DOMAIN_ID'] = str(domain_id)
-    run_dir = Path(run_dir)
-    for path in (run_dir / DISCOVERY_FILE, run_dir.parent / DISCOVERY_FILE):
-        if path.is_file():
-            discovery = path.read_text().strip()
-            if discovery not in DISCOVERY_RANGES:
-                raise DomainError(f'{path}: not a discovery range: {discovery!r}')
-            env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = DISCOVERY_RANGES[discovery]
-            break
+    path = _run_file(run_dir, DISCOVERY_FILE)
+    if path is not None:
+        discovery = path.read_text().strip()
+        if discovery not in DISCOVERY_RANGES:
+            raise DomainError(f'{path}: not a discovery range: {discovery!r}')
+        env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = DISCOVERY_RANGES[discovery]
     return domain_id
