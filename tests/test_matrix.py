@@ -26,7 +26,7 @@ from mi_lab.matrix import (
     wilson,
 )
 from mi_planner.interruption import TRIGGER_EXTENDED, TRIGGER_LITERAL
-from mi_planner.profile import REPORTED
+from mi_planner.profile import AGILE, REPORTED
 
 
 def test_wilson_interval_matches_hand_values():
@@ -136,6 +136,29 @@ def test_the_cache_key_ignores_the_profiles_own_replan_from(monkeypatch):
         for start in ('reference', 'flown')}
     assert len(keys) == 1
     assert matrix.fingerprint(inputs, cell, MatrixSettings(replan_from='reference')) not in keys
+
+
+def test_each_library_flies_its_own_profile_unless_one_is_given(monkeypatch):
+    """The agile cells fly the `agile` profile (its heuristic weight), the gentle ones
+    `reported` under the key they always had; an explicit profile is flown by every cell, and
+    the report names each library's profile."""
+    class Rows(list):
+        library_id = 'L'
+
+    monkeypatch.setattr(matrix, 'cell_libraries', lambda inputs: (Rows(), Rows([1, 2])))
+    inputs, settings = matrix.CellInputs('a', 'b', None), MatrixSettings()
+    assert settings.profile_of('gentle') is REPORTED and settings.profile_of('agile') is AGILE
+    assert AGILE.search.heuristic_weight > REPORTED.search.heuristic_weight
+    gentle = Cell('gentle', 'calm', 'mi_extended')
+    assert matrix.fingerprint(inputs, gentle, settings) == matrix.fingerprint(
+        inputs, gentle, MatrixSettings(profile=REPORTED))
+    agile = Cell('agile', 'calm', 'mi_extended')
+    assert matrix.fingerprint(inputs, agile, settings) != matrix.fingerprint(
+        inputs, agile, MatrixSettings(profile=REPORTED))
+    assert MatrixSettings(profile=REPORTED).profile_of('agile') is REPORTED
+    text = ' '.join(matrix._protocol(settings, ['gentle', 'agile']))
+    assert 'gentle: profile `reported`' in text and 'heuristic weight 2' in text
+    assert 'agile: profile `agile`' in text and 'heuristic weight 6' in text
 
 
 def test_run_cells_caches_each_flight_and_resumes(tmp_path, monkeypatch):

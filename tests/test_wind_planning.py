@@ -191,5 +191,6 @@ def test_the_matrix_says_whether_the_wind_is_known():
     from mi_lab.matrix import MatrixSettings, _protocol
 
     assert 'steady wind is known to the planner' in ' '.join(
-        _protocol(MatrixSettings(wind_known=True)))
-    assert 'do not know the wind' in ' '.join(_protocol(MatrixSettings(wind_known=False)))
+        _protocol(MatrixSettings(wind_known=True), ['gentle']))
+    assert 'do not know the wind' in ' '.join(
+        _protocol(MatrixSettings(wind_known=False), ['gentle']))

@@ -174,7 +174,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     run.add_argument('--name', default='', help='appended to the run directory name')
     run.add_argument('--profile', default='reported', metavar='NAME',
                      help='flight profile of the planner (mi_planner.profile: reported, '
-                          'montecarlo; default reported)')
+                          'agile (for the agile library), montecarlo; default reported)')
     run.add_argument('--set', dest='overrides', metavar='NODE.PARAM=VALUE', action='append',
                      default=[], help='set a node parameter for this run (repeatable, as `mi '
                                       'launch --set`; after what mi run sets), e.g. --set '

@@ -1,7 +1,8 @@
 """Sec. IV.D in moving air on a wrong model: the robustness matrix and the t_ab sweep (issue 14).
 
 Each cell is library x air x planner and flies the paper's protocol (`mi_lab.experiments`, Sec.
-IV.D: paper-like random fields, 100 m sensor, the `reported` flight profile) with the FDM and the
+IV.D: paper-like random fields, 100 m sensor, the library's reported flight profile,
+`mi_planner.profile.profile_for`: `reported` for gentle, `agile` for agile) with the FDM and the
 primitive tracker in the loop, one flight per field seed:
 
 - library: 'gentle' (the committed library.npz) or 'agile' (library_agile.npz, issue 13), each
@@ -69,7 +70,7 @@ from mi_planner.interruption import (
 )
 from mi_planner.library import Library, load_library, resolve_connections, resolve_library
 from mi_planner.plan import CALM
-from mi_planner.profile import REPORTED, FlightProfile
+from mi_planner.profile import FlightProfile, profile_for
 
 LIBRARIES = ('gentle', 'agile')
 AIRS = ('calm', 'light', 'moderate')
@@ -125,12 +126,12 @@ class Cell:
 @dataclass(frozen=True)
 class MatrixSettings:
     """The flights of every cell: field seeds seed_base .. seed_base + fields - 1, the flight
-    profile and controller, where re-plans start (ReplannerSettings.replan_from) and whether
-    the planner knows the air's steady wind."""
+    profile (None: each library's, `profile_of`) and controller, where re-plans start
+    (ReplannerSettings.replan_from) and whether the planner knows the air's steady wind."""
 
     fields: int = 200
     seed_base: int = EVALUATION_SEED_BASE
-    profile: FlightProfile = REPORTED
+    profile: FlightProfile | None = None
     controller: ControllerSettings = DEFAULT_SETTINGS
     replan_from: str = REPLAN_FROM_FLOWN
     wind_known: bool = True
@@ -139,6 +140,10 @@ class MatrixSettings:
         if self.fields < 1 or self.seed_base < 0:
             raise MatrixError(f'fields must be >= 1 and seed_base >= 0, got {self.fields}, '
                               f'{self.seed_base}')
+
+    def profile_of(self, library: str) -> FlightProfile:
+        """The flight profile of `library`'s cells."""
+        return self.profile or profile_for(library)
 
     @property
     def seeds(self) -> range:
@@ -318,7 +323,7 @@ def fly_cell_field(inputs: CellInputs, cell: Cell, seed: int,
 
     start = _time.perf_counter()
     library, connections = cell_libraries(inputs)
-    profile = settings.profile
+    profile = settings.profile_of(cell.library)
     field = field_from_seed(seed, profile.field)
     air, params = air_of(cell.air, seed, settings.controller.sample_period,
                          field.start_altitude)
@@ -352,8 +357,9 @@ def fingerprint(inputs: CellInputs, cell: Cell, settings: MatrixSettings) -> str
     # The profile's own replan_from never reaches a flight (settings.replan_from replaces it:
     # replanner_settings); it is keyed at its former default, so the flights cached before the
     # reported profile's default became 'flown' keep their key.
-    profile = dataclasses.replace(settings.profile, replanner=dataclasses.replace(
-        settings.profile.replanner, replan_from=REPLAN_FROM_REFERENCE))
+    profile = settings.profile_of(cell.library)
+    profile = dataclasses.replace(profile, replanner=dataclasses.replace(
+        profile.replanner, replan_from=REPLAN_FROM_REFERENCE))
     text = json.dumps({'version': CACHE_VERSION, 'library': library.library_id,
                        'connections': connections.library_id, 'rows': len(connections),
                        'cell': dataclasses.asdict(cell), 'drift': params_hash(DRIFT),
@@ -560,12 +566,13 @@ def run_matrix(cells: list[Cell], sweep: list[Cell], settings: MatrixSettings, o
     wall = _time.perf_counter() - start
     matrix = [summarize_cell(c, rows[c]) for c in cells]
     swept = [summarize_cell(c, rows[c], connection_count(c)) for c in sweep]
+    libraries = list(dict.fromkeys(c.library for c in cells))
     common = {'seeds': [settings.seeds[0], settings.seeds[-1]],
               'fields_per_cell': settings.fields, 'replan_from': settings.replan_from,
               'wind_known': settings.wind_known,
-              'profile': settings.profile.name, 'wall_s': wall,
-              'development_seeds': settings.development}
-    head = _protocol(settings)
+              'profiles': {lib: settings.profile_of(lib).name for lib in libraries},
+              'wall_s': wall, 'development_seeds': settings.development}
+    head = _protocol(settings, libraries)
     if matrix:
         write_json(out / 'summary.json', matrix, common)
         plot_cells(out / 'matrix.png', matrix, [c.cell.key for c in matrix],
@@ -578,9 +585,11 @@ def run_matrix(cells: list[Cell], sweep: list[Cell], settings: MatrixSettings, o
                 *wall_lines(flown, workers, wall), '']
         _write_text(out / 'summary.md', '\n'.join(text))
     if swept:
+        library = sweep[0].library
         common = dict(common, seeds=[sweep_settings.seeds[0], sweep_settings.seeds[-1]],
-                      fields_per_cell=sweep_settings.fields)
-        head = _protocol(sweep_settings)
+                      fields_per_cell=sweep_settings.fields,
+                      profiles={library: sweep_settings.profile_of(library).name})
+        head = _protocol(sweep_settings, [library])
         write_json(out / 'sweep.json', swept, common)
         plot_cells(out / 'sweep.png', swept, [f't_ab {c.cell.t_ab:g} s' for c in swept],
                    f'{sweep[0].library} / {sweep[0].air} / {sweep[0].planner}: t_ab sweep')
@@ -654,18 +663,23 @@ def wall_lines(flown: list[FlightRow], workers: int, wall: float) -> list[str]:
             + f'), the sweep at 200 fields per threshold another {sweep / 60:.0f} min.']
 
 
-def _protocol(settings: MatrixSettings) -> list[str]:
-    r = settings.profile.replanner
+def _profile_text(library: str, profile: FlightProfile) -> str:
+    r = profile.replanner
+    return (f'{library}: profile `{profile.name}` (t_h {r.t_h:g} s, bumper {r.bumper:g} m, '
+            f'{r.max_connections} connections per decision, Hybrid A* heuristic weight '
+            f'{profile.search.heuristic_weight:g}, counting clock '
+            f'{profile.clock_tick * 1e6:.0f} us per call)')
+
+
+def _protocol(settings: MatrixSettings, libraries: Iterable[str]) -> list[str]:
     seeds = settings.seeds
+    profiles = '; '.join(_profile_text(lib, settings.profile_of(lib)) for lib in libraries)
     return [
         f'Protocol: Sec. IV.D, {settings.fields} paper-like fields per cell (750 m, 3 circles, '
         f'4 walls, 100 m sensor), field seeds {seeds[0]}-{seeds[-1]}'
         + (' (DEVELOPMENT seeds)' if settings.development else ' (evaluation seeds)')
-        + f'; Drift FDM (RK4, 100 Hz) under the primitive tracker; profile '
-        f'`{settings.profile.name}` (t_h {r.t_h:g} s, bumper {r.bumper:g} m, '
-        f'{r.max_connections} connections per decision, counting clock '
-        f'{settings.profile.clock_tick * 1e6:.0f} us per call); re-plans start from the '
-        f'{settings.replan_from}; full connection library of each library.',
+        + f'; Drift FDM (RK4, 100 Hz) under the primitive tracker; {profiles}; re-plans '
+        f'start from the {settings.replan_from}; full connection library of each library.',
         '',
         'Air: calm = still air, nominal model; light = light Dryden turbulence (MIL-F-8785C, '
         f'W20 15 kt) + {LIGHT_WIND:g} m/s crosswind (towards east); moderate = moderate '

@@ -19,6 +19,14 @@ Named profiles:
   'flown', issue 14 point 4): on the development seeds 0-19 it was never behind the reference
   start in any air (calm 95 % against 90 %, moderate turbulence with mismatch 80 % against
   70 %; docs/results/robustness/development/README.md).
+- `agile`: `reported` with Hybrid A*'s heuristic weight 6 instead of 2, the profile of the agile
+  library (`profile_for`; `mi run --profile agile` with its library files). Chosen on the
+  development seeds 0-99 only (docs/results/robustness/development/agile.md): its maneuvers last
+  0.5-6.7 s against the gentle library's 1.6-14 s, so a plan to the same horizon is several
+  edges deeper, and at weight 2 the search ran out of its budget where an escape existed
+  (kinematic 79 of 100, 21 collisions after repeated failed re-plans); at weight 6 it passes
+  94 of 100, with the FDM in moderate air 79 % against 68 %. The gentle library stays at 2
+  (90-92 of 100 at weights 3-5 against 93 at 2).
 - `montecarlo`: the Monte Carlo tally and the Fig. 6 pruning experiment (docs/results/pruning),
   which were run with the Replanner's defaults (t_h 2 s, 200 connections) and 30 us per call
   (35 us per call measured under load: the 50 ms search budget is ~1,700 calls, ~800
@@ -69,8 +77,17 @@ REPORTED = FlightProfile(name='reported',
                          replanner=ReplannerSettings(t_h=1.0, max_connections=400,
                                                      replan_from=REPLAN_FROM_FLOWN),
                          clock_tick=50e-6)
+AGILE = dataclasses.replace(REPORTED, name='agile',
+                            search=dataclasses.replace(REPORTED.search, heuristic_weight=6.0))
 MONTECARLO = FlightProfile(name='montecarlo', clock_tick=30e-6)
-PROFILES = {p.name: p for p in (REPORTED, MONTECARLO)}
+PROFILES = {p.name: p for p in (REPORTED, AGILE, MONTECARLO)}
+LIBRARY_PROFILES = {'agile': AGILE}  # the reported profile of a primitive library by name
+
+
+def profile_for(library: str) -> FlightProfile:
+    """The reported profile of the primitive library named `library` (`reported` unless
+    LIBRARY_PROFILES names another)."""
+    return LIBRARY_PROFILES.get(library, REPORTED)
 
 
 def profile_named(name: str) -> FlightProfile:
