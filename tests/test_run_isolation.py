@@ -5,18 +5,24 @@ outcome, same bag counts); `mi topic echo --run DIR` attaches to a live run's do
 Short flights: the 300 m field of seed 3 (bags/examples/seed3_300m.yaml) for 5 s of sim time.
 In lockstep such a flight lasts well under a second of wall time after its start-up, too short to
 attach to reliably, so `mi topic echo --run` attaches to a third run beside them, paced in real
-time for LIVE_TIME, with subnet discovery: with localhost discovery an attaching process was not
-always discovered (2 of 2 CI rehearsals with the rest of the suite beside it, 0 of 4 alone; with
-unicast discovery Fast DDS announces to a few participant ids per host only). The live run and
-the echo use UDP only: after the suite's SIGKILLs of node processes the echo found no publisher
-in a leased domain in every full-suite rehearsal (never in this file alone), which fits Fast DDS
-shared-memory ports left behind by killed processes (tests/support/graph.py's leases go round the
-ids for the same reason).
+time over a long field (LIVE_FIELD) and stopped with Ctrl-C (SIGINT) once the echo has returned.
+On the 300 m field that run crossed after about 15 s of flight, and under load (two runs
+starting beside it) the echo's own start-up took 32-37 s: its participant came up after the
+whole live graph had gone (2 of 2 timed trials, 2026-12-22, "no publisher of /obstacles appeared
+within 60 s"), which may be what the workarounds below were answering. The live run and the
+echo use subnet discovery: with localhost discovery an attaching process was not always
+discovered (2 of 2 CI rehearsals with the rest of the suite beside it, 0 of 4 alone). They use
+UDP only: after the suite's SIGKILLs of node processes the echo found no publisher in a leased
+domain in every full-suite rehearsal (never in this file alone), which was put down to Fast DDS
+shared-memory ports left behind by killed processes (tests/support/graph.py's leases go round
+the ids for the same reason); on 2026-12-22 a localhost echo found each node's publisher 46 of
+46 times beside a realtime run, also after SIGKILLs of whole graphs in its domain.
 """
 
 import json
 import os
 import re
+import signal
 import subprocess
 import sys
 import time
@@ -35,7 +41,16 @@ from mi_bringup.domains import (
 
 FIELD = Path(__file__).resolve().parents[1] / 'bags' / 'examples' / 'seed3_300m.yaml'
 MAX_TIME = 5.0  # [s] sim time
-LIVE_TIME = 20.0  # [s] sim time = wall time of the real-time run that `mi topic echo` attaches to
+LIVE_TIME = 180.0  # [s] sim time = wall time: the most the real-time run flies before its SIGINT
+LIVE_FIELD = """format: mi_obstacle_field
+version: 1
+length: 3000.0
+width: 400.0
+start_altitude: 50.0
+seed: null
+obstacles:
+- {type: circle, id: 0, cx: 2900.0, cy: 150.0, radius: 5.0}
+"""  # about 136 s of flight: still flying when the echo comes up
 # published once a wall second, so their counts follow the machine's speed, not the flight
 WALL_TIMED = ('/mi_fdm/health', '/mi_sensor_node/health', '/mi_planner/health',
               '/mi_controller/health', '/rosout', '/parameter_events')
@@ -64,10 +79,10 @@ def _start_run(bags: Path, name: str, *options: str, env: dict | None = None
                             env=env or _env())
 
 
-def _summary(process: subprocess.Popen) -> tuple[str, Path, dict]:
-    """A finished `mi run`'s output, summary.json path and summary (exit 0 asserted)."""
+def _summary(process: subprocess.Popen, status: int = 0) -> tuple[str, Path, dict]:
+    """A finished `mi run`'s output, summary.json path and summary (exit `status` asserted)."""
     out, _ = process.communicate(timeout=180)
-    assert process.returncode == 0, out
+    assert process.returncode == status, out
     match = re.search(r'^mi run: summary: \S+ \((\S+)\)$', out, re.MULTILINE)
     assert match, out
     path = Path(match.group(1))
@@ -139,8 +154,11 @@ def test_two_runs_at_once_each_fly_their_solo_run(tmp_path):
     solo_out, solo, _ = _finish(_start_run(tmp_path / 'solo', 'solo'))
     assert re.search(r'^mi run: ROS_DOMAIN_ID \d+ \(a free one, leased\), discovery localhost$',
                      solo_out, re.MULTILINE), solo_out
-    live = _start_run(tmp_path / 'live', 'live', '--pacing', 'realtime',
-                      '--max-time', str(LIVE_TIME), '--discovery', 'subnet', env=LIVE_ENV)
+    live_field = tmp_path / 'live_field.yaml'
+    live_field.write_text(LIVE_FIELD)
+    live = _start_run(tmp_path / 'live', 'live', '--pacing', 'realtime', '--field',
+                      str(live_field), '--max-time', str(LIVE_TIME), '--discovery', 'subnet',
+                      env=LIVE_ENV)
     runs = [_start_run(tmp_path / name, name) for name in ('a', 'b')]
     echo = None
     try:
@@ -154,8 +172,9 @@ def test_two_runs_at_once_each_fly_their_solo_run(tmp_path):
                                     '--run', str(run_dir)), stdout=subprocess.PIPE,
                                 stderr=subprocess.STDOUT, text=True, env=LIVE_ENV)
         results = [_finish(run) for run in runs]
-        echoed, _ = echo.communicate(timeout=60)
-        live_summary = _summary(live)[2]
+        echoed, _ = echo.communicate(timeout=180)
+        live.send_signal(signal.SIGINT)  # flown long enough: `mi run` reports what was flown
+        live_summary = _summary(live, status=130)[2]
     finally:
         for process in [live, *runs, echo]:
             if process is not None and process.poll() is None:
