@@ -12,33 +12,39 @@ import sys
 
 from mi_common.errors import MiError
 
-# Packages whose `commands` module contributes a sub-command group, in help order.
-COMMAND_MODULES = (
-    'mi_fdm.commands',
-    'mi_controller.commands',
-    'mi_bringup.commands',
-    'mi_bringup.graph_commands',
-    'mi_bringup.run_commands',
-    'mi_sensor.commands',
-    'mi_lab.library_commands',
-    'mi_lab.connection_commands',
-    'mi_lab.plan_commands',
-    'mi_lab.montecarlo_commands',
-    'mi_lab.experiment_commands',
-)
+# Packages whose `commands` module contributes a sub-command group, in help order, with the
+# groups each registers.
+COMMAND_MODULES = {
+    'mi_fdm.commands': ('fdm',),
+    'mi_controller.commands': ('controller',),
+    'mi_bringup.commands': ('bag',),
+    'mi_bringup.graph_commands': ('launch', 'topic'),
+    'mi_bringup.run_commands': ('run', 'replay-planner'),
+    'mi_sensor.commands': ('field',),
+    'mi_lab.library_commands': ('library',),
+    'mi_lab.connection_commands': ('connections',),
+    'mi_lab.plan_commands': ('plan',),
+    'mi_lab.montecarlo_commands': ('montecarlo',),
+    'mi_lab.experiment_commands': ('experiment',),
+}
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(argv: list[str] | None = None) -> argparse.ArgumentParser:
+    """The parser of every group, or of only the group `argv` names: `mi topic echo` then
+    imports neither the planner nor numba (about 1.5 s of start-up)."""
     parser = argparse.ArgumentParser(
         prog='mi', description='Maneuver Interruption planner for the ZOHD Drift (ROS 2).')
     groups = parser.add_subparsers(dest='group', metavar='COMMAND', required=True)
-    for name in COMMAND_MODULES:
+    first = argv[0] if argv else None
+    named = [m for m, names in COMMAND_MODULES.items() if first in names]
+    for name in named or COMMAND_MODULES:
         importlib.import_module(name).register(groups)
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+    argv = sys.argv[1:] if argv is None else argv
+    args = build_parser(argv).parse_args(argv)
     try:
         result = args.handler(args)
     except MiError as error:
