@@ -230,10 +230,14 @@ def brute_force_pairs(points: SamplePoints, weights: ConnectionWeights,
 def _forward_pass(columns, w, maneuver, threshold, source, target, t_ab):
     """Pairs p < q of points of different maneuvers with t_ab < threshold, t_ab as
     `pair_distance` computes it (same operations, same order per pair), written as p -> q in
-    order of p, then q, from slot 0; returns their number K. The arrays need K + 1 slots: every
-    pair is written at the next slot, which only a kept pair advances (no branch, so the
-    compiler vectorises the sums and the writes stream)."""
+    order of p, then q, from slot 0; returns their number K (the arrays need K slots). The
+    sums of one p run over all q at once (the compiler vectorises them); only a sum below
+    `squared`, a bound just above threshold^2 that every t < threshold passes (a correctly
+    rounded sqrt below threshold has an exact square below it), takes the square root and the
+    exact test, so a sparse library (agile: 23 % of pairs) skips most of them: 27 against 41 ms
+    for agile, 0.55 against 0.68-0.82 s for gentle at stride 1 (warm pages, this machine)."""
     n = columns.shape[1]
+    squared = threshold * threshold * (1.0 + 1e-12)
     total = np.empty(n)
     k = 0
     for p in range(n):
@@ -247,9 +251,11 @@ def _forward_pass(columns, w, maneuver, threshold, source, target, t_ab):
                 total[j] += d * d
         own = maneuver[p]
         for j in range(m):
-            t = math.sqrt(total[j])
-            source[k], target[k], t_ab[k] = p, p + 1 + j, t
-            k += (t < threshold) & (maneuver[p + 1 + j] != own)
+            if total[j] < squared:
+                t = math.sqrt(total[j])
+                if t < threshold and maneuver[p + 1 + j] != own:
+                    source[k], target[k], t_ab[k] = p, p + 1 + j, t
+                    k += 1
     return k
 
 
@@ -268,7 +274,7 @@ def streamed_pairs(points: SamplePoints, weights: ConnectionWeights,
     w = np.ascontiguousarray(weights.w[axes], dtype=float)
     maneuver = np.ascontiguousarray(points.maneuver, dtype=np.int64)
     n = len(points)
-    slots = n * (n - 1) + 1
+    slots = n * (n - 1)
     source, target, t_ab = np.empty(slots, np.int64), np.empty(slots, np.int64), np.empty(slots)
     half = _forward_pass(columns, w, maneuver, settings.threshold, source, target, t_ab)
     source[half:2 * half] = target[:half]
