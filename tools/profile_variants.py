@@ -61,21 +61,20 @@ def variant(base: FlightProfile, spec: str) -> FlightProfile:
 
 
 def kinematic_line(library_name: str, profile: FlightProfile, fields: int) -> str:
-    from mi_lab.harness import HarnessSettings, fly
-    from mi_planner.clock import CountingClock
-    from mi_planner.connections import load_connections
+    from mi_lab.montecarlo import fly_counted, library_files, worker_libraries
     from mi_planner.interruption import REPLAN_FROM_REFERENCE
-    from mi_planner.library import load_library, resolve_connections, resolve_library
+    from mi_planner.library import resolve_connections, resolve_library
     from mi_sensor.field import field_from_seed
 
-    library = load_library(resolve_library(library_name))
-    connections = load_connections(resolve_connections(library_name), library.library_id)
-    replanner = dataclasses.replace(profile.replanner, replan_from=REPLAN_FROM_REFERENCE)
+    library, connections = worker_libraries(library_files(resolve_library(library_name),
+                                                          resolve_connections(library_name)))
+    # fly_counted flies interruption exactly when it is given connections
+    connections = connections if profile.replanner.interruption else None
+    profile = dataclasses.replace(profile, replanner=dataclasses.replace(
+        profile.replanner, replan_from=REPLAN_FROM_REFERENCE))
     wins, interruptions, failed, reasons = 0, 0, 0, collections.Counter()
     for seed in range(fields):
-        o = fly(field_from_seed(seed, profile.field), library, connections, replanner,
-                profile.search, harness=HarnessSettings.of(profile),
-                clock=CountingClock(profile.clock_tick))
+        o = fly_counted(field_from_seed(seed, profile.field), library, connections, profile)
         wins += o.success
         interruptions += o.interruptions
         failed += o.failures
