@@ -20,6 +20,7 @@ import json
 import math
 import signal
 import time
+from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -45,6 +46,11 @@ def rss_kib(pid: int) -> int:
             if line.startswith('VmRSS:'):
                 return int(line.split()[1])
     raise RuntimeError(f'no VmRSS for pid {pid}')
+
+
+def _fdm_states(items: Iterable) -> Iterator[AircraftState]:
+    """The FDM's states among received (state, ...) `items` (None and injected ones left out)."""
+    return (m for m, _ in filter(None, items) if m.child_frame_id != FUZZ_FRAME)
 
 
 @dataclass
@@ -120,17 +126,14 @@ class FourNodeFlight:
         self.processes['fdm'] = g.start(self.argv('fdm'), 'fdm')
 
     def flown(self) -> list[AircraftState]:
-        """The FDM's states received so far (injected ones left out)."""
-        return [m for m, _ in filter(None, self.states) if m.child_frame_id != FUZZ_FRAME]
+        """The FDM's states received so far."""
+        return list(_fdm_states(self.states))
 
     def last(self) -> AircraftState | None:
         """The last FDM state received. Spin predicates call it after every callback, so it
         looks from the end: a copy of every state there (`flown`) made this process fall so far
         behind the 10x lockstep graph that its queue of 1,000 states overflowed."""
-        for item in reversed(self.states):
-            if item is not None and item[0].child_frame_id != FUZZ_FRAME:
-                return item[0]
-        return None
+        return next(_fdm_states(reversed(self.states)), None)
 
     def step(self) -> int:
         last = self.last()
