@@ -161,6 +161,44 @@ def test_outer_loop_vertical_law_pitches_up_below_the_path():
     assert out.targets[2] == pytest.approx(0.0, abs=1e-12)
 
 
+def test_energy_pitch_climbs_when_idle_throttle_cannot_slow_the_aircraft():
+    ref = straight_reference()
+    on = flight([2.0 * V, 0.0, -100.0], 0.0)  # on the path: no L1 or climb aim
+    s = ControllerSettings(energy_pitch_fraction=0.5)
+    # 0.34 throttle below its minimum is a speed rate of -0.34 / throttle_kp = -1 m/s^2 the
+    # throttle could not give: half of it becomes a climb of 0.5 * 1 / g rad.
+    too_fast = outer_loop(s, 2.0, on, ref, throttle_excess=-s.throttle_kp * 1.0)
+    assert too_fast.targets[1] == pytest.approx(0.03 + 0.5 / G)
+    too_slow = outer_loop(s, 2.0, on, ref, throttle_excess=s.throttle_kp * 1.0)
+    assert too_slow.targets[1] == pytest.approx(0.03 - 0.5 / G)
+    huge = outer_loop(s, 2.0, on, ref, throttle_excess=-100.0)
+    assert huge.targets[1] == pytest.approx(0.03 + s.max_climb_aim)
+    # off by default, and nothing without an excess
+    assert outer_loop(ControllerSettings(), 2.0, on, ref,
+                      throttle_excess=-0.34).targets[1] == pytest.approx(0.03)
+    assert outer_loop(s, 2.0, on, ref).targets[1] == pytest.approx(0.03)
+    with pytest.raises(ControllerError, match='energy_pitch_fraction must be >= 0'):
+        ControllerSettings(energy_pitch_fraction=-0.1)
+
+
+def test_tracker_feeds_the_throttle_excess_of_its_last_command_back():
+    ref = straight_reference()
+    # 6 m/s too fast on the path: the throttle saturates at 0 ...
+    fast = flight([2.0 * V, 0.0, -100.0], 0.0, speed=V + 6.0,
+                  state=[0.03, 0.0, 0.0, 0.03, 0.0, V + 6.0, 0.0, 0.0, 0.0])
+    elevator = {}
+    for fraction in (0.0, 0.5):
+        tracker = PrimitiveTracker(ControllerSettings(energy_pitch_fraction=fraction))
+        controls, _ = tracker.command(2.0, fast, ref)
+        assert controls[3] == 0.0
+        assert tracker.throttle_excess < 0
+        elevator[fraction] = tracker.command(2.01, fast, ref)[0][0]
+        tracker.reset()
+        assert tracker.throttle_excess == 0.0
+    # ... and the next command pitches up (elevator trailing edge up) only with the term on
+    assert elevator[0.5] < elevator[0.0]
+
+
 # --- blend ---
 
 def test_blend_endpoints_and_midpoint():

@@ -3,10 +3,12 @@
 import dataclasses
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
 
+from mi_controller.controller import DEFAULT_SETTINGS, MOVING_AIR_SETTINGS
 from mi_fdm.params import DRIFT, params_hash
 from mi_fdm.trim import trim
 from mi_lab import matrix
@@ -159,6 +161,27 @@ def test_each_library_flies_its_own_profile_unless_one_is_given(monkeypatch):
     text = ' '.join(matrix._protocol(settings, ['gentle', 'agile']))
     assert 'gentle: profile `reported`' in text and 'heuristic weight 2' in text
     assert 'agile: profile `agile`' in text and 'heuristic weight 6' in text
+
+
+def test_the_matrix_flies_the_moving_air_tuning_and_names_it(monkeypatch):
+    """Every cell flies one controller, by default the moving-air tuning; a different tuning is
+    a different cache key, and the report names the tuning flown."""
+    class Rows(list):
+        library_id = 'L'
+
+    monkeypatch.setattr(matrix, 'cell_libraries', lambda inputs: (Rows(), Rows([1, 2])))
+    inputs, cell = matrix.CellInputs('a', 'b', None), Cell('gentle', 'calm', 'mi_extended')
+    assert MatrixSettings().controller is MOVING_AIR_SETTINGS
+    assert matrix.fingerprint(inputs, cell, MatrixSettings()) != matrix.fingerprint(
+        inputs, cell, MatrixSettings(controller=DEFAULT_SETTINGS))
+    moving = ' '.join(matrix._protocol(MatrixSettings(), ['gentle']))
+    assert "primitive tracker's `moving-air` tuning (along-track gain 2 1/s" in moving
+    default = ' '.join(matrix._protocol(MatrixSettings(controller=DEFAULT_SETTINGS), ['gentle']))
+    assert "`default` tuning" in default and 'energy-to-pitch fraction 0)' in default
+    with pytest.raises(MatrixError, match='controller tuning must be one of default, '
+                                          'moving-air'):
+        matrix.matrix_command(1, 0, ['gentle'], ['calm'], ['no_mi'], 'flown', 0, 'agile', 0,
+                              Path('unused'), [], controller='gusty')
 
 
 def test_run_cells_caches_each_flight_and_resumes(tmp_path, monkeypatch):

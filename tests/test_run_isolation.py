@@ -70,11 +70,11 @@ def _mi(*args: str) -> list[str]:
     return [sys.executable, '-m', 'mi_bringup.cli', *args]
 
 
-def _start_run(bags: Path, name: str, *options: str, env: dict | None = None
-               ) -> subprocess.Popen:
-    """`mi run` of FIELD for MAX_TIME (lockstep) unless `options` say otherwise."""
-    return subprocess.Popen(_mi('run', '--field', str(FIELD), '--bags-dir', str(bags),
-                                '--max-time', str(MAX_TIME), '--name', name, *options),
+def _start_run(bags: Path, name: str, *options: str, field: Path = FIELD,
+               max_time: float = MAX_TIME, env: dict | None = None) -> subprocess.Popen:
+    """`mi run` of `field` for `max_time` [s] (lockstep unless `options` say otherwise)."""
+    return subprocess.Popen(_mi('run', '--field', str(field), '--bags-dir', str(bags),
+                                '--max-time', str(max_time), '--name', name, *options),
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
                             env=env or _env())
 
@@ -156,9 +156,8 @@ def test_two_runs_at_once_each_fly_their_solo_run(tmp_path):
                      solo_out, re.MULTILINE), solo_out
     live_field = tmp_path / 'live_field.yaml'
     live_field.write_text(LIVE_FIELD)
-    live = _start_run(tmp_path / 'live', 'live', '--pacing', 'realtime', '--field',
-                      str(live_field), '--max-time', str(LIVE_TIME), '--discovery', 'subnet',
-                      env=LIVE_ENV)
+    live = _start_run(tmp_path / 'live', 'live', '--pacing', 'realtime', '--discovery',
+                      'subnet', field=live_field, max_time=LIVE_TIME, env=LIVE_ENV)
     runs = [_start_run(tmp_path / name, name) for name in ('a', 'b')]
     echo = None
     try:

@@ -3,10 +3,11 @@
 
 Each `--variant NAME:part.field=value[,...]` replaces fields of the base profile (`--profile`,
 default the library's: `mi_planner.profile.profile_for`), part `search` (Hybrid A*'s
-SearchSettings) or `replanner` (Algorithm 1's ReplannerSettings); the base itself is the
-variant `base`. Per variant one line: passed fields, Wilson 95 % interval, interruptions,
-failed decisions (kinematic) or mean / largest FDM-to-plan error (FDM), and the failures by
-reason.
+SearchSettings) or `replanner` (Algorithm 1's ReplannerSettings), or of the primitive tracker's
+`--controller` tuning (default the matrix's), part `controller` (ControllerSettings; FDM flights
+only); the base itself is the variant `base`. Per variant one line: passed fields, Wilson 95 %
+interval, interruptions, failed decisions (kinematic) or mean / largest FDM-to-plan error (FDM),
+and the failures by reason.
 
 - `--kinematic`: perfect tracking (`mi_lab.harness.fly`), re-plans from the reference (a
   kinematic flight has no flown state), still air; a field costs well under a CPU second.
@@ -16,7 +17,7 @@ reason.
     .venv/bin/python tools/profile_variants.py --library agile --kinematic \\
         --variant w6:search.heuristic_weight=6 --variant s80:search.time_budget=0.08
     .venv/bin/python tools/profile_variants.py --library agile --air moderate \\
-        --variant w6:search.heuristic_weight=6 --fields 100 --workers 2
+        --variant w6:search.heuristic_weight=6 --variant at5:controller.along_track_gain=0.5
 """
 
 import argparse
@@ -27,6 +28,7 @@ import sys
 import time
 from pathlib import Path
 
+from mi_controller.controller import CONTROLLER_TUNINGS, ControllerSettings
 from mi_lab.matrix import (
     AIRS,
     PLANNERS,
@@ -42,22 +44,31 @@ from mi_planner.profile import FlightProfile, profile_for, profile_named
 DEVELOPMENT_FIELDS = 100  # seeds 0-99
 
 
-def variant(base: FlightProfile, spec: str) -> FlightProfile:
-    """`NAME:part.field=value,...` applied to `base` (module docstring)."""
+@dataclasses.dataclass(frozen=True)
+class Variant:
+    """A base profile and controller with some of their fields replaced."""
+
+    profile: FlightProfile
+    controller: ControllerSettings
+
+
+def variant(base: FlightProfile, controller: ControllerSettings, spec: str) -> Variant:
+    """`NAME:part.field=value,...` applied to `base` and `controller` (module docstring)."""
     name, _, changes = spec.partition(':')
-    parts = {'search': base.search, 'replanner': base.replanner}
+    parts = {'search': base.search, 'replanner': base.replanner, 'controller': controller}
     for change in filter(None, changes.split(',')):
         key, _, text = change.partition('=')
         part, _, field = key.strip().partition('.')
         if part not in parts or field not in {f.name for f in dataclasses.fields(parts[part])}:
             raise SystemExit(f'variant {name!r}: {key!r} is not search.<field> or '
-                             f'replanner.<field> of the profile')
+                             f'replanner.<field> of the profile or controller.<field>')
         try:
             value = ast.literal_eval(text.strip())
         except (ValueError, SyntaxError):
             raise SystemExit(f'variant {name!r}: {text!r} is not a Python literal') from None
         parts[part] = dataclasses.replace(parts[part], **{field: value})
-    return dataclasses.replace(base, name=f'{base.name}+{name}', **parts)
+    controller = parts.pop('controller')
+    return Variant(dataclasses.replace(base, name=f'{base.name}+{name}', **parts), controller)
 
 
 def kinematic_line(library_name: str, profile: FlightProfile, fields: int) -> str:
@@ -85,8 +96,10 @@ def kinematic_line(library_name: str, profile: FlightProfile, fields: int) -> st
             f'{interruptions} interruptions, {failed} failed decisions, {dict(reasons)}')
 
 
-def fdm_line(client, cell: Cell, profile: FlightProfile, fields: int, cache: Path) -> str:
-    settings = MatrixSettings(fields=fields, seed_base=0, profile=profile)
+def fdm_line(client, cell: Cell, variant: Variant, fields: int, cache: Path) -> str:
+    profile = variant.profile
+    settings = MatrixSettings(fields=fields, seed_base=0, profile=profile,
+                              controller=variant.controller)
     rows = run_cells(client, [cell], settings, cache)[0][cell]
     s = summarize_cell(cell, rows)
     reasons = collections.Counter(r.reason.split(':')[0] for r in rows if not r.success)
@@ -101,6 +114,8 @@ def main() -> int:
     parser.add_argument('--library', default='gentle', help='gentle or agile')
     parser.add_argument('--profile', default='', help='base profile (default the library\'s)')
     parser.add_argument('--variant', action='append', default=[], metavar='NAME:CHANGES')
+    parser.add_argument('--controller', choices=tuple(CONTROLLER_TUNINGS),
+                        default='moving-air', help='base controller tuning (the matrix\'s)')
     parser.add_argument('--kinematic', action='store_true')
     parser.add_argument('--air', choices=AIRS, default='moderate')
     parser.add_argument('--planner', choices=PLANNERS, default='mi_extended')
@@ -112,18 +127,21 @@ def main() -> int:
     if not 1 <= args.fields <= DEVELOPMENT_FIELDS:
         parser.error(f'--fields must be 1-{DEVELOPMENT_FIELDS}: development seeds only')
     base = profile_named(args.profile) if args.profile else profile_for(args.library)
-    profiles = [dataclasses.replace(base, name=f'{base.name}+base')]
-    profiles += [variant(base, spec) for spec in args.variant]
+    controller = CONTROLLER_TUNINGS[args.controller]
+    variants = [variant(base, controller, spec) for spec in ['base', *args.variant]]
     start = time.time()
     if args.kinematic:
-        for profile in profiles:
-            print(kinematic_line(args.library, profile, args.fields), flush=True)
+        if any(v.controller != controller for v in variants):
+            parser.error('controller.<field> variants need the FDM (kinematic flights have no '
+                         'controller)')
+        for v in variants:
+            print(kinematic_line(args.library, v.profile, args.fields), flush=True)
     else:
         cell = Cell(args.library, args.air, args.planner)
         with local_client(args.workers) as client:
-            for profile in profiles:
-                print(fdm_line(client, cell, profile, args.fields, args.cache), flush=True)
-    print(f'{len(profiles)} profiles x {args.fields} fields in {time.time() - start:.0f} s wall')
+            for v in variants:
+                print(fdm_line(client, cell, v, args.fields, args.cache), flush=True)
+    print(f'{len(variants)} profiles x {args.fields} fields in {time.time() - start:.0f} s wall')
     return 0
 
 

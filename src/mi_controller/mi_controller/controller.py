@@ -33,6 +33,18 @@ The path's curvature enters through the reference roll, pitch and body rates of 
 (feed-forward), so L1 only corrects. An along-track error (reference ahead of the aircraft at
 plan time) raises the speed target by along_track_gain * error, at most max_speed_correction.
 
+Energy to pitch. The speed target is held by throttle alone until the throttle saturates: the
+Drift glides on so little drag (CD0 0.008) that at idle it cannot shed speed, and at full
+throttle it cannot gain it in a climb. The throttle command the inner loop could not give at
+its last step, `throttle_excess` = unclamped - clamped [throttle units] (negative below
+throttle_min: too fast), is the speed-rate a_x = throttle_excess / throttle_kp [m/s^2] the
+speed loop still asks for; a climb angle of -energy_pitch_fraction * a_x / g (total energy: a
+climb at gamma trades g sin(gamma) of speed rate) is added to the pitch target, clamped to
++-max_climb_aim and faded with cos(path flight-path angle) like the lateral terms. The
+aircraft then holds its along-track position by flying above the path when it is too fast (or
+below it when too slow): an error in height that stays bounded instead of one along the path
+that grows. energy_pitch_fraction 0 turns it off.
+
 Blend (Fig. 4). The weight of L1 guidance is lambda(e) = smoothstep((e - blend_low) /
 (blend_high - blend_low)) = s^2 (3 - 2 s), s clamped to [0, 1], of the distance e [m] from the
 aircraft to the matched path point (defaults 1 m, about a wingspan, and 10 m, a fifth of L1):
@@ -41,7 +53,7 @@ the position error is left out of e because lateral and vertical guidance cannot
 speed target does). The targets fed to eq. 2:
 
     phi_d = phi_ref + lambda * roll correction
-    theta_d = theta_ref + lambda * climb aim
+    theta_d = theta_ref + lambda * climb aim + energy pitch
     psi_d = psi_ref + lambda * heading aim
     [p q r]_ff = [p q r]_ref + lambda * M3(phi, theta) [0, pitch rate, heading rate]
 
@@ -113,6 +125,7 @@ class ControllerSettings:
     path_window: float = 5.0        # [s] closest-point search around the plan time
     along_track_gain: float = 0.2   # [1/s]
     max_speed_correction: float = 3.0  # [m/s]
+    energy_pitch_fraction: float = 0.0  # [-] of the speed rate throttle cannot give, as a climb
     # Inner loop.
     pitch_rate_kp: float = 0.1      # [rad elevator per rad/s]
     pitch_rate_ki: float = 0.3      # [rad elevator per rad]
@@ -138,8 +151,8 @@ class ControllerSettings:
                 raise ControllerError(f'controller setting {name} must be > 0, got '
                                       f'{getattr(self, name)}')
         for name, value in vars(self).items():
-            if ('gain' in name or name.endswith(('_kp', '_ki', '_correction', '_aim'))) \
-                    and value < 0:
+            nonnegative = ('_kp', '_ki', '_correction', '_aim', '_fraction')
+            if ('gain' in name or name.endswith(nonnegative)) and value < 0:
                 raise ControllerError(f'controller setting {name} must be >= 0, got {value}')
         if self.l1_max < self.l1_min:
             raise ControllerError(f'l1_max {self.l1_max} m is below l1_min {self.l1_min} m')
@@ -151,6 +164,15 @@ class ControllerSettings:
 
 
 DEFAULT_SETTINGS = ControllerSettings()
+# The tuning for turbulence and a wrong model, chosen on the robustness matrix's development
+# seeds (docs/results/robustness/development/controller.md): position loops four to ten times
+# firmer along the path (its error is mostly along-track, from gusts and drag the model does not
+# know), L1 in full from 3 m, and a quarter of the speed rate a saturated throttle cannot give
+# flown as a climb. Not the default: the libraries were built, and the still-air experiments
+# flown, with DEFAULT_SETTINGS.
+MOVING_AIR_SETTINGS = ControllerSettings(along_track_gain=2.0, max_speed_correction=5.0,
+                                         blend_high=3.0, energy_pitch_fraction=0.25)
+CONTROLLER_TUNINGS = {'default': DEFAULT_SETTINGS, 'moving-air': MOVING_AIR_SETTINGS}
 
 
 @dataclass(frozen=True)
@@ -257,8 +279,11 @@ class OuterLoopCommand:
 
 
 def outer_loop(settings: ControllerSettings, t: float, aircraft: FlightState,
-               reference: Reference) -> OuterLoopCommand:
+               reference: Reference, throttle_excess: float = 0.0) -> OuterLoopCommand:
     """Eq. 2 state feedback on the blend of reference states and L1 guidance (module docstring).
+
+    `throttle_excess`: the inner loop's last throttle command beyond its limits, unclamped minus
+    clamped [-] (the energy-to-pitch term; 0 without it).
 
     Scalars are Python floats and math functions: the same IEEE operations as NumPy's on
     scalars, at a fraction of their call cost (the controller runs every FDM step).
@@ -315,6 +340,10 @@ def outer_loop(settings: ControllerSettings, t: float, aircraft: FlightState,
         along = (wx * ex + wy * ey + wz * ez) / max(ref.speed, 1e-6)
         u_d = u_d + _clamp(s.along_track_gain * along, -s.max_speed_correction,
                            s.max_speed_correction)
+        if s.energy_pitch_fraction and s.throttle_kp and throttle_excess:
+            speed_rate = throttle_excess / s.throttle_kp
+            theta_d += lateral_fade * _clamp(-s.energy_pitch_fraction * speed_rate / GRAVITY,
+                                             -s.max_climb_aim, s.max_climb_aim)
 
     phi_d, psi_d = wrap_angle(phi_d), wrap_angle(psi_d)
     command = np.array(_state_feedback(
@@ -336,7 +365,8 @@ def outer_loop(settings: ControllerSettings, t: float, aircraft: FlightState,
 class PrimitiveTracker:
     """Closed-loop tracker of a reference trajectory (module docstring: the laws and signs).
 
-    Holds the inner-loop integrators; `reset` clears them. Deterministic: the output depends only
+    Holds the inner-loop integrators and the last throttle excess (the energy-to-pitch term);
+    `reset` clears them. Deterministic: the output depends only
     on the settings and the sequence of calls.
     """
 
@@ -357,20 +387,27 @@ class PrimitiveTracker:
             (g, g * p, g * i, lo, h, b)
             for g, p, i, lo, h, b in zip(self._SIGNS, kp, ki, low, high, bound, strict=True))
         self._integrator = [0.0] * 4
+        self._throttle_excess = 0.0
 
     @property
     def integrator(self) -> np.ndarray:
         """Inner-loop integrator states [elevator, aileron, rudder, throttle] (a copy)."""
         return np.array(self._integrator)
 
+    @property
+    def throttle_excess(self) -> float:
+        """The last throttle command beyond its limits, unclamped minus clamped [-]."""
+        return self._throttle_excess
+
     def reset(self) -> None:
-        """Clear the inner-loop integrators (new flight)."""
+        """Clear the inner-loop integrators and the throttle excess (new flight)."""
         self._integrator = [0.0] * 4
+        self._throttle_excess = 0.0
 
     def command(self, t: float, aircraft: FlightState,
                 reference: Reference) -> tuple[np.ndarray, TrackingError]:
         """Controls (4,) `[elevator aileron rudder throttle]` at plan time `t` [s]; diagnostics."""
-        outer = outer_loop(self.settings, t, aircraft, reference)
+        outer = outer_loop(self.settings, t, aircraft, reference, self._throttle_excess)
         _, beta, _, _, _, _, p, q, r = aircraft.state.tolist()
         p_c, q_c, r_c, a_c = outer.command.tolist()
         error = (q_c - q, p_c - p, r_c - r + self.settings.sideslip_gain * beta, a_c)
@@ -400,4 +437,5 @@ class PrimitiveTracker:
             integrator.append(i)
             output.append(min(max(proportional + sign * i, low), high))
         self._integrator = integrator
+        self._throttle_excess = proportional + sign * i - output[-1]  # the last channel's
         return np.array(output)

@@ -74,6 +74,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     matrix.add_argument('--wind-unknown', action='store_true',
                         help='the planner does not know the steady wind of light / moderate '
                              'air (default: known, its plans and the reference drift with it)')
+    matrix.add_argument('--controller', choices=('moving-air', 'default'), default='moving-air',
+                        help='primitive tracker tuning (mi_controller.controller.'
+                             'CONTROLLER_TUNINGS; default moving-air, chosen on the '
+                             'development seeds)')
     matrix.add_argument('--sweep-fields', type=int, default=None,
                         help='fields per t_ab of the sweep (default --fields; 0: no sweep)')
     matrix.add_argument('--sweep-library', default='agile',
@@ -96,7 +100,7 @@ def _matrix(args: argparse.Namespace) -> int:
         airs=args.airs.split(','), planners=args.planners.split(','),
         replan_from=args.replan_from, sweep_fields=args.sweep_fields,
         sweep_library=args.sweep_library, workers=args.workers, out=args.out,
-        notes=args.note, wind_known=not args.wind_unknown)
+        notes=args.note, wind_known=not args.wind_unknown, controller=args.controller)
 
 
 def _field_settings(args: argparse.Namespace):

@@ -56,11 +56,12 @@ import numpy as np
 
 from mi_common.errors import MiError
 from mi_common.fileio import atomic_write
-from mi_controller.controller import DEFAULT_SETTINGS, ControllerSettings
+from mi_controller.controller import CONTROLLER_TUNINGS, MOVING_AIR_SETTINGS, ControllerSettings
 from mi_fdm.air import Air, AirSettings
 from mi_fdm.params import DRIFT, DriftParams, params_hash, perturbed_params
 from mi_fdm.simulator import Simulator
-from mi_planner.connections import ConnectionLibrary, load_connections
+from mi_lab.montecarlo import LibraryFiles, worker_libraries
+from mi_planner.connections import ConnectionLibrary
 from mi_planner.interruption import (
     REPLAN_FROM_FLOWN,
     REPLAN_FROM_REFERENCE,
@@ -68,7 +69,7 @@ from mi_planner.interruption import (
     TRIGGER_LITERAL,
     ReplannerSettings,
 )
-from mi_planner.library import Library, load_library, resolve_connections, resolve_library
+from mi_planner.library import Library, resolve_connections, resolve_library
 from mi_planner.plan import CALM
 from mi_planner.profile import FlightProfile, profile_for
 
@@ -126,13 +127,14 @@ class Cell:
 @dataclass(frozen=True)
 class MatrixSettings:
     """The flights of every cell: field seeds seed_base .. seed_base + fields - 1, the flight
-    profile (None: each library's, `profile_of`) and controller, where re-plans start
+    profile (None: each library's, `profile_of`) and controller (default its moving-air
+    tuning, mi_controller.controller.MOVING_AIR_SETTINGS), where re-plans start
     (ReplannerSettings.replan_from) and whether the planner knows the air's steady wind."""
 
     fields: int = 200
     seed_base: int = EVALUATION_SEED_BASE
     profile: FlightProfile | None = None
-    controller: ControllerSettings = DEFAULT_SETTINGS
+    controller: ControllerSettings = MOVING_AIR_SETTINGS
     replan_from: str = REPLAN_FROM_FLOWN
     wind_known: bool = True
 
@@ -298,16 +300,10 @@ class CellInputs:
     t_ab: float | None
 
 
-@functools.lru_cache(maxsize=4)
-def _load(library: str, connections: str) -> tuple[Library, ConnectionLibrary]:
-    lib = load_library(Path(library))
-    return lib, load_connections(Path(connections), lib.library_id)
-
-
 @functools.lru_cache(maxsize=8)
 def cell_libraries(inputs: CellInputs) -> tuple[Library, ConnectionLibrary]:
     """The library and its connections cut to t_ab < inputs.t_ab, loaded once per process."""
-    library, connections = _load(inputs.library, inputs.connections)
+    library, connections = worker_libraries(LibraryFiles(inputs.library, inputs.connections))
     if inputs.t_ab is not None:
         connections = connections.subset(np.flatnonzero(connections.t_ab < inputs.t_ab))
     return library, connections
@@ -671,6 +667,14 @@ def _profile_text(library: str, profile: FlightProfile) -> str:
             f'{profile.clock_tick * 1e6:.0f} us per call)')
 
 
+def _controller_text(controller: ControllerSettings) -> str:
+    names = [name for name, tuning in CONTROLLER_TUNINGS.items() if tuning == controller]
+    c = controller
+    return (f'the primitive tracker\'s `{names[0] if names else "custom"}` tuning (along-track '
+            f'gain {c.along_track_gain:g} 1/s up to {c.max_speed_correction:g} m/s, L1 in full '
+            f'from {c.blend_high:g} m, energy-to-pitch fraction {c.energy_pitch_fraction:g})')
+
+
 def _protocol(settings: MatrixSettings, libraries: Iterable[str]) -> list[str]:
     seeds = settings.seeds
     profiles = '; '.join(_profile_text(lib, settings.profile_of(lib)) for lib in libraries)
@@ -678,7 +682,8 @@ def _protocol(settings: MatrixSettings, libraries: Iterable[str]) -> list[str]:
         f'Protocol: Sec. IV.D, {settings.fields} paper-like fields per cell (750 m, 3 circles, '
         f'4 walls, 100 m sensor), field seeds {seeds[0]}-{seeds[-1]}'
         + (' (DEVELOPMENT seeds)' if settings.development else ' (evaluation seeds)')
-        + f'; Drift FDM (RK4, 100 Hz) under the primitive tracker; {profiles}; re-plans '
+        + f'; Drift FDM (RK4, 100 Hz) under {_controller_text(settings.controller)}; '
+        f'{profiles}; re-plans '
         f'start from the {settings.replan_from}; full connection library of each library.',
         '',
         'Air: calm = still air, nominal model; light = light Dryden turbulence (MIL-F-8785C, '
@@ -709,7 +714,7 @@ def library_built(name: str) -> bool:
 def matrix_command(fields: int, seed_base: int, libraries: list[str], airs: list[str],
                    planners: list[str], replan_from: str, sweep_fields: int | None,
                    sweep_library: str, workers: int, out: Path, notes: list[str],
-                   wind_known: bool = True) -> int:
+                   wind_known: bool = True, controller: str = 'moving-air') -> int:
     """`mi experiment matrix` (mi_lab.experiment_commands parses): the cells of the built
     libraries and the t_ab sweep, a progress bar, the reports, the wall time printed."""
     import sys
@@ -717,8 +722,11 @@ def matrix_command(fields: int, seed_base: int, libraries: list[str], airs: list
     from tqdm import tqdm
 
     start = _time.perf_counter()
+    if controller not in CONTROLLER_TUNINGS:
+        raise MatrixError(f'controller tuning must be one of {", ".join(CONTROLLER_TUNINGS)}, '
+                          f'got {controller!r}')
     settings = MatrixSettings(fields=fields, seed_base=seed_base, replan_from=replan_from,
-                              wind_known=wind_known)
+                              wind_known=wind_known, controller=CONTROLLER_TUNINGS[controller])
     sweep_n = fields if sweep_fields is None else sweep_fields
     if sweep_n < 0 or workers < 0:
         raise MatrixError('--sweep-fields and --workers must be >= 0')
