@@ -165,11 +165,11 @@ class ControllerSettings:
 
 DEFAULT_SETTINGS = ControllerSettings()
 # The tuning for turbulence and a wrong model, chosen on the robustness matrix's development
-# seeds (docs/results/robustness/development/controller.md): position loops four to ten times
-# firmer along the path (its error is mostly along-track, from gusts and drag the model does not
-# know), L1 in full from 3 m, and a quarter of the speed rate a saturated throttle cannot give
-# flown as a climb. Not the default: the libraries were built, and the still-air experiments
-# flown, with DEFAULT_SETTINGS.
+# seeds (docs/results/robustness/development/controller.md): the along-track loop ten times
+# firmer (half of the error there is along the path, from gusts and drag the model does not
+# know), L1 in full from 3 m instead of 10 m, and a quarter of the speed rate a saturated
+# throttle cannot give flown as a climb. Not the default: the libraries were built, and the
+# still-air experiments flown, with DEFAULT_SETTINGS.
 MOVING_AIR_SETTINGS = ControllerSettings(along_track_gain=2.0, max_speed_correction=5.0,
                                          blend_high=3.0, energy_pitch_fraction=0.25)
 CONTROLLER_TUNINGS = {'default': DEFAULT_SETTINGS, 'moving-air': MOVING_AIR_SETTINGS}
