@@ -16,6 +16,8 @@ import yaml
 from mi_bringup.graph_nodes import GRAPH_NODES, PARAMS_FILE, default_params_file, graph_node
 from mi_bringup.launcher import MAX_RESPAWNS, node_parameters
 from mi_common.fileio import package_path
+from mi_controller.controller import DEFAULT_SETTINGS
+from mi_controller.controller_node import ControllerNodeSettings
 from mi_fdm.fdm_node import FdmNodeSettings
 from mi_planner.library import DEFAULT_LIBRARY
 from mi_planner.planner_node import PlannerNodeSettings
@@ -112,7 +114,12 @@ def test_graph_yaml_holds_the_settings_defaults():
     # the controller checks plans against the library the planner flies (the committed one)
     section = _yaml_section('controller')
     assert section.pop('use_sim_time') is True
-    assert section == {'library_file': planner['library_file']}
+    expected = {**_defaults(ControllerNodeSettings()), **_defaults(DEFAULT_SETTINGS),
+                'library_file': planner['library_file']}
+    assert set(section) == set(expected), f'graph.yaml lacks {set(expected) - set(section)}, ' \
+                                          f'has extra {set(section) - set(expected)}'
+    for name, value in expected.items():
+        assert section[name] == value and type(section[name]) is type(value), name
     assert package_path(section['library_file']) == DEFAULT_LIBRARY
 
 

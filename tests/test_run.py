@@ -238,11 +238,13 @@ def test_the_graph_flies_exactly_as_the_in_process_harness(flight):
 
 def test_mi_run_compare_harness_on_a_second_seed_in_wind(tmp_path):
     """`mi run --compare-harness` on a generated field, a few seconds, in wind and light
-    turbulence with a perturbed Drift: exit 0, identical."""
+    turbulence with a perturbed Drift, the controller in its moving-air tuning: exit 0,
+    identical."""
     with graph_session(tmp_path / 'logs') as graph:
         process = graph.run(graph.mi('run', '--field-seed', '7', '--max-time', '3',
                                      '--wind', '2,-3,0', '--turbulence', 'light',
                                      '--air-seed', '5', '--mismatch-seed', '2',
+                                     '--controller', 'moving-air',
                                      '--bags-dir', str(tmp_path / 'bags'),
                                      '--compare-harness'), 'compare', 240)
     assert process.returncode == 0, process.describe()

@@ -33,6 +33,30 @@ def test_set_overrides_are_typed_and_applied_after_what_mi_run_sets():
     assert node_parameters(RunOptions(), _field())['planner']['t_h'] == 1.0
 
 
+def test_the_controller_tuning_sets_the_fields_it_changes_before_set_overrides():
+    from mi_bringup.harness_compare import _settings, effective_parameters
+    from mi_controller.controller import (
+        DEFAULT_SETTINGS,
+        MOVING_AIR_SETTINGS,
+        ControllerSettings,
+    )
+
+    moving = node_parameters(RunOptions(controller='moving-air'), _field())['controller']
+    assert moving['energy_pitch_fraction'] == MOVING_AIR_SETTINGS.energy_pitch_fraction > 0
+    assert 'gain_roll' not in moving  # unchanged fields stay graph.yaml's
+    assert 'energy_pitch_fraction' not in node_parameters(RunOptions(), _field())['controller']
+    # the twin of --compare-harness flies what the controller node reads
+    for options, expected in ((RunOptions(controller='moving-air'), MOVING_AIR_SETTINGS),
+                              (RunOptions(), DEFAULT_SETTINGS)):
+        parameters = effective_parameters(node_parameters(options, _field()))
+        assert _settings(ControllerSettings, parameters['controller']) == expected
+    late = RunOptions(controller='moving-air', overrides=('controller.blend_high=4.0',))
+    assert node_parameters(late, _field())['controller']['blend_high'] == 4.0
+    assert RunOptions(controller='moving-air').describe()['controller'] == 'moving-air'
+    with pytest.raises(RunError, match='--controller must be one of default, moving-air'):
+        RunOptions(controller='gusty')
+
+
 @pytest.mark.parametrize(('override', 'message'), [
     ('fdm.clock_period=fast', 'expected an integer'),
     ('fdm.rate=50.0', "no 'rate' for mi_fdm"),

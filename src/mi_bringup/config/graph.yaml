@@ -122,3 +122,43 @@ mi_controller:
   ros__parameters:
     use_sim_time: true
     library_file: package://mi_planner/data/library.npz  # plans must be of it ('' = any)
+    hold_airspeed: 22.0           # [m/s] level flight flown until the first plan
+    frame_id: map
+    warn_period: 2.0              # [s] wall, least spacing of repeated warnings
+    planner_node: ''              # lockstep: answer decision states after its plan ('' = no)
+    step_period: 0.1              # [s] sim time between the planner's decisions
+    # Primitive tracker (mi_controller.controller.ControllerSettings: the laws and why these
+    # numbers); `mi run --controller moving-air` sets its tuning for turbulence and a wrong
+    # model (docs/results/robustness/development/controller.md).
+    sample_period: 0.01           # [s] time between commands (the FDM step)
+    gain_roll: 6.0                # [1/s] eq. 2 diagonal gains
+    gain_pitch: 4.0               # [1/s]
+    gain_heading: 3.0             # [1/s]
+    gain_speed: 1.0               # [1/s]
+    l1_period: 10.0               # [s] L1 guidance
+    l1_damping: 0.75
+    l1_min: 10.0                  # [m] floor for low groundspeeds
+    l1_max: 95.0                  # [m] inside the 100 m sensing radius
+    max_roll_correction: 0.7854   # [rad] 45 deg
+    max_pitch_rate_correction: 0.5  # [rad/s]
+    max_heading_aim: 0.7854       # [rad] 45 deg
+    max_climb_aim: 0.3491         # [rad] 20 deg
+    position_feedback: true       # false: pure eq. 2 on the reference states
+    blend_low: 1.0                # [m] L1's blend weight is 0 below ...
+    blend_high: 10.0              # [m] ... and 1 above
+    path_window: 5.0              # [s] closest-point search around the plan time
+    along_track_gain: 0.2         # [1/s] speed target per metre behind the reference
+    max_speed_correction: 3.0     # [m/s]
+    energy_pitch_fraction: 0.0    # of the speed rate a saturated throttle cannot give, as a climb
+    pitch_rate_kp: 0.1            # [rad elevator per rad/s] inner loop
+    pitch_rate_ki: 0.3            # [rad elevator per rad]
+    roll_rate_kp: 0.05            # [rad aileron per rad/s]
+    roll_rate_ki: 0.2             # [rad aileron per rad]
+    yaw_rate_kp: 0.2              # [rad rudder per rad/s]
+    yaw_rate_ki: 0.2              # [rad rudder per rad]
+    sideslip_gain: 5.0            # [1/s] yaw rate asked per rad of sideslip
+    throttle_kp: 0.34             # [1 per m/s^2]
+    throttle_ki: 0.1              # [1 per m/s]
+    surface_limit: 0.4363         # [rad] ControlSurfaces.msg limits
+    throttle_min: 0.0
+    throttle_max: 1.0

@@ -42,6 +42,7 @@ def fly_harness(field, parameters: dict[str, dict], max_time: float):
     """The twin of a run of `field` with `parameters` (effective_parameters)."""
     from mi_common.fileio import package_path
     from mi_common.frames import enu_to_ned
+    from mi_controller.controller import ControllerSettings
     from mi_fdm.fdm_node import FdmNodeSettings, air_settings, flown_params
     from mi_fdm.params import DRIFT, params_hash
     from mi_fdm.session import SessionSettings
@@ -69,7 +70,8 @@ def fly_harness(field, parameters: dict[str, dict], max_time: float):
                     trims[planner['start_trim']], _settings(SessionSettings, fdm),
                     planner['step_period'], planner['clock_tick'], max_time,
                     air_settings(node), node.air_seed, flown_params(node),
-                    tuple(enu_to_ned(np.asarray(planner['wind'], float))))
+                    tuple(enu_to_ned(np.asarray(planner['wind'], float))),
+                    _settings(ControllerSettings, parameters['controller']))
 
 
 def event_of(decision) -> RecordedEvent:

@@ -66,7 +66,8 @@ class RunError(MiError):
 class RunOptions:
     """What `mi run` flies. field_file '' = the generated field of field_seed; max_time [s]
     sim time; bags_dir: parent of the run directory; name: appended to its name; profile: the
-    flight profile of the planner (mi_planner.profile); overrides: `node.param=value` items
+    flight profile of the planner (mi_planner.profile); controller: the primitive tracker's
+    tuning (mi_controller.controller.CONTROLLER_TUNINGS); overrides: `node.param=value` items
     of `--set` (as `mi launch`'s, set after everything `mi run` sets)."""
 
     field_seed: int = DEFAULT_SEED
@@ -77,6 +78,7 @@ class RunOptions:
     max_time: float = DEFAULT_MAX_TIME
     name: str = ''
     profile: str = 'reported'
+    controller: str = 'default'
     overrides: tuple[str, ...] = ()
     discovery: str = 'localhost'
     respawns: int = 3  # per node: a node that dies is started again (0 = the run fails)
@@ -107,12 +109,25 @@ class RunOptions:
         if self.air_seed < 0:
             raise RunError(f'--air-seed must be >= 0, got {self.air_seed}')
         self.flight_profile()  # an unknown name is a usage error before anything starts
+        self.controller_parameters()
         self.override_values()  # so is an unknown node, parameter or a mistyped value
 
     def flight_profile(self):
         from mi_planner.profile import profile_named
 
         return profile_named(self.profile)
+
+    def controller_parameters(self) -> dict:
+        """The controller node's parameters of the `controller` tuning: the fields where it
+        differs from graph.yaml's defaults (mi_controller.controller.DEFAULT_SETTINGS)."""
+        from mi_controller.controller import CONTROLLER_TUNINGS, DEFAULT_SETTINGS
+
+        if self.controller not in CONTROLLER_TUNINGS:
+            raise RunError(f'--controller must be one of {", ".join(CONTROLLER_TUNINGS)}, got '
+                           f'{self.controller!r}')
+        tuning = CONTROLLER_TUNINGS[self.controller]
+        return {f.name: getattr(tuning, f.name) for f in dataclasses.fields(tuning)
+                if getattr(tuning, f.name) != getattr(DEFAULT_SETTINGS, f.name)}
 
     def override_values(self) -> dict[str, dict]:
         """{node key: {param: value}} of `overrides`, typed as graph.yaml's values."""
@@ -129,7 +144,8 @@ class RunOptions:
         return {'field': self.field_file or f'seed {self.field_seed}',
                 'interruption': self.interruption, 'pacing': self.pacing,
                 'max_time': self.max_time, 'rate_hz': RATE_HZ,
-                'profile': self.profile, 'name': self.name, 'overrides': list(self.overrides),
+                'profile': self.profile, 'controller': self.controller, 'name': self.name,
+                'overrides': list(self.overrides),
                 'discovery': self.discovery, 'max_respawns': self.respawns,
                 'wind_enu': list(self.wind), 'wind_known': self.wind_known,
                 'turbulence': self.turbulence,
@@ -175,6 +191,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     run.add_argument('--profile', default='reported', metavar='NAME',
                      help='flight profile of the planner (mi_planner.profile: reported, '
                           'agile (for the agile library), montecarlo; default reported)')
+    run.add_argument('--controller', default='default', choices=('default', 'moving-air'),
+                     help='primitive tracker tuning (mi_controller.controller.'
+                          'CONTROLLER_TUNINGS): default (graph.yaml\'s), or moving-air (firmer '
+                          'along-track and L1 loops and the energy-to-pitch term, for '
+                          'turbulence and a wrong model: docs/results/robustness)')
     run.add_argument('--set', dest='overrides', metavar='NODE.PARAM=VALUE', action='append',
                      default=[], help='set a node parameter for this run (repeatable, as `mi '
                                       'launch --set`; after what mi run sets), e.g. --set '
@@ -302,7 +323,8 @@ def node_parameters(options: RunOptions, field,
         'sensor': sensor,
         'planner': planner,
         'controller': {'step_period': profile.decision_period,
-                       'planner_node': LOCKSTEP_ACKS[1] if lockstep else ''},
+                       'planner_node': LOCKSTEP_ACKS[1] if lockstep else '',
+                       **options.controller_parameters()},
     }
     if checkpoint is not None:  # the same argv starts the flight and resumes it
         parameters['fdm'].update(checkpoint=str(Path(checkpoint).resolve()), resume=True)
@@ -464,7 +486,8 @@ def _run(args: argparse.Namespace) -> int:
     options = RunOptions(field_seed=args.field_seed, field_file=args.field,
                          interruption=not args.no_interruption, pacing=args.pacing,
                          bags_dir=args.bags_dir, max_time=args.max_time, name=args.name,
-                         profile=args.profile, overrides=tuple(args.overrides),
+                         profile=args.profile, controller=args.controller,
+                         overrides=tuple(args.overrides),
                          discovery=args.discovery, respawns=args.respawns, wind=args.wind,
                          wind_known=not args.wind_unknown,
                          turbulence=args.turbulence, air_seed=args.air_seed,
