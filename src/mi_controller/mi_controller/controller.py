@@ -366,8 +366,8 @@ class PrimitiveTracker:
     """Closed-loop tracker of a reference trajectory (module docstring: the laws and signs).
 
     Holds the inner-loop integrators and the last throttle excess (the energy-to-pitch term);
-    `reset` clears them. Deterministic: the output depends only
-    on the settings and the sequence of calls.
+    `reset` clears them. Deterministic: the output depends only on the settings and the
+    sequence of calls.
     """
 
     # Sign from "more of the tracked quantity" to the control: elevator and rudder act inversely.
