@@ -184,6 +184,20 @@ def test_the_matrix_flies_the_moving_air_tuning_and_names_it(monkeypatch):
                               Path('unused'), [], controller='gusty')
 
 
+def test_the_moving_air_tuning_tracks_closer_in_moderate_air():
+    """The reason the matrix flies it: in moderate turbulence, 6 m/s of wind and a wrong model
+    (development seeds 0-2, gentle, mi_extended) its FDM-to-plan error is well below the
+    default tuning's on every field (development/controller.md: 6.91 -> 4.00 m over 100)."""
+    cell = Cell('gentle', 'moderate', 'mi_extended')
+    inputs = matrix.cell_inputs(cell)
+    for seed in range(3):
+        default, moving = (matrix.fly_cell_field(inputs, cell, seed, MatrixSettings(
+            fields=1, seed_base=0, controller=c)) for c in (DEFAULT_SETTINGS,
+                                                             MOVING_AIR_SETTINGS))
+        assert moving.mean_error < 0.8 * default.mean_error, (seed, moving, default)
+        assert not moving.failure
+
+
 def test_run_cells_caches_each_flight_and_resumes(tmp_path, monkeypatch):
     flown = []
 
