@@ -5,6 +5,7 @@ Uses the product primitive library (committed) and its connection library (built
 """
 
 import dataclasses
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -14,15 +15,16 @@ from mi_lab.fdm_tracker import (
     FAILURE_PREFIX,
     FINISH_TIME,
     FdmTracker,
+    _finish,
     fly_fdm,
     trim_start_state,
 )
-from mi_lab.harness import HarnessSettings, fly, straight_level_trim
+from mi_lab.harness import HarnessSettings, Outcome, fly, straight_level_trim
 from mi_planner.clock import CountingClock
 from mi_planner.connections import load_connections
 from mi_planner.interruption import DecisionKind, ReplannerSettings
 from mi_planner.library import DEFAULT_CONNECTIONS, DEFAULT_LIBRARY, load_library
-from mi_planner.plan import CALM, sample_plan
+from mi_planner.plan import CALM, AircraftPose, sample_plan
 from mi_planner.profile import REPORTED
 from mi_sensor.field import Field, field_from_seed
 from mi_sensor.geometry import Circle, Segment
@@ -158,6 +160,38 @@ def test_plan_reaching_the_goal_is_flown_until_the_fdm_crosses(library, connecti
     assert flight.outcome.path[-1, 0] >= 750.0
     assert flight.outcome.flight_time - bare.flight_time <= FINISH_TIME
     assert field.obstacle_set().first_collision(flight.path) is None
+
+
+class _EndingTracker:
+    """A Tracker whose first step past the plan ends the flight: into a circle, or an FDM
+    failure."""
+
+    trajectory = None
+
+    def __init__(self, fails: bool) -> None:
+        self.fails, self.failure = fails, None
+
+    def step(self, trajectory, plan_time, dt):
+        if self.fails:
+            self.failure = 'ground contact at t = 34.00'
+        return AircraftPose(np.array([745.0, 0.0, -50.0]), 0.0)
+
+
+@pytest.mark.parametrize('fails', [False, True])
+def test_a_finish_that_ends_on_its_first_step_keeps_the_flown_path(fails):
+    """fdm_tracker._finish: flying on past a plan that reaches the goal, the first step hits a
+    true obstacle (or the FDM fails): the outcome says so and keeps the path it had."""
+    path = np.array([[0.0, 0.0, -50.0], [740.0, 0.0, -50.0]])
+    outcome = Outcome(success=False, reason='plan ran out', distance=740.0, path_length=740.0,
+                      flight_time=34.0, collided_with=(), interruptions=0, replans=0,
+                      failures=0, mean_position_error=0.1, planning_times=np.array([]),
+                      path=path, plans=(SimpleNamespace(start_time=0.0),), decisions=())
+    field = Field(750.0, 400.0, 50.0, (Circle(1, 745.0, 0.0, 3.0),), None)
+    finished = _finish(outcome, _EndingTracker(fails), field, 0.1)
+    assert np.array_equal(finished.path, path) and finished.flight_time == 34.0
+    assert not finished.success
+    assert (finished.reason, finished.collided_with) == (
+        ('plan ran out', ()) if fails else ('collision', (1,)))
 
 
 def test_flight_in_wind_turbulence_and_mismatch_is_seeded(library):

@@ -266,7 +266,7 @@ def _finish(outcome: Outcome, tracker: FdmTracker, field: Field, dt: float) -> O
         if pose.position[0] >= field.length:
             reason = 'goal'
             break
-    flown = np.vstack([outcome.path, path[1:]])
+    flown = np.vstack([outcome.path, np.reshape(path[1:], (-1, 3))])  # none on a first-step end
     return dataclasses.replace(
         outcome, success=reason == 'goal', reason=reason, collided_with=collided,
         distance=float(np.clip(flown[:, 0].max(), 0.0, field.length)),
