@@ -1,5 +1,6 @@
 """Flight-profile variants on the development seeds: the evidence behind a profile's settings
-(docs/results/robustness/development/agile.md). Not a result: development seeds 0-99 only.
+(docs/results/robustness/development/agile.md, controller.md). Not a result: development
+seeds 0-99 only.
 
 Each `--variant NAME:part.field=value[,...]` replaces fields of the base profile (`--profile`,
 default the library's: `mi_planner.profile.profile_for`), part `search` (Hybrid A*'s
