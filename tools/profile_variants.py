@@ -66,7 +66,8 @@ def variant(base: FlightProfile, controller: ControllerSettings, spec: str) -> V
         try:
             value = ast.literal_eval(text.strip())
         except (ValueError, SyntaxError):
-            raise SystemExit(f'variant {name!r}: {text!r} is not a Python literal') from None
+            raise SystemExit(f'variant {name!r}: {text!r} is not a Python literal (quote a '
+                             f"string: part.field='text')") from None
         parts[part] = dataclasses.replace(parts[part], **{field: value})
     controller = parts.pop('controller')
     return Variant(dataclasses.replace(base, name=f'{base.name}+{name}', **parts), controller)

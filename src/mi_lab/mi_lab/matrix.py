@@ -18,7 +18,10 @@ primitive tracker in the loop, one flight per field seed:
   and so the controller's reference; mi_planner.plan), or with wind_known False unknown: they
   plan and track the still-air library.
 - re-plans start from the flown state by default (`MatrixSettings.replan_from` 'flown', chosen
-  on the development seeds 0-19: docs/results/robustness/summary.md), or from the reference.
+  on the development seeds 0-19: docs/results/robustness/summary.md), or from the reference;
+  a flown re-plan anchors in the current segment (the profile's `ReplannerSettings.anchor`
+  'segment', chosen on the development seeds 0-99: development/README.md), so every planner
+  leaves a maneuver only through Algorithm 1's connections or at its end.
 - planner: 'no_mi' (the Maneuver Automaton, interruption off), 'mi_literal' (Algorithm 1 as the
   paper reads, `trigger='literal'`), 'mi_extended' (today's trigger, the default).
 
