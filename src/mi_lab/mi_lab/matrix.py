@@ -66,6 +66,7 @@ from mi_fdm.simulator import Simulator
 from mi_lab.montecarlo import LibraryFiles, worker_libraries
 from mi_planner.connections import ConnectionLibrary
 from mi_planner.interruption import (
+    ANCHOR_SEGMENT,
     REPLAN_FROM_FLOWN,
     REPLAN_FROM_REFERENCE,
     TRIGGER_EXTENDED,
@@ -667,7 +668,8 @@ def _profile_text(library: str, profile: FlightProfile) -> str:
     return (f'{library}: profile `{profile.name}` (t_h {r.t_h:g} s, bumper {r.bumper:g} m, '
             f'{r.max_connections} connections per decision, Hybrid A* heuristic weight '
             f'{profile.search.heuristic_weight:g}, counting clock '
-            f'{profile.clock_tick * 1e6:.0f} us per call)')
+            f'{profile.clock_tick * 1e6:.0f} us per call, a flown re-plan anchored in the '
+            + ('current segment' if r.anchor == ANCHOR_SEGMENT else 'whole library') + ')')
 
 
 def _controller_text(controller: ControllerSettings) -> str:
@@ -686,8 +688,9 @@ def _protocol(settings: MatrixSettings, libraries: Iterable[str]) -> list[str]:
         f'4 walls, 100 m sensor), field seeds {seeds[0]}-{seeds[-1]}'
         + (' (DEVELOPMENT seeds)' if settings.development else ' (evaluation seeds)')
         + f'; Drift FDM (RK4, 100 Hz) under {_controller_text(settings.controller)}; '
-        f'{profiles}; re-plans '
-        f'start from the {settings.replan_from}; full connection library of each library.',
+        f'{profiles}; re-plans start from the '
+        + ('flown state' if settings.replan_from == REPLAN_FROM_FLOWN else 'reference')
+        + '; full connection library of each library.',
         '',
         'Air: calm = still air, nominal model; light = light Dryden turbulence (MIL-F-8785C, '
         f'W20 15 kt) + {LIGHT_WIND:g} m/s crosswind (towards east); moderate = moderate '
