@@ -9,7 +9,7 @@ from support.synthetic_library import STRAIGHT, WEIGHTS
 from mi_planner.errors import PlanningError
 from mi_planner.hybrid_astar import HybridAStar
 from mi_planner.interruption import (
-    ANCHOR_LIBRARY,
+    ANCHOR_SEGMENT,
     PRIORITY_EARLIEST,
     PRIORITY_T_AB,
     REPLAN_FROM_FLOWN,
@@ -368,13 +368,14 @@ def test_flown_replan_starts_at_the_aircraft_pose(library, connections, planner)
 
 def test_flown_replan_starts_at_the_nearest_library_sample(library, connections, planner):
     # the aircraft, on a straight reference, is in fact flying sample 30 of the sidestep: with
-    # anchor 'library' the re-plan (a short horizon, no obstacle) starts in that maneuver at
-    # that sample, placed at the aircraft's pose, and flies its rest before the search's trims
+    # anchor 'library' (the default) the re-plan (a short horizon, no obstacle) starts in that
+    # maneuver at that sample, placed at the aircraft's pose, and flies its rest before the
+    # search's trims
     m = next(m for m in library.maneuvers if m.name == 'sidestep_right_1.5s')
     straight = trim_segment(library, STRAIGHT, 0.0, 5.0, START, 0.0)
     plan = Plan((straight,), 0.0, library.library_id, library.sample_period, False, 1)
     flown = FlownState(np.array([22.0, 2.0, -50.0]), 0.3, m.state[30].copy())
-    r = flown_replanner(library, connections, planner, anchor=ANCHOR_LIBRARY)
+    r = flown_replanner(library, connections, planner)
     r.set_plan(plan)
     decision = r.step(1.0, ObstacleSet(), revision=0, flown=flown)
     assert decision.kind is DecisionKind.REPLANNED_FROM_TRIM
@@ -386,11 +387,10 @@ def test_flown_replan_starts_at_the_nearest_library_sample(library, connections,
                                atol=1e-12)
     np.testing.assert_allclose(r.trajectory.position[0], flown.position, atol=1e-9)
     assert r.trajectory.heading[0] == pytest.approx(0.3)
-    # the default anchor 'segment', and interruption off with either anchor: the re-plan
-    # starts from the flown trim (no primitive is left without a connection), at the
-    # aircraft's pose
-    for changes in (dict(), dict(interruption=False), dict(interruption=False,
-                                                           anchor=ANCHOR_LIBRARY)):
+    # anchor 'segment', and interruption off with either anchor: the re-plan starts from the
+    # flown trim (no primitive is left without a connection), at the aircraft's pose
+    for changes in (dict(anchor=ANCHOR_SEGMENT), dict(interruption=False),
+                    dict(interruption=False, anchor=ANCHOR_SEGMENT)):
         r = flown_replanner(library, None if 'interruption' in changes else connections,
                             planner, **changes)
         r.set_plan(plan)
@@ -406,7 +406,7 @@ def test_flown_needs_weights_and_names_are_checked(library, connections, planner
         ReplannerSettings(trigger='paper')
     with pytest.raises(PlanningError):
         ReplannerSettings(replan_from='aircraft')
-    with pytest.raises(PlanningError, match="anchor must be 'segment' or 'library'"):
+    with pytest.raises(PlanningError, match="anchor must be 'library' or 'segment'"):
         ReplannerSettings(anchor='everywhere')
     straight = trim_segment(library, STRAIGHT, 0.0, 5.0, START, 0.0)
     plan = Plan((straight,), 0.0, library.library_id, library.sample_period, False, 1)

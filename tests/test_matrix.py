@@ -140,6 +140,26 @@ def test_the_cache_key_ignores_the_profiles_own_replan_from(monkeypatch):
     assert matrix.fingerprint(inputs, cell, MatrixSettings(replan_from='reference')) not in keys
 
 
+def test_the_cache_key_holds_a_segment_anchor_only(monkeypatch):
+    """A flown re-plan's anchor 'segment' is a new key; the default 'library', which every
+    flight cached before the setting flew, keeps the key that had no anchor in it."""
+    class Rows(list):
+        library_id = 'L'
+
+    monkeypatch.setattr(matrix, 'cell_libraries', lambda inputs: (Rows(), Rows([1, 2])))
+    cell, inputs = Cell('agile', 'moderate', 'mi_extended'), matrix.CellInputs('a', 'b', None)
+
+    def key(anchor):
+        profile = dataclasses.replace(REPORTED, replanner=dataclasses.replace(
+            REPORTED.replanner, anchor=anchor))
+        return matrix.fingerprint(inputs, cell, MatrixSettings(profile=profile))
+
+    assert 'anchor' not in matrix._profile_key(REPORTED)
+    assert "anchor='segment'" in matrix._profile_key(dataclasses.replace(
+        REPORTED, replanner=dataclasses.replace(REPORTED.replanner, anchor='segment')))
+    assert key('segment') != key('library')
+
+
 def test_each_library_flies_its_own_profile_unless_one_is_given(monkeypatch):
     """The agile cells fly the `agile` profile (its heuristic weight), the gentle ones
     `reported` under the key they always had; an explicit profile is flown by every cell, and

@@ -107,7 +107,7 @@ mi_planner:
     altitude_max: 150.0           # [m] above the ground
     trigger: extended             # 'extended' or the paper's 'literal' Algorithm 1 trigger
     replan_from: flown            # re-plan from the 'flown' state or the 'reference'
-    anchor: segment               # a flown re-plan anchors in the current 'segment' or 'library'
+    anchor: library               # a flown re-plan anchors in the whole 'library' or the 'segment'
     # Hybrid A* (SearchSettings)
     cell_xy: 5.0                  # [m] grid cell in x and y
     cell_z: 10.0                  # [m] grid cell in z

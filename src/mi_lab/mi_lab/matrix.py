@@ -19,9 +19,8 @@ primitive tracker in the loop, one flight per field seed:
   plan and track the still-air library.
 - re-plans start from the flown state by default (`MatrixSettings.replan_from` 'flown', chosen
   on the development seeds 0-19: docs/results/robustness/summary.md), or from the reference;
-  a flown re-plan anchors in the current segment (the profile's `ReplannerSettings.anchor`
-  'segment', chosen on the development seeds 0-99: development/README.md), so every planner
-  leaves a maneuver only through Algorithm 1's connections or at its end.
+  a flown re-plan anchors where the profile's `ReplannerSettings.anchor` says (both profiles:
+  'library', chosen on the development seeds 0-99: development/README.md).
 - planner: 'no_mi' (the Maneuver Automaton, interruption off), 'mi_literal' (Algorithm 1 as the
   paper reads, `trigger='literal'`), 'mi_extended' (today's trigger, the default).
 
@@ -66,6 +65,7 @@ from mi_fdm.simulator import Simulator
 from mi_lab.montecarlo import LibraryFiles, worker_libraries
 from mi_planner.connections import ConnectionLibrary
 from mi_planner.interruption import (
+    ANCHOR_LIBRARY,
     ANCHOR_SEGMENT,
     REPLAN_FROM_FLOWN,
     REPLAN_FROM_REFERENCE,
@@ -350,6 +350,15 @@ def cell_inputs(cell: Cell) -> CellInputs:
     return CellInputs(str(library), str(connections), cell.t_ab)
 
 
+def _profile_key(profile: FlightProfile) -> str:
+    """repr(profile) without the replanner's `anchor` at its default 'library': the flights
+    cached before the setting existed flew that anchor and keep their key."""
+    text = repr(profile)
+    if profile.replanner.anchor == ANCHOR_LIBRARY:
+        text = text.replace(f", anchor='{ANCHOR_LIBRARY}'", '')
+    return text
+
+
 def fingerprint(inputs: CellInputs, cell: Cell, settings: MatrixSettings) -> str:
     """Identity of a cell's flights: library and connection ids, the cell, the settings (not
     the number of fields or the seed base: a flight depends on its own seed only)."""
@@ -363,7 +372,7 @@ def fingerprint(inputs: CellInputs, cell: Cell, settings: MatrixSettings) -> str
     text = json.dumps({'version': CACHE_VERSION, 'library': library.library_id,
                        'connections': connections.library_id, 'rows': len(connections),
                        'cell': dataclasses.asdict(cell), 'drift': params_hash(DRIFT),
-                       'profile': repr(profile), 'controller': repr(settings.controller),
+                       'profile': _profile_key(profile), 'controller': repr(settings.controller),
                        'replan_from': settings.replan_from, 'stall_time': STALL_TIME,
                        # only when known: the unknown-wind flights cached before the option
                        # keep their key

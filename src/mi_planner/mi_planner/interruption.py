@@ -47,14 +47,16 @@ reference, as above (the paper's planner). 'flown' starts it from the flown stat
 sample become the library sample nearest the flown eq. 1 state, x = [alpha beta phi theta psi u p
 q r] with distance ||w * (x_flown - x_sample)|| (eq. 1, the connection library's weights; psi
 left out, the placement aligns it), placed so that the sample's pose is the aircraft's pose.
-Candidates (`anchor`): 'segment' (default) the samples of the current segment only, so a
-re-plan leaves the flown primitive only through a connection (an interruption, counted) or
-at its end, as the Maneuver Automaton does; 'library' also every trim, then every maneuver
-sample (ties go to that order), with interruption on only (with it off the Maneuver Automaton
-cannot leave its primitive), so a gust may move the anchor into another primitive without a
-connection and without an interruption being counted (docs/results/robustness/development/
-README.md: where a flown re-plan anchors). Steps 2-5 then run from that anchor (the clear
-samples are those of the anchored maneuver). Without a flown state (kinematic tracking, or a
+Candidates (`anchor`): 'library' (default) the samples of the current segment, then every
+trim, then every maneuver sample (ties go to that order), with interruption on; with it off
+only the current segment's (the Maneuver Automaton cannot leave its primitive). So with
+interruption a gust may move the anchor into another primitive, without a connection and
+without an interruption being counted. 'segment': the current segment's samples only, with
+interruption on too, so a re-plan leaves the flown primitive only through a connection (a
+counted interruption) or at its end. On the development seeds 'segment' tracks closer in
+moderate air and crosses fewer fields (docs/results/robustness/development/README.md: where a
+flown re-plan anchors). Steps 2-5 then run from that anchor (the clear samples are those of
+the anchored maneuver). Without a flown state (kinematic tracking, or a
 caller that has none) the reference is used.
 
 Wind (`Replanner.wind`, NED [m/s]; mi_planner.plan's module docstring): every plan, search,
@@ -144,7 +146,7 @@ class ReplannerSettings:
     altitude_max: float = 150.0    # [m]
     trigger: str = TRIGGER_EXTENDED  # 'extended' or the paper's 'literal' (module docstring)
     replan_from: str = REPLAN_FROM_REFERENCE  # 'reference' or 'flown' (module docstring)
-    anchor: str = ANCHOR_SEGMENT   # a flown re-plan's 'segment' or 'library' (module docstring)
+    anchor: str = ANCHOR_LIBRARY   # a flown re-plan's 'library' or 'segment' (module docstring)
 
     def __post_init__(self) -> None:
         if self.trigger not in (TRIGGER_EXTENDED, TRIGGER_LITERAL):
@@ -155,8 +157,8 @@ class ReplannerSettings:
                                 f'{REPLAN_FROM_REFERENCE!r} or {REPLAN_FROM_FLOWN!r}, got '
                                 f'{self.replan_from!r}')
         if self.anchor not in (ANCHOR_SEGMENT, ANCHOR_LIBRARY):
-            raise PlanningError(f'replanner settings: anchor must be {ANCHOR_SEGMENT!r} or '
-                                f'{ANCHOR_LIBRARY!r}, got {self.anchor!r}')
+            raise PlanningError(f'replanner settings: anchor must be {ANCHOR_LIBRARY!r} or '
+                                f'{ANCHOR_SEGMENT!r}, got {self.anchor!r}')
         if self.priority not in (PRIORITY_EARLIEST, PRIORITY_T_AB):
             raise PlanningError(f'replanner settings: priority must be {PRIORITY_EARLIEST!r} or '
                                 f'{PRIORITY_T_AB!r}, got {self.priority!r}')

@@ -18,10 +18,10 @@ Named profiles:
   kinematic flights of seeds 0-4). Re-plans start from the flown state (`replan_from`
   'flown', issue 14 point 4): on the development seeds 0-19 it was never behind the reference
   start in any air (calm 95 % against 90 %, moderate turbulence with mismatch 80 % against
-  70 %; docs/results/robustness/development/README.md), anchored in the current segment
-  (`anchor` 'segment', the ReplannerSettings default: with 'library' a gust could move a re-plan
-  into another primitive without a connection; on the development seeds 0-99 in moderate air
-  the agile library's mean error is 4.24 m against 4.64 m, the same README).
+  70 %; docs/results/robustness/development/README.md), anchored at the nearest sample of the
+  whole library (`anchor` 'library', the ReplannerSettings default): on the development seeds
+  0-99 it crosses more fields than the current segment alone (agile, light air: 91 against 83)
+  and tracks a little worse (agile, moderate air: 4.64 m against 4.24 m; the same README).
 - `agile`: `reported` with Hybrid A*'s heuristic weight 6 instead of 2, the profile of the agile
   library (`profile_for`; `mi run --profile agile` with its library files). Chosen on the
   development seeds 0-99 only (docs/results/robustness/development/agile.md): its maneuvers last
