@@ -72,10 +72,14 @@ $(STAMPS)/kernels: $(KERNELS) | $(STAMPS)/packages
 	@touch $@
 
 # The full eq. 1 connection library is derived data (deterministic, ~30 s): built here, not committed.
-# The code that orders and splices the rows is an input too (a tally names the file it counted on).
-CONNECTION_CODE := src/mi_planner/mi_planner/connections.py src/mi_lab/mi_lab/connection_search.py
+# The code that orders and splices the rows is an input too (a tally names the file it counted on),
+# and so is this Makefile, which holds the stride: every 5th sample of each maneuver for the
+# gentle library (docs/results/pruning/stride.md: 92.5 % of the Fig. 6 fields against 82.5 % at
+# stride 10; strides 1-3 add nothing measurable at 2.6-22 times the size).
+CONNECTION_CODE := src/mi_planner/mi_planner/connections.py src/mi_lab/mi_lab/connection_search.py \
+  Makefile
 $(CONNECTIONS): $(LIBRARY) $(CONNECTION_CODE) | $(STAMPS)/packages
-	$(VENV)/bin/mi connections build $(LIBRARY) --out $@ --stride 10 --overwrite
+	$(VENV)/bin/mi connections build $(LIBRARY) --out $@ --stride 5 --overwrite
 
 # The same for the agile library (issue 13), with the same weights (they come from the aircraft).
 $(AGILE_CONNECTIONS): $(AGILE_LIBRARY) $(CONNECTION_CODE) | $(STAMPS)/packages
