@@ -143,10 +143,11 @@ def test_tracker_keeps_the_last_pose_after_a_failure(library):
 
 
 def test_plan_reaching_the_goal_is_flown_until_the_fdm_crosses(library, connections):
-    # seed 11: the last plan ends just past the goal line while the FDM is a few decimetres
-    # behind its reference, so the bare harness stops with the plan run out short of 750 m
-    # (re-planning from the reference; from the flown state this flight ends elsewhere)
-    field = field_from_seed(11)
+    # seed 67 (on the stride-5 connections; seed 11 on stride 10): the last plan ends just past
+    # the goal line while the FDM is a few centimetres behind its reference, so the bare harness
+    # stops with the plan run out short of 750 m (re-planning from the reference; from the
+    # flown state this flight ends elsewhere)
+    field = field_from_seed(67)
     settings = dataclasses.replace(REPORTED.replanner, replan_from='reference')
     tracker = FdmTracker.at_field_start(field, library)
     bare = fly(field, library, connections, settings, tracker=tracker,

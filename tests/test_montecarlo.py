@@ -187,14 +187,16 @@ def test_skipping_unchanged_retries_is_another_run(library, connections):
 
 
 # sha256 of the tally file's arrays of `mi montecarlo run --decisions 2000 --seed 1` on the
-# default libraries, as the code of issue 15 (before its speed work) wrote them; the rows as
-# numbered in the connection library's CPU-independent order (sorted by source, t_ab, target)
+# default libraries (the gentle connections at stride 5 since 2026-12-25), the rows as numbered
+# in the connection library's CPU-independent order (sorted by source, t_ab, target). The code
+# of e69cac5 (before the speed work of issue 15) writes the same tally on these libraries:
+# `bench/montecarlo.py --no-dask --seed 1` prints "tallies identical ... True".
 PINNED = {
     'chunk': 'fece8d601cd4c9020e24f9e4a47feedefb2bceff5e9798d8056aea8700052eaa',
-    'offsets': '2ad985dbfd051e64cda6640102b3c30824a8cc6849744eae6d6ac2a532dc9ab6',
-    'rows': '097d1c1bc938cc1a968006b8dc0d2e4d0bff945ec101571cf25908e4f0697240',
-    'counts': '2bdcd2a058313d1e0856afaf5912278e91f419278e8bb1933786d704c9df2b55',
-    'counters': 'be355016403e55907d1abb9d959ef477a7bf280d75aa0ed903951824dd82e589',
+    'offsets': 'ea99752823f646785935f660005814290d3ab0832a14161b7fe40344e4324e52',
+    'rows': '2e6389ae99b75aabb8e84649dfc5ced6e0536699e3bddd418fc3d22885f77375',
+    'counts': '73649d7e2be750c9d6de3bbc6fefaa94a3655b5f068d481d119ea6f4ac4f940d',
+    'counters': 'c02e7d236aaff6c2fc2c77b19ed29f36b922edae5c565155b00ec6b9aa58c7d3',
 }
 
 
