@@ -170,7 +170,9 @@ def test_respawn_starts_a_dead_process_again_at_most_max_respawns_times(tmp_path
     events = []
     counter = tmp_path / 'starts'
     launcher = Launcher([
-        ProcessSpec('flaky', ('/bin/sh', '-c', f'echo x >> {counter}; echo up; exec sleep 60'),
+        # 'up' goes to the log before the start is counted, so a kill after the count never
+        # lands between the two (it did once under load: 2 'up' in the log for 3 starts)
+        ProcessSpec('flaky', ('/bin/sh', '-c', f'echo up; echo x >> {counter}; exec sleep 60'),
                     respawn=True, respawn_delay=0.2),
         ProcessSpec('fixed', ('/bin/sh', '-c', 'exec sleep 60')),  # respawn not allowed
     ], tmp_path / 'run', on_exit='respawn', max_respawns=2, on_event=events.append)
