@@ -65,7 +65,7 @@ def _start(graph, options: RunOptions, observers: int) -> dict:
     others, fdm = graph_specs(options, field_from_seed(SEED), Path('/nonexistent'))
     waits = listeners + 2 if options.pacing == 'lockstep' else 0
     wait_for = {'wait_for_subscribers': waits,
-                'wait_for_pose_subscribers': 0}  # no recorder: nobody takes the odometry
+                'wait_for_recorders': 0}  # no recorder: nobody takes the odometry
     argv = tuple(re.sub(r'^(\w+):=\d+$', lambda m: f'{m[1]}:={wait_for[m[1]]}', a)
                  if a.split(':=')[0] in wait_for else a for a in fdm[0].argv)
     processes = {spec.name: graph.start(spec.argv, spec.name) for spec in others

@@ -9,7 +9,14 @@ from mi_fdm.air import Air, AirSettings
 from mi_fdm.checkpoint import COUNTERS, checkpoint_text, load_checkpoint, save_checkpoint
 from mi_fdm.errors import FdmError, GroundContactError
 from mi_fdm.failsafe import FailsafePhase
-from mi_fdm.session import REOFFER_PERIOD, Drop, FlightSession, SessionSettings, Watch
+from mi_fdm.session import (
+    MATCH_SETTLE,
+    REOFFER_PERIOD,
+    Drop,
+    FlightSession,
+    SessionSettings,
+    Watch,
+)
 from mi_fdm.simulator import Simulator
 
 IDENTITY = {'fdm_hash': 'test', 'rate_hz': 100.0}
@@ -27,10 +34,12 @@ class FakeClock:
 
 
 def lockstep(acks: tuple[str, ...] = ('sensor',), clock=None, **settings) -> FlightSession:
+    clock = clock or FakeClock()
     session = FlightSession(SessionSettings(pacing='lockstep', lockstep_acks=acks, **settings),
-                            wall_clock=clock or FakeClock())
+                            wall_clock=clock)
     session.state_published(lambda: True)  # state 0 went out to every subscriber, matched
-    session.state_published(lambda: True)  # at the offer before too
+    clock.t += MATCH_SETTLE
+    session.state_published(lambda: True)  # and re-offered once they had all been for long
     return session
 
 
@@ -175,12 +184,22 @@ def test_a_node_whose_ack_timed_out_is_awaited_on_every_step_until_it_answers_ag
 
 
 def test_lockstep_the_first_state_must_reach_every_subscriber_before_the_flight_moves():
-    s = FlightSession(SessionSettings(pacing='lockstep'))
+    clock = FakeClock()
+    s = FlightSession(SessionSettings(pacing='lockstep'), wall_clock=clock)
     s.state_published(lambda: False)  # published, the bag recorder not there yet
     assert not s.receive(command(s, 0), 0, 0).answered
+    clock.t += REOFFER_PERIOD
     s.state_published(lambda: True)  # re-offered with everyone in: their side of the match
     assert not s.receive(command(s, 0), 0, 0).answered  # may still be incomplete
-    s.state_published(lambda: True)  # re-offered with everyone in at the offer before too
+    clock.t += MATCH_SETTLE - REOFFER_PERIOD
+    s.state_published(lambda: False)  # one dropped out (a subscriber restarting): again
+    clock.t += REOFFER_PERIOD
+    s.state_published(lambda: True)
+    clock.t += MATCH_SETTLE - REOFFER_PERIOD
+    s.state_published(lambda: True)  # not yet MATCH_SETTLE since they were all in again
+    assert not s.receive(command(s, 0), 0, 0).answered
+    clock.t += REOFFER_PERIOD
+    s.state_published(lambda: True)  # all matched for MATCH_SETTLE
     assert s.receive(command(s, 0), 0, 0).answered
     s.step()
     asked = []
@@ -297,8 +316,9 @@ def test_a_restored_session_continues_bit_for_bit(tmp_path):
     assert second.first_step == first.step_index == 230
     assert checkpoint_text(second.checkpoint(IDENTITY)) == checkpoint_text(
         first.checkpoint(IDENTITY))
-    second.state_published(lambda: True)  # the resumed state goes out again (re-offered:
-    second.state_published(lambda: True)  # every subscriber matched at the offer before too)
+    second.state_published(lambda: True)  # the resumed state goes out again (re-offered
+    clock.t += MATCH_SETTLE  # once every subscriber has been matched for MATCH_SETTLE)
+    second.state_published(lambda: True)
     fly(second, clock, range(230, 400), rng)
     assert second.step_index == straight.step_index == 400
     assert np.array_equal(second.sim.state, straight.sim.state)  # every bit

@@ -21,8 +21,9 @@ mi_fdm:
                                   # /aircraft/decision_state; lockstep acks only on those
     wait_for_subscribers: 0       # lockstep: hold state 0 until this many subscriptions take it
                                   # (/aircraft/state and /aircraft/decision_state together)
-    wait_for_pose_subscribers: 0  # lockstep: and this many take /aircraft/odom and /tf (a
-                                  # recorder: the pose goes out only when subscribed)
+    wait_for_recorders: 0         # lockstep: and this many take each of /aircraft/odom, /tf
+                                  # and /clock (bag recorders: the pose goes out only when
+                                  # subscribed, and a recorder matches each topic on its own)
     aircraft_marker_scale: 1.0    # size of /aircraft/marker (the Drift in base_link) [x true]
     initial_airspeed: 22.0        # [m/s] start in level trim at this airspeed
     initial_altitude: 100.0       # [m] above the ground

@@ -53,6 +53,11 @@ LOCKSTEP_TIMEOUT = 5.0    # [s] wall: a slow planner decision is waited for, nev
 LOCKSTEP_ACKS = ('mi_sensor_node', 'mi_planner')
 STATE_SUBSCRIBERS = 3     # of /aircraft/state: controller, recorder, the run monitor
 DECISION_SUBSCRIBERS = 3  # of /aircraft/decision_state: sensor, planner, recorder
+# subscriptions of the other nodes' streams before the FDM starts (its own wait for the rest):
+# the recorder on each, the monitor too on /tracking_error and, with the planner and the
+# controller, on /lockstep/ack; a stream the recorder matched late would miss its first messages
+STREAM_SUBSCRIBERS = {'/controls': 1, '/tracking_error': 2, '/interruptions': 1}
+ACK_SUBSCRIBERS = 4       # of /lockstep/ack (lockstep): planner, controller, monitor, recorder
 QUIET_TIME = 0.5          # [s] wall without messages after the FDM stopped: nothing in flight
 STOP_TIMEOUT = 10.0       # [s] from SIGINT to SIGKILL
 START_TIMEOUT = 60.0      # [s] wall for the nodes to load their libraries and subscribe
@@ -317,7 +322,7 @@ def node_parameters(options: RunOptions, field,
                 'decision_period': profile.decision_period,
                 'wait_for_subscribers': (STATE_SUBSCRIBERS + DECISION_SUBSCRIBERS) if lockstep
                 else 0,
-                'wait_for_pose_subscribers': 1 if lockstep else 0,  # the recorder
+                'wait_for_recorders': 1 if lockstep else 0,
                 'wind': [float(w) for w in options.wind], 'turbulence': options.turbulence,
                 'air_seed': options.air_seed, 'mismatch_seed': options.mismatch_seed},
         'sensor': sensor,
@@ -390,13 +395,16 @@ def _failure(graph, deadline: float, what: str, logs: Path, executor, *more) -> 
 
 def _listening(monitor, lockstep: bool) -> bool:
     """The controller and the monitor take the states, the sensor and the planner the decision
-    states (the recorder subscribes once the FDM publishes; the FDM's wait_for_subscribers
-    counts it); in lockstep also the planner and the controller each other's predecessor's
-    LockstepAck (sensor -> planner -> controller: a decision state waits for them), so no ack
-    of state 0 is lost."""
+    states (the recorder subscribes to the FDM's topics once the FDM publishes; the FDM's
+    wait_for_subscribers and wait_for_recorders count it), the recorder takes the other nodes'
+    streams (STREAM_SUBSCRIBERS); in lockstep also the planner and the controller each other's
+    predecessor's LockstepAck (sensor -> planner -> controller: a decision state waits for
+    them), and the recorder the acks, so no ack of state 0 is lost."""
     return (monitor.count_subscribers('/aircraft/state') >= STATE_SUBSCRIBERS - 1
             and monitor.count_subscribers('/aircraft/decision_state') >= DECISION_SUBSCRIBERS - 1
-            and (not lockstep or (monitor.count_subscribers('/lockstep/ack') >= 2
+            and all(monitor.count_subscribers(topic) >= count
+                    for topic, count in STREAM_SUBSCRIBERS.items())
+            and (not lockstep or (monitor.count_subscribers('/lockstep/ack') >= ACK_SUBSCRIBERS
                                   and monitor.count_publishers('/lockstep/ack') >= 2)))
 
 

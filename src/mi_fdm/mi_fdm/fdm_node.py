@@ -16,8 +16,8 @@ arrived and, on a decision state, every node named in `lockstep_acks` has answer
 model steps on the last command and warns, and awaits the node that did not answer on every
 state until it answers again (a node away holds the sim as it did before the decision period).
 Until `wait_for_subscribers` subscriptions take the states (those of `aircraft/state` and
-`aircraft/decision_state` together) and `wait_for_pose_subscribers` take `aircraft/odom` and
-`/tf`,
+`aircraft/decision_state` together) and `wait_for_recorders` take each of `aircraft/odom`, `/tf`
+and `/clock` (when published), and have for 0.5 s (mi_fdm.session.MATCH_SETTLE),
 and until every node has answered it (at most `lockstep_timeout` after that, and never before a
 first command), the node re-publishes state 0 every 0.1 s (mi_fdm.session.REOFFER_PERIOD): a
 subscriber whose side of the DDS match was not complete misses a state, so a re-offered state 0
@@ -110,8 +110,10 @@ class FdmNodeSettings:
     #                                      aircraft/decision_state; lockstep acks only on them
     wait_for_subscribers: int = 0        # lockstep: hold state 0 until this many subscriptions
     #                                      (aircraft/state and aircraft/decision_state) take it
-    wait_for_pose_subscribers: int = 0   # lockstep: and this many take aircraft/odom and /tf
-    #                                      (a recorder: the pose goes out only when subscribed)
+    wait_for_recorders: int = 0          # lockstep: and this many take each of aircraft/odom,
+    #                                      /tf and /clock (bag recorders: the pose goes out only
+    #                                      when subscribed, and a recorder matches each topic
+    #                                      on its own)
     aircraft_marker_scale: float = 1.0   # [-] aircraft/marker's size, times the Drift's
     initial_airspeed: float = 22.0       # [m/s] start in level trim at this airspeed
     initial_altitude: float = 100.0      # [m] above the ground
@@ -347,8 +349,8 @@ class FdmNode(Node):
         s = self.settings
         return (self.state_pub.get_subscription_count()
                 + self.decision_pub.get_subscription_count() >= s.wait_for_subscribers
-                and self.odom_pub.get_subscription_count() >= s.wait_for_pose_subscribers
-                and self.tf_pub.get_subscription_count() >= s.wait_for_pose_subscribers)
+                and all(pub.get_subscription_count() >= s.wait_for_recorders
+                        for pub in (self.odom_pub, self.tf_pub, self.clock_pub) if pub))
 
     def realtime_callback(self) -> None:
         self.advance()

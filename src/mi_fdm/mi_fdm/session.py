@@ -45,6 +45,11 @@ PACINGS = ('realtime', 'lockstep')
 # [s] wall: lockstep re-offers the first state this often until every node has answered it (a
 # state published before a subscriber's side of the DDS match is complete is lost to it)
 REOFFER_PERIOD = 0.1
+# [s] wall: the first state counts as offered to every subscriber once all of them have been
+# matched for this long (re-offered in between): the FDM sees a subscriber before the
+# subscriber's side of the match is complete, and under load that took longer than one
+# REOFFER_PERIOD (a recorder missed state 0's /clock in 2 of ~8 two-runs-at-once tests)
+MATCH_SETTLE = 0.5
 
 
 @dataclass(frozen=True)
@@ -181,7 +186,7 @@ relative to the air mass, its ground velocity the trim's plus the wind); the sta
         self.first_step = 0          # 0, or the step of the checkpoint resumed
         self.offered_to_all = False  # lockstep: the first state went out to every subscriber
         self.offered_to_all_wall = 0.0  # [s] wall: when it first did
-        self._ready_before = False   # every subscriber was matched at the previous offer
+        self._ready_since: float | None = None  # [s] wall: every subscriber matched since
         self.last_publish_wall = wall_clock()
 
     # --- the flight ---
@@ -251,12 +256,15 @@ relative to the air mass, its ground velocity the trim's plus the wind); the sta
         whether every expected subscriber is matched (asked only until it went out to all)."""
         self.last_publish_wall = self._wall_clock()
         if self.sim.step_index == self.first_step and not self.offered_to_all:
-            # offered to all once they were all matched at the offer before too: the FDM sees a
-            # subscriber before the subscriber's side of the match is complete, and a state
-            # sent in between is lost to it (a recorder's bag would start at step 1)
-            ready = subscribers_ready()
-            self.offered_to_all = ready and self._ready_before
-            self._ready_before = ready
+            # offered to all once they were all matched for MATCH_SETTLE: a state sent before
+            # a subscriber's side of the match is complete is lost to it (a recorder's bag
+            # would start at step 1)
+            if not subscribers_ready():
+                self._ready_since = None
+            elif self._ready_since is None:
+                self._ready_since = self.last_publish_wall
+            self.offered_to_all = (self._ready_since is not None
+                                   and self.last_publish_wall - self._ready_since >= MATCH_SETTLE)
             self.offered_to_all_wall = self.last_publish_wall
 
     # --- input ---
@@ -386,6 +394,6 @@ relative to the air mass, its ground velocity the trim's plus the wind); the sta
             if name in c.counters:
                 setattr(self, name, c.counters[name])
         self.first_step = c.step
-        self.offered_to_all = self._ready_before = False
+        self.offered_to_all, self._ready_since = False, None
         self.acks.clear()
         self.running = not self.reached_max_steps
