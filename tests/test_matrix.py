@@ -268,6 +268,33 @@ def test_run_matrix_writes_the_reports(tmp_path, monkeypatch):
     assert result['flown'] == 2 * 3 + 5 * 3 and 'flew 21 flights' in text
 
 
+def test_prune_cache_keeps_the_runs_cells_and_every_file_it_did_not_write(tmp_path,
+                                                                          monkeypatch):
+    monkeypatch.setattr(matrix, 'fly_cell_field',
+                        lambda inputs, cell, seed, settings: _row(seed, True))
+    monkeypatch.setattr(matrix, 'cell_inputs', lambda cell: matrix.CellInputs('a', 'b', None))
+    monkeypatch.setattr(matrix, 'fingerprint',
+                        lambda inputs, cell, settings: f'{settings.fields:012x}')
+    cells = matrix_cells(['gentle'], ['calm'], ['no_mi', 'mi_extended'])
+    cache = tmp_path / 'cache'
+    matrix.run_matrix(cells, [], MatrixSettings(fields=2), tmp_path, workers=0)  # old settings
+    stale = cache / f'{cells[0].key}-{2:012x}'
+    (stale / 'notes.txt').write_text('mine')  # a file the matrix did not write
+    (cache / 'README.md').write_text('mine')
+    (cache / 'agile-moderate-mi_extended-tab0.5-0123456789ab').mkdir()  # another run's
+    (cache / 'agile-moderate-mi_extended-tab0.5-0123456789ab' / '10000.json').write_text('{}')
+    result = matrix.run_matrix(cells, [], MatrixSettings(fields=3), tmp_path, workers=0)
+    assert result['pruned'] == (0, 0, 0)  # pruning only when asked
+    result = matrix.run_matrix(cells, [], MatrixSettings(fields=3), tmp_path, workers=0,
+                               prune=True)
+    assert result['flown'] == 0 and result['pruned'][:2] == (2, 2 * 2 + 1)
+    assert result['pruned'][2] > 0
+    assert sorted(p.name for p in cache.iterdir()) == sorted(
+        ['README.md', stale.name] + [f'{c.key}-{3:012x}' for c in cells])
+    assert [p.name for p in stale.iterdir()] == ['notes.txt']
+    assert len(list((cache / f'{cells[1].key}-{3:012x}').glob('*.json'))) == 3
+
+
 def test_the_wall_time_projection_counts_only_the_flights_flown(tmp_path, monkeypatch):
     monkeypatch.setattr(matrix, 'fly_cell_field',
                         lambda inputs, cell, seed, settings: _row(seed, True))

@@ -88,6 +88,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         help='a line for the top of summary.md (repeatable)')
     matrix.add_argument('--out', type=Path, default=Path('docs/results/robustness'),
                         help='results folder (docs/results/robustness; cache/ inside)')
+    matrix.add_argument('--prune-cache', action='store_true',
+                        help='after the run, delete the cached flights of other settings '
+                             '(the cache directories no cell of this run uses)')
     matrix.set_defaults(handler=_matrix)
 
 
@@ -100,7 +103,8 @@ def _matrix(args: argparse.Namespace) -> int:
         airs=args.airs.split(','), planners=args.planners.split(','),
         replan_from=args.replan_from, sweep_fields=args.sweep_fields,
         sweep_library=args.sweep_library, workers=args.workers, out=args.out,
-        notes=args.note, wind_known=not args.wind_unknown, controller=args.controller)
+        notes=args.note, wind_known=not args.wind_unknown, controller=args.controller,
+        prune_cache=args.prune_cache)
 
 
 def _field_settings(args: argparse.Namespace):

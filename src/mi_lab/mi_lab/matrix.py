@@ -35,7 +35,9 @@ The flights run as Dask tasks (one per field and cell) on a LocalCluster of `wor
 as the Monte Carlo does; each result is cached as one JSON file under `cache/` keyed by the cell,
 the seed and a fingerprint of everything that changes a flight (library ids, settings), so an
 interrupted run resumes with the flights still missing. The planners' budgets run on the
-profile's counting clock, so a flight depends on its seed only.
+profile's counting clock, so a flight depends on its seed only. A change of any setting is a new
+fingerprint and a new directory; `prune_cache` removes the directories no cell of a run uses
+(`mi experiment matrix --prune-cache`).
 
 The t_ab sweep (`sweep_cells`): one cell (by default agile / moderate / mi_extended) with the
 connection library cut to t_ab < threshold for each threshold.
@@ -49,6 +51,7 @@ import functools
 import hashlib
 import json
 import math
+import re
 import time as _time
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
@@ -381,8 +384,46 @@ def fingerprint(inputs: CellInputs, cell: Cell, settings: MatrixSettings) -> str
     return hashlib.sha256(text.encode()).hexdigest()[:12]
 
 
+# a cell's cache directory: its key and fingerprint (`cell_cache_dir`)
+CACHE_DIR_NAME = re.compile(r'^[a-z]+-[a-z]+-[a-z_]+(-tab[0-9.e+-]+)?-[0-9a-f]{12}$')
+
+
+def cell_cache_dir(cache: Path, cell: Cell, fp: str) -> Path:
+    """The directory of `cell`'s cached flights of fingerprint `fp` under `cache`."""
+    return cache / f'{cell.key}-{fp}'
+
+
+def cell_fingerprints(cells: Iterable[Cell], settings: MatrixSettings,
+                      inputs: dict[Cell, CellInputs] | None = None) -> dict[Cell, str]:
+    """{cell: fingerprint} of `cells` flown with `settings`."""
+    return {cell: fingerprint(inputs[cell] if inputs else cell_inputs(cell), cell, settings)
+            for cell in cells}
+
+
 def _cache_path(cache: Path, cell: Cell, fp: str, seed: int) -> Path:
-    return cache / f'{cell.key}-{fp}' / f'{seed}.json'
+    return cell_cache_dir(cache, cell, fp) / f'{seed}.json'
+
+
+def prune_cache(cache: Path, keep: Iterable[Path]) -> tuple[int, int, int]:
+    """Delete the cell directories under `cache` (named as `cell_cache_dir` names them) that
+    are not in `keep`, with their flights (`<seed>.json`); any other file stays, and so does
+    the directory holding it. Returns (directories, flights, bytes) removed."""
+    keep = {Path(path).resolve() for path in keep}
+    directories = flights = size = 0
+    if not cache.is_dir():
+        return 0, 0, 0
+    for path in sorted(cache.iterdir()):
+        if not path.is_dir() or not CACHE_DIR_NAME.match(path.name) or path.resolve() in keep:
+            continue
+        for flight in path.glob('*.json'):
+            if flight.stem.isdigit():
+                size += flight.stat().st_size
+                flight.unlink()
+                flights += 1
+        if not any(path.iterdir()):
+            path.rmdir()
+            directories += 1
+    return directories, flights, size
 
 
 def _read_row(path: Path) -> FlightRow | None:
@@ -404,7 +445,7 @@ def run_cells(client, cells: list[Cell], settings: MatrixSettings, cache: Path,
     this process when client is None): the rows by cell in seed order, and the rows flown by
     this call. `progress(n)` gets the number of flights done (cached ones first, at once)."""
     inputs = {cell: cell_inputs(cell) for cell in cells}
-    fps = {cell: fingerprint(inputs[cell], cell, settings) for cell in cells}
+    fps = cell_fingerprints(cells, settings, inputs)
     rows: dict[Cell, dict[int, FlightRow]] = {cell: {} for cell in cells}
     todo, flown = [], []
     for cell in cells:
@@ -556,11 +597,13 @@ def connection_count(cell: Cell) -> int:
 def run_matrix(cells: list[Cell], sweep: list[Cell], settings: MatrixSettings, out: Path,
                workers: int = 2, progress: Callable[[int], None] | None = None,
                notes: Iterable[str] = (), sweep_settings: MatrixSettings | None = None,
-               sweep_notes: Iterable[str] = ()) -> dict:
+               sweep_notes: Iterable[str] = (), prune: bool = False) -> dict:
     """Fly the matrix `cells` and the t_ab `sweep` (either may be empty; the sweep with
     `sweep_settings`, default `settings`) into out/cache, write out/summary.md, summary.json,
     matrix.png (and sweep.md, sweep.json, sweep.png); returns {'matrix': [CellSummary],
-    'sweep': [CellSummary], 'wall': s, 'flown': flights flown (not read from the cache)}."""
+    'sweep': [CellSummary], 'wall': s, 'flown': flights flown (not read from the cache),
+    'pruned': (directories, flights, bytes) `prune_cache` removed afterwards with `prune`
+    (the cache directories of no cell of this run), else (0, 0, 0)}."""
     start = _time.perf_counter()
     out.mkdir(parents=True, exist_ok=True)
     sweep_settings = sweep_settings or settings
@@ -608,7 +651,14 @@ def run_matrix(cells: list[Cell], sweep: list[Cell], settings: MatrixSettings, o
                 *sweep_table(swept), '', '![sweep](sweep.png)', '', '## Wall time', '',
                 *wall_lines(flown, workers, wall), '']
         _write_text(out / 'sweep.md', '\n'.join(text))
-    return {'matrix': matrix, 'sweep': swept, 'wall': wall, 'flown': len(flown)}
+    pruned = (0, 0, 0)
+    if prune:
+        used = [cell_cache_dir(out / 'cache', cell, fp)
+                for group, group_settings in ((cells, settings), (sweep, sweep_settings))
+                for cell, fp in cell_fingerprints(group, group_settings).items()]
+        pruned = prune_cache(out / 'cache', used)
+    return {'matrix': matrix, 'sweep': swept, 'wall': wall, 'flown': len(flown),
+            'pruned': pruned}
 
 
 def _paragraphs(lines: Iterable[str]) -> list[str]:
@@ -729,9 +779,11 @@ def library_built(name: str) -> bool:
 def matrix_command(fields: int, seed_base: int, libraries: list[str], airs: list[str],
                    planners: list[str], replan_from: str, sweep_fields: int | None,
                    sweep_library: str, workers: int, out: Path, notes: list[str],
-                   wind_known: bool = True, controller: str = 'moving-air') -> int:
+                   wind_known: bool = True, controller: str = 'moving-air',
+                   prune_cache: bool = False) -> int:
     """`mi experiment matrix` (mi_lab.experiment_commands parses): the cells of the built
-    libraries and the t_ab sweep, a progress bar, the reports, the wall time printed."""
+    libraries and the t_ab sweep, a progress bar, the reports, the wall time printed; with
+    `prune_cache` the cached flights of no cell of this run deleted afterwards."""
     import sys
 
     from tqdm import tqdm
@@ -778,7 +830,7 @@ def matrix_command(fields: int, seed_base: int, libraries: list[str], airs: list
     total = len(cells) * fields + len(sweep) * sweep_n
     with tqdm(total=total, unit='flight', desc='matrix', file=sys.stderr) as bar:
         result = run_matrix(cells, sweep, settings, out, workers, bar.update, notes,
-                            sweep_settings, sweep_notes)
+                            sweep_settings, sweep_notes, prune_cache)
     if result['matrix']:
         print('\n'.join(matrix_table(result['matrix'])))
     if result['sweep']:
@@ -787,4 +839,8 @@ def matrix_command(fields: int, seed_base: int, libraries: list[str], airs: list
           + (', sweep.md, sweep.json, sweep.png' if sweep else ''))
     print(f'wall time {_time.perf_counter() - start:.0f} s ({total} flights, '
           f'{result["flown"]} flown, the others cached; {workers} workers)')
+    if prune_cache:
+        directories, flights, size = result['pruned']
+        print(f'pruned {out}/cache: {directories} directories of other settings, {flights} '
+              f'cached flights, {size / 1e6:.1f} MB')
     return 0
