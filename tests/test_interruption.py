@@ -401,6 +401,47 @@ def test_flown_replan_starts_at_the_nearest_library_sample(library, connections,
         np.testing.assert_allclose(r.trajectory.position[0], flown.position, atol=1e-9)
 
 
+def test_a_clear_plan_is_re_planned_from_the_aircraft_once_it_is_far_off_it(library,
+                                                                          connections, planner):
+    # a clear straight plan that reaches well ahead: kept, however far the aircraft is off it,
+    # unless deviation_replan says how far is too far
+    straight = trim_segment(library, STRAIGHT, 0.0, 30.0, START, 0.0)
+    plan = Plan((straight,), 0.0, library.library_id, library.sample_period, False, 1)
+    off = FlownState(np.array([44.0, 25.0, -50.0]), 0.0, library.trims[STRAIGHT].x9.copy())
+    near = FlownState(np.array([44.0, 15.0, -50.0]), 0.0, library.trims[STRAIGHT].x9.copy())
+    r = flown_replanner(library, connections, planner)
+    r.set_plan(plan)
+    assert r.step(2.0, ObstacleSet(), revision=0, flown=off).kind is DecisionKind.KEPT
+    r = flown_replanner(library, connections, planner, deviation_replan=20.0)
+    r.set_plan(plan)
+    assert r.step(2.0, ObstacleSet(), revision=0, flown=near).kind is DecisionKind.KEPT
+    decision = r.step(2.0, ObstacleSet(), revision=0, flown=off)
+    assert decision.kind is DecisionKind.REPLANNED_FROM_TRIM
+    assert decision.reason.startswith('25.0 m off the plan (from the flown state)')
+    np.testing.assert_allclose(r.trajectory.position[0], off.position, atol=1e-9)
+    with pytest.raises(PlanningError, match='deviation_replan must be >= 0'):
+        ReplannerSettings(deviation_replan=-1.0)
+
+
+def test_a_re_plan_from_below_the_floor_fails_unless_the_band_widens_to_it(library,
+                                                                          connections, planner):
+    # an obstacle ahead cuts the plan while the aircraft has sunk to 15 m, below the 20 m floor
+    straight = trim_segment(library, STRAIGHT, 0.0, 30.0, START, 0.0)
+    plan = Plan((straight,), 0.0, library.library_id, library.sample_period, False, 1)
+    known = ObstacleSet([Circle(3, 120.0, 0.0, 20.0)])
+    low = FlownState(np.array([44.0, 0.0, -15.0]), 0.0, library.trims[STRAIGHT].x9.copy())
+    r = flown_replanner(library, connections, planner)
+    r.set_plan(plan)
+    decision = r.step(2.0, known, revision=1, flown=low)
+    assert decision.kind is DecisionKind.FAILED and 'altitude band' in decision.reason
+    r = flown_replanner(library, connections, planner, widen_band_to_flown=True)
+    r.set_plan(plan)
+    assert r.step(2.0, known, revision=1, flown=low).kind is DecisionKind.REPLANNED_FROM_TRIM
+    altitude = -r.trajectory.position[:, 2]
+    assert altitude[0] == pytest.approx(15.0) and altitude.min() >= 15.0 - 1e-9  # no lower
+    assert clear(known, r.trajectory.position, 10.0)
+
+
 def test_flown_needs_weights_and_names_are_checked(library, connections, planner):
     with pytest.raises(PlanningError):
         ReplannerSettings(trigger='paper')

@@ -140,24 +140,31 @@ def test_the_cache_key_ignores_the_profiles_own_replan_from(monkeypatch):
     assert matrix.fingerprint(inputs, cell, MatrixSettings(replan_from='reference')) not in keys
 
 
-def test_the_cache_key_holds_a_segment_anchor_only(monkeypatch):
-    """A flown re-plan's anchor 'segment' is a new key; the default 'library', which every
-    flight cached before the setting flew, keeps the key that had no anchor in it."""
+def test_the_cache_key_holds_later_replanner_fields_only_off_their_former_value(monkeypatch):
+    """A replanner field added after flights were cached (the anchor, the deviation re-plan,
+    the widened band) is in the key only away from the value those flights flew: at it, the
+    key is the one that had no such field in it."""
     class Rows(list):
         library_id = 'L'
 
     monkeypatch.setattr(matrix, 'cell_libraries', lambda inputs: (Rows(), Rows([1, 2])))
     cell, inputs = Cell('agile', 'moderate', 'mi_extended'), matrix.CellInputs('a', 'b', None)
 
-    def key(anchor):
-        profile = dataclasses.replace(REPORTED, replanner=dataclasses.replace(
-            REPORTED.replanner, anchor=anchor))
-        return matrix.fingerprint(inputs, cell, MatrixSettings(profile=profile))
+    def profile(**changes):
+        return dataclasses.replace(REPORTED, replanner=dataclasses.replace(REPORTED.replanner,
+                                                                           **changes))
 
-    assert 'anchor' not in matrix._profile_key(REPORTED)
-    assert "anchor='segment'" in matrix._profile_key(dataclasses.replace(
-        REPORTED, replanner=dataclasses.replace(REPORTED.replanner, anchor='segment')))
-    assert key('segment') != key('library')
+    def key(**changes):
+        return matrix.fingerprint(inputs, cell, MatrixSettings(profile=profile(**changes)))
+
+    base = matrix._profile_key(REPORTED)
+    assert [name for name, _ in matrix.LATER_REPLANNER_FIELDS] == [
+        'anchor', 'deviation_replan', 'widen_band_to_flown']
+    assert all(f'{name}=' not in base for name, _ in matrix.LATER_REPLANNER_FIELDS)
+    for name, other in (('anchor', 'segment'), ('deviation_replan', 10.0),
+                        ('widen_band_to_flown', True)):
+        assert f'{name}={other!r}' in matrix._profile_key(profile(**{name: other}))
+        assert key(**{name: other}) != key()
 
 
 def test_each_library_flies_its_own_profile_unless_one_is_given(monkeypatch):

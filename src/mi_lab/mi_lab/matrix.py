@@ -353,12 +353,18 @@ def cell_inputs(cell: Cell) -> CellInputs:
     return CellInputs(str(library), str(connections), cell.t_ab)
 
 
+# ReplannerSettings fields added after flights were cached, at the value those flights flew
+LATER_REPLANNER_FIELDS = (('anchor', ANCHOR_LIBRARY), ('deviation_replan', 0.0),
+                          ('widen_band_to_flown', False))
+
+
 def _profile_key(profile: FlightProfile) -> str:
-    """repr(profile) without the replanner's `anchor` at its default 'library': the flights
-    cached before the setting existed flew that anchor and keep their key."""
+    """repr(profile) without the replanner fields of LATER_REPLANNER_FIELDS at the value the
+    flights cached before them flew: those flights keep their key."""
     text = repr(profile)
-    if profile.replanner.anchor == ANCHOR_LIBRARY:
-        text = text.replace(f", anchor='{ANCHOR_LIBRARY}'", '')
+    for name, value in LATER_REPLANNER_FIELDS:
+        if getattr(profile.replanner, name) == value:
+            text = text.replace(f', {name}={value!r}', '')
     return text
 
 

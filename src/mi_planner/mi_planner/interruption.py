@@ -58,6 +58,12 @@ moderate air and crosses fewer fields (docs/results/robustness/development/READM
 flown re-plan anchors). Steps 2-5 then run from that anchor (the clear samples are those of
 the anchored maneuver). Without a flown state (kinematic tracking, or a
 caller that has none) the reference is used.
+Two options of a flown re-plan, both off by default (docs/results/robustness/development/
+agile.md: the ground contacts): `deviation_replan` > 0 [m] also fires step 5's re-plan when the
+flown position is farther than that from the reference (otherwise a plan clear of obstacles is
+kept however far the aircraft has left it); `widen_band_to_flown` lets a re-plan that starts
+outside the altitude band plan in the band widened to the flown altitude (it may not leave the
+band farther), where it would otherwise fail at its start.
 
 Wind (`Replanner.wind`, NED [m/s]; mi_planner.plan's module docstring): every plan, search,
 splice and anchor places the primitives in the air mass drifting at that steady wind, so the
@@ -73,6 +79,7 @@ plan (the known obstacles only grow, and the maneuver's connections start where 
 trim also when the known obstacles change.
 """
 
+import dataclasses
 import enum
 import math
 import time as _time
@@ -147,6 +154,8 @@ class ReplannerSettings:
     trigger: str = TRIGGER_EXTENDED  # 'extended' or the paper's 'literal' (module docstring)
     replan_from: str = REPLAN_FROM_REFERENCE  # 'reference' or 'flown' (module docstring)
     anchor: str = ANCHOR_LIBRARY   # a flown re-plan's 'library' or 'segment' (module docstring)
+    deviation_replan: float = 0.0  # [m] flown: re-plan when this far off the plan (0: never)
+    widen_band_to_flown: bool = False  # flown: plan from outside the altitude band (docstring)
 
     def __post_init__(self) -> None:
         if self.trigger not in (TRIGGER_EXTENDED, TRIGGER_LITERAL):
@@ -162,8 +171,9 @@ class ReplannerSettings:
         if self.priority not in (PRIORITY_EARLIEST, PRIORITY_T_AB):
             raise PlanningError(f'replanner settings: priority must be {PRIORITY_EARLIEST!r} or '
                                 f'{PRIORITY_T_AB!r}, got {self.priority!r}')
-        if min(self.t_h, self.bumper, self.retry_interval) < 0:
-            raise PlanningError('replanner settings: t_h, bumper and retry_interval must be >= 0')
+        if min(self.t_h, self.bumper, self.retry_interval, self.deviation_replan) < 0:
+            raise PlanningError('replanner settings: t_h, bumper, retry_interval and '
+                                'deviation_replan must be >= 0')
         if min(self.horizon, self.replan_distance, self.decision_budget) <= 0:
             raise PlanningError('replanner settings: horizon, replan_distance and '
                                 'decision_budget must be > 0')
@@ -390,7 +400,11 @@ class Replanner:
         x_now = float(traj.position[k, 0])
         short = (not plan.reaches_goal
                  and float(traj.position[-1, 0]) - x_now < self.settings.replan_distance)
-        if cut is None and not short:
+        from_flown = flown is not None and self.settings.replan_from == REPLAN_FROM_FLOWN
+        off = (float(np.linalg.norm(np.asarray(flown.position, float) - traj.position[k]))
+               if from_flown and self.settings.deviation_replan > 0 else 0.0)
+        deviated = off > self.settings.deviation_replan > 0
+        if cut is None and not short and not deviated:
             return Decision(DecisionKind.KEPT, reason='plan clear', **base)
         literal = self.settings.trigger == TRIGGER_LITERAL
         self._where = (plan.plan_id, int(traj.segment[k]))
@@ -402,17 +416,22 @@ class Replanner:
         self._searches = 0
         deadline = t0 + self.settings.decision_budget
         workspace = self._workspace(obstacles)
-        why = 'plan cut by obstacles' if cut is not None else 'plan horizon short'
+        why = ('plan cut by obstacles' if cut is not None else 'plan horizon short' if short
+               else f'{off:.1f} m off the plan')
         tried = 0
         position, heading = traj.position[k], float(traj.heading[k])
         # Samples of the current maneuver from now to its end that are clear of obstacles.
         clear_until = (None if segment.is_trim else segment.last_sample if cut is None
                        else min(segment.last_sample, sample + (cut - k) - 1))
-        if flown is not None and self.settings.replan_from == REPLAN_FROM_FLOWN:
+        if from_flown:
             segment, sample, clear_until = self._anchor(flown, segment, obstacles)
             position, heading = np.asarray(flown.position, float), float(flown.heading)
             x_now = float(position[0])
             why += ' (from the flown state)'
+            if self.settings.widen_band_to_flown:
+                z = float(position[2])
+                workspace = dataclasses.replace(workspace, z_min=min(workspace.z_min, z),
+                                                z_max=max(workspace.z_max, z))
         if segment.is_trim:
             start = TrimStart(segment.primitive_id, position, heading)
             try:
