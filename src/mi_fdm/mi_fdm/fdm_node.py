@@ -350,7 +350,8 @@ class FdmNode(Node):
         return (self.state_pub.get_subscription_count()
                 + self.decision_pub.get_subscription_count() >= s.wait_for_subscribers
                 and all(pub.get_subscription_count() >= s.wait_for_recorders
-                        for pub in (self.odom_pub, self.tf_pub, self.clock_pub) if pub))
+                        for pub in (self.odom_pub, self.tf_pub, self.clock_pub)
+                        if pub is not None))
 
     def realtime_callback(self) -> None:
         self.advance()

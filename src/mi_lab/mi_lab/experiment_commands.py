@@ -104,7 +104,7 @@ def _matrix(args: argparse.Namespace) -> int:
         replan_from=args.replan_from, sweep_fields=args.sweep_fields,
         sweep_library=args.sweep_library, workers=args.workers, out=args.out,
         notes=args.note, wind_known=not args.wind_unknown, controller=args.controller,
-        prune_cache=args.prune_cache)
+        prune=args.prune_cache)
 
 
 def _field_settings(args: argparse.Namespace):

@@ -390,8 +390,9 @@ def fingerprint(inputs: CellInputs, cell: Cell, settings: MatrixSettings) -> str
     return hashlib.sha256(text.encode()).hexdigest()[:12]
 
 
-# a cell's cache directory: its key and fingerprint (`cell_cache_dir`)
-CACHE_DIR_NAME = re.compile(r'^[a-z]+-[a-z]+-[a-z_]+(-tab[0-9.e+-]+)?-[0-9a-f]{12}$')
+# a cell's cache directory: its key (`Cell.key`) and fingerprint (`cell_cache_dir`)
+CACHE_DIR_NAME = re.compile(rf'^({"|".join(LIBRARIES)})-({"|".join(AIRS)})-'
+                            rf'({"|".join(PLANNERS)})(-tab[0-9.e+-]+)?-[0-9a-f]{{12}}$')
 
 
 def cell_cache_dir(cache: Path, cell: Cell, fp: str) -> Path:
@@ -786,10 +787,10 @@ def matrix_command(fields: int, seed_base: int, libraries: list[str], airs: list
                    planners: list[str], replan_from: str, sweep_fields: int | None,
                    sweep_library: str, workers: int, out: Path, notes: list[str],
                    wind_known: bool = True, controller: str = 'moving-air',
-                   prune_cache: bool = False) -> int:
+                   prune: bool = False) -> int:
     """`mi experiment matrix` (mi_lab.experiment_commands parses): the cells of the built
     libraries and the t_ab sweep, a progress bar, the reports, the wall time printed; with
-    `prune_cache` the cached flights of no cell of this run deleted afterwards."""
+    `prune` the cached flights of no cell of this run deleted afterwards (prune_cache)."""
     import sys
 
     from tqdm import tqdm
@@ -836,7 +837,7 @@ def matrix_command(fields: int, seed_base: int, libraries: list[str], airs: list
     total = len(cells) * fields + len(sweep) * sweep_n
     with tqdm(total=total, unit='flight', desc='matrix', file=sys.stderr) as bar:
         result = run_matrix(cells, sweep, settings, out, workers, bar.update, notes,
-                            sweep_settings, sweep_notes, prune_cache)
+                            sweep_settings, sweep_notes, prune)
     if result['matrix']:
         print('\n'.join(matrix_table(result['matrix'])))
     if result['sweep']:
@@ -845,7 +846,7 @@ def matrix_command(fields: int, seed_base: int, libraries: list[str], airs: list
           + (', sweep.md, sweep.json, sweep.png' if sweep else ''))
     print(f'wall time {_time.perf_counter() - start:.0f} s ({total} flights, '
           f'{result["flown"]} flown, the others cached; {workers} workers)')
-    if prune_cache:
+    if prune:
         directories, flights, size = result['pruned']
         print(f'pruned {out}/cache: {directories} directories of other settings, {flights} '
               f'cached flights, {size / 1e6:.1f} MB')

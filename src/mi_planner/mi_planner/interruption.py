@@ -403,8 +403,7 @@ class Replanner:
         from_flown = flown is not None and self.settings.replan_from == REPLAN_FROM_FLOWN
         off = (float(np.linalg.norm(np.asarray(flown.position, float) - traj.position[k]))
                if from_flown and self.settings.deviation_replan > 0 else 0.0)
-        deviated = off > self.settings.deviation_replan > 0
-        if cut is None and not short and not deviated:
+        if cut is None and not short and off <= self.settings.deviation_replan:
             return Decision(DecisionKind.KEPT, reason='plan clear', **base)
         literal = self.settings.trigger == TRIGGER_LITERAL
         self._where = (plan.plan_id, int(traj.segment[k]))
