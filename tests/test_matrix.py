@@ -150,14 +150,16 @@ def test_the_cache_key_holds_later_replanner_fields_only_off_their_former_value(
     monkeypatch.setattr(matrix, 'cell_libraries', lambda inputs: (Rows(), Rows([1, 2])))
     cell, inputs = Cell('agile', 'moderate', 'mi_extended'), matrix.CellInputs('a', 'b', None)
 
+    former = dict(matrix.LATER_REPLANNER_FIELDS)
+
     def profile(**changes):
-        return dataclasses.replace(REPORTED, replanner=dataclasses.replace(REPORTED.replanner,
-                                                                           **changes))
+        return dataclasses.replace(REPORTED, replanner=dataclasses.replace(
+            REPORTED.replanner, **{**former, **changes}))
 
     def key(**changes):
         return matrix.fingerprint(inputs, cell, MatrixSettings(profile=profile(**changes)))
 
-    base = matrix._profile_key(REPORTED)
+    base = matrix._profile_key(profile())
     assert [name for name, _ in matrix.LATER_REPLANNER_FIELDS] == [
         'anchor', 'deviation_replan', 'widen_band_to_flown']
     assert all(f'{name}=' not in base for name, _ in matrix.LATER_REPLANNER_FIELDS)
@@ -165,6 +167,8 @@ def test_the_cache_key_holds_later_replanner_fields_only_off_their_former_value(
                         ('widen_band_to_flown', True)):
         assert f'{name}={other!r}' in matrix._profile_key(profile(**{name: other}))
         assert key(**{name: other}) != key()
+    # the reported profile re-plans 10 m off the plan: its flights are not the former ones
+    assert 'deviation_replan=10.0' in matrix._profile_key(REPORTED)
 
 
 def test_each_library_flies_its_own_profile_unless_one_is_given(monkeypatch):

@@ -109,7 +109,7 @@ mi_planner:
     trigger: extended             # 'extended' or the paper's 'literal' Algorithm 1 trigger
     replan_from: flown            # re-plan from the 'flown' state or the 'reference'
     anchor: library               # a flown re-plan anchors in the whole 'library' or the 'segment'
-    deviation_replan: 0.0         # [m] flown: also re-plan when this far off the plan (0: never)
+    deviation_replan: 10.0        # [m] flown: also re-plan when this far off the plan (0: never)
     widen_band_to_flown: false    # flown: plan from outside the altitude band, no farther out
     # Hybrid A* (SearchSettings)
     cell_xy: 5.0                  # [m] grid cell in x and y

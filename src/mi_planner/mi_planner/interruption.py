@@ -58,8 +58,9 @@ moderate air and crosses fewer fields (docs/results/robustness/development/READM
 flown re-plan anchors). Steps 2-5 then run from that anchor (the clear samples are those of
 the anchored maneuver). Without a flown state (kinematic tracking, or a
 caller that has none) the reference is used.
-Two options of a flown re-plan, both off by default (docs/results/robustness/development/
-agile.md: the ground contacts): `deviation_replan` > 0 [m] also fires step 5's re-plan when the
+Two options of a flown re-plan, both off in ReplannerSettings (the reported profiles set
+`deviation_replan` 10 m: mi_planner.profile; docs/results/robustness/development/agile.md: the
+ground contacts): `deviation_replan` > 0 [m] also fires step 5's re-plan when the
 flown position is farther than that from the reference (otherwise a plan clear of obstacles is
 kept however far the aircraft has left it); `widen_band_to_flown` lets a re-plan that starts
 outside the altitude band plan in the band widened to the flown altitude (it may not leave the

@@ -22,6 +22,12 @@ Named profiles:
   whole library (`anchor` 'library', the ReplannerSettings default): on the development seeds
   0-99 it crosses more fields than the current segment alone (agile, light air: 91 against 83)
   and tracks a little worse (agile, moderate air: 4.64 m against 4.24 m; the same README).
+  A flown re-plan also fires when the aircraft is 10 m off the plan (`deviation_replan`),
+  chosen on the development seeds 0-99 only (docs/results/robustness/development/agile.md:
+  the ground contacts): without it a plan clear of obstacles was kept while the aircraft fell
+  35-88 m below it; at 10 m the six moderate and light cells cross 529 of 600 fields against
+  526 with 0.2-0.9 m lower mean error in moderate air (part of that by construction: a flown
+  re-plan puts the reference where the aircraft is), calm air unchanged; 15-30 m do less.
 - `agile`: `reported` with Hybrid A*'s heuristic weight 6 instead of 2, the profile of the agile
   library (`profile_for`; `mi run --profile agile` with its library files). Chosen on the
   development seeds 0-99 only (docs/results/robustness/development/agile.md): its maneuvers last
@@ -78,7 +84,8 @@ class FlightProfile:
 
 REPORTED = FlightProfile(name='reported',
                          replanner=ReplannerSettings(t_h=1.0, max_connections=400,
-                                                     replan_from=REPLAN_FROM_FLOWN),
+                                                     replan_from=REPLAN_FROM_FLOWN,
+                                                     deviation_replan=10.0),
                          clock_tick=50e-6)
 AGILE = dataclasses.replace(REPORTED, name='agile',
                             search=dataclasses.replace(REPORTED.search, heuristic_weight=6.0))
