@@ -124,6 +124,21 @@ def test_summary_row_has_the_issue_names():
                                            'other': 0}
 
 
+def test_the_point_8_line_says_which_part_of_the_target_holds():
+    """Success and error met, the 3x over no_mi missed: each part gets its own verdict."""
+    extended = summarize_cell(Cell('agile', 'moderate', 'mi_extended'),
+                              [_row(0, True), _row(2, True), _row(4, True), _row(6, False)])
+    plain = summarize_cell(Cell('agile', 'moderate', 'no_mi'),
+                           [_row(0, True), _row(2, True), _row(4, False), _row(6, False)])
+    line = matrix.target_lines([extended, plain])[0]
+    assert '(>= 70 %: met), mean error 1.00 m (<= 5 m: met), 1.50x no_mi (>= 3x: **missed**)' \
+        in line
+    worse = summarize_cell(Cell('agile', 'moderate', 'mi_extended'),
+                           [_row(1, True), _row(3, False)])
+    assert '(>= 70 %: **missed**), mean error 2.00 m (<= 5 m: met)' in matrix.target_lines(
+        [worse, plain])[0]
+
+
 def test_the_cache_key_ignores_the_profiles_own_replan_from(monkeypatch):
     """The matrix flies its own replan_from, never the profile's: the flights cached before the
     reported profile's default became 'flown' keep their key; the matrix's own setting is in

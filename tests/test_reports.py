@@ -238,7 +238,8 @@ def test_fields_summary_text():
         '100 m sensor), seeds 10000-10001 (disjoint from the development seeds 0-99). Drift FDM '
         '(RK4, 100 Hz) under the primitive tracker (default controller settings); Algorithm 1 '
         "with t_h 1 s, bumper 10 m, 400 connections per decision, priority 'earliest', 80 ms "
-        'per decision; Hybrid A* defaults (3000 expansions, 50 ms); the budgets run on a '
+        'per decision, re-plans from the flown state (also 10 m off the plan); Hybrid A* '
+        'defaults (3000 expansions, 50 ms); the budgets run on a '
         'counting clock of 50 us per call, so the numbers reproduce exactly. Command: '
         '`mi experiment fields --fields 2` (1.5 min wall).',
         '',

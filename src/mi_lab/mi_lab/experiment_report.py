@@ -25,6 +25,7 @@ import numpy as np
 
 from mi_common.fileio import atomic_write, write_png
 from mi_planner.errors import LibraryError
+from mi_planner.interruption import REPLAN_FROM_REFERENCE
 
 REPORT_SEED_BASE = 10000
 DEVELOPMENT_SEEDS = (0, 99)
@@ -159,7 +160,10 @@ def fields_summary(summaries, seeds: range, wall: float, settings, command: str)
            else 'Kinematic loop (perfect tracking), no FDM')
         + f'; Algorithm 1 with t_h {r.t_h:g} s, bumper {r.bumper:g} m, '
         f'{r.max_connections} connections per decision, priority {r.priority!r}, '
-        f'{r.decision_budget * 1e3:.0f} ms per decision; Hybrid A* defaults '
+        f'{r.decision_budget * 1e3:.0f} ms per decision, re-plans from the '
+        + ('reference' if r.replan_from == REPLAN_FROM_REFERENCE else 'flown state'
+           + (f' (also {r.deviation_replan:g} m off the plan)' if r.deviation_replan > 0 else ''))
+        + '; Hybrid A* defaults '
         f'({s.max_expansions} expansions, {s.time_budget * 1e3:.0f} ms); the budgets run on a '
         f'counting clock of {settings.profile.clock_tick * 1e6:.0f} us per call, so the numbers '
         f'reproduce exactly. Command: `{command}` ({wall / 60:.1f} min wall).',

@@ -691,11 +691,14 @@ def target_lines(summaries: list[CellSummary]) -> list[str]:
                      'this run).')
     else:
         ratio = math.inf if base is None or base.success == 0 else ext.success / base.success
-        met = ext.success >= 0.7 and ext.mean_error_m <= 5.0 and ratio >= 3.0
+        def verdict(met: bool) -> str:
+            return 'met' if met else '**missed**'
+
         lines.append(f'- agile / moderate / mi_extended: success '
-                     f'{_pct(ext.success_low, ext.success, ext.success_high, 1)}, mean error '
-                     f'{ext.mean_error_m:.2f} m, {ratio:.2f}x no_mi: '
-                     + ('met' if met else '**missed**') + '.')
+                     f'{_pct(ext.success_low, ext.success, ext.success_high, 1)} (>= 70 %: '
+                     f'{verdict(ext.success >= 0.7)}), mean error {ext.mean_error_m:.2f} m '
+                     f'(<= 5 m: {verdict(ext.mean_error_m <= 5.0)}), {ratio:.2f}x no_mi '
+                     f'(>= 3x: {verdict(ratio >= 3.0)}).')
     calm = _find(summaries, 'gentle', 'calm', 'mi_extended')
     if calm is None:
         lines.append('- gentle / calm / mi_extended within its 95 % interval of 93.5 %: '
@@ -735,7 +738,9 @@ def _profile_text(library: str, profile: FlightProfile) -> str:
             f'{r.max_connections} connections per decision, Hybrid A* heuristic weight '
             f'{profile.search.heuristic_weight:g}, counting clock '
             f'{profile.clock_tick * 1e6:.0f} us per call, a flown re-plan anchored in the '
-            + ('current segment' if r.anchor == ANCHOR_SEGMENT else 'whole library') + ')')
+            + ('current segment' if r.anchor == ANCHOR_SEGMENT else 'whole library')
+            + (f', also {r.deviation_replan:g} m off the plan' if r.deviation_replan > 0 else '')
+            + (', from outside the altitude band' if r.widen_band_to_flown else '') + ')')
 
 
 def _controller_text(controller: ControllerSettings) -> str:
