@@ -267,7 +267,7 @@ class PlannerNode(Node):
         self.health.count_published('plan')
         self.published_plan_id = plan.plan_id
         self.get_logger().info(f'plan {plan.plan_id} ({kind.value}): {len(plan.segments)} '
-                               f'segments, {plan.duration:.1f} s')
+                               f'segments, {plan.duration:.1f} s; {decision.reason}')
 
 
 def main(args: list[str] | None = None) -> int:
