@@ -255,6 +255,21 @@ def scheduler():
         yield cluster.scheduler_address
 
 
+def test_run_flies_the_profile_it_is_given(files, scheduler, tmp_path):
+    """`--profile` sets the tally's flight profile, which is part of its identity."""
+    tallies = []
+    for profile in ('montecarlo', 'agile'):
+        out = tmp_path / f'{profile}.npz'
+        assert mi(['montecarlo', 'run', '--decisions', '12', '--chunk-decisions', '12',
+                   '--seed', str(SEED), '--scheduler', scheduler, '--library', files.library,
+                   '--connections', files.connections, '--profile', profile,
+                   '--out', str(out)]) == 0
+        tallies.append(load_tally(out))
+    assert [t.settings['profile']['name'] for t in tallies] == ['montecarlo', 'agile']
+    assert tallies[1].settings['profile']['search']['heuristic_weight'] == 6.0
+    assert tallies[0].fingerprint != tallies[1].fingerprint
+
+
 def test_pruned_file_loads_and_flies(files, library, connections, scheduler, tmp_path):
     tally_file = tmp_path / 'tally.npz'
     pruned_file = tmp_path / 'pruned.npz'
@@ -278,7 +293,7 @@ def test_pruned_file_loads_and_flies(files, library, connections, scheduler, tmp
         prune_top(pruned, pruned.utility, 0.5)
 
 
-def test_experiment_writes_pass_rates(files, scheduler, tmp_path):
+def test_experiment_writes_pass_rates(files, scheduler, tmp_path, capsys):
     tally_file = tmp_path / 'tally.npz'
     out = tmp_path / 'results'
     common = ['--library', files.library, '--connections', files.connections,
@@ -290,6 +305,12 @@ def test_experiment_writes_pass_rates(files, scheduler, tmp_path):
                '--random-seeds', '1', '2', '--first-seed', '1', '--out-dir', str(out)]
               + common) == 0
     summary_json = json.loads((out / 'summary.json').read_text())
+    # a tally flown with another profile is refused, naming both, before any flight
+    assert mi(['montecarlo', 'experiment', '--tally', str(tally_file), '--fields', '3',
+               '--profile', 'agile', '--out-dir', str(tmp_path / 'other')] + common) == 2
+    assert "flown with profile 'montecarlo', this experiment flies 'agile'" in \
+        capsys.readouterr().err
+    assert not (tmp_path / 'other').exists()
     out = out / 'library'  # the report folder is named after the primitive library
     rows = list(csv.DictReader((out / 'pass_rates.csv').open()))
     total = len(load_connections(files.connections))

@@ -140,8 +140,9 @@ def test_pruning_summary_text():
         '- Monte Carlo tally: 6 re-planning decisions from seed 7 (3 interrupted, 2 from trims, '
         '1 failed; 4 fields), 2 connections with utility > 0. Ties in utility go to the smaller '
         't_ab.',
-        '- Planner: deterministic counting clock (30 us per call) in place of the wall-time '
-        'budgets, so every number here is reproducible.',
+        '- Planner: profile `montecarlo` (Hybrid A* heuristic weight 2), deterministic '
+        'counting clock (30 us per call) in place of the wall-time budgets, so every number '
+        'here is reproducible.',
         '- 8 flights in 12 s on 2 Dask workers.',
         '',
         'Full library: 100.0 % [34.2, 100.0]; no connections: 50.0 %.',

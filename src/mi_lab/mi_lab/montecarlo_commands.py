@@ -19,6 +19,7 @@ from mi_common.fileio import FileExistsRefusedError
 from mi_lab.arguments import add_library_arguments, connections_of
 from mi_lab.montecarlo import MonteCarloSettings
 from mi_lab.pruning_experiment import PruningExperimentSettings
+from mi_planner.profile import PROFILES
 
 MC = MonteCarloSettings()
 EXP = PruningExperimentSettings()
@@ -45,6 +46,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                           '.checkpoint.npz)')
     run.add_argument('--out', type=Path, required=True, help='tally file to write')
     run.add_argument('--overwrite', action='store_true', help='replace an existing --out')
+    _profile_argument(run, 'the flights of the tally are planned with')
     add_library_arguments(run)
     _dask_arguments(run)
     run.set_defaults(handler=_run)
@@ -89,9 +91,16 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                      help='folder of summary.json; the CSV, PNG and summary.md go in its '
                           'subfolder named after --library (default %(default)s)')
     exp.add_argument('--overwrite', action='store_true', help='replace existing results')
+    _profile_argument(exp, 'the evaluation flights are planned with (give the tally\'s)')
     add_library_arguments(exp)
     _dask_arguments(exp)
     exp.set_defaults(handler=_experiment)
+
+
+def _profile_argument(parser: argparse.ArgumentParser, what: str) -> None:
+    parser.add_argument('--profile', choices=sorted(PROFILES), default=MC.profile.name,
+                        help=f'flight profile {what} (mi_planner.profile; default '
+                             '%(default)s, the reported Fig. 6 runs; part of the run identity)')
 
 
 def _dask_arguments(parser: argparse.ArgumentParser) -> None:
@@ -119,7 +128,8 @@ def _run(args: argparse.Namespace) -> int:
 
     _refuse_existing(args.out, args.overwrite)
     settings = MonteCarloSettings(decisions=args.decisions, chunk_decisions=args.chunk_decisions,
-                                  skip_unchanged_retries=args.skip_unchanged_retries)
+                                  skip_unchanged_retries=args.skip_unchanged_retries,
+                                  profile=PROFILES[args.profile])
     checkpoint = args.checkpoint or default_checkpoint(args.out)
     bars = []
 
@@ -190,7 +200,7 @@ def _experiment(args: argparse.Namespace) -> int:
     settings = PruningExperimentSettings(
         fields=args.fields, first_seed=args.first_seed, sizes=args.sizes,
         connections_min=args.connections_min, fraction_max=args.fraction_max,
-        random_seeds=tuple(args.random_seeds))
+        random_seeds=tuple(args.random_seeds), profile=PROFILES[args.profile])
     files = _files(args)
     for name in REPORT_FILES:
         path = args.out_dir / library_name(files) / name

@@ -243,6 +243,12 @@ def pruning_experiment(files: LibraryFiles, tally_path: Path,
     tally = load_tally(tally_path)
     full_count = len(worker_libraries(files)[1])
     tally_for(tally, worker_libraries(files)[1])  # refuses a foreign tally before flying
+    flown = tally.settings.get('profile', {}).get('name')
+    if flown != settings.profile.name:
+        raise MonteCarloError(f'{tally_path}: its decisions were flown with profile {flown!r}, '
+                              f'this experiment flies {settings.profile.name!r}: pass '
+                              f'--profile {flown}, or tally with --profile '
+                              f'{settings.profile.name}')
     start = time.perf_counter()
     with dask_client(workers, scheduler) as client:
         workers = len(client.scheduler_info()['workers'])
@@ -547,8 +553,10 @@ def summary_markdown(rows: list[dict], settings: PruningExperimentSettings, tall
         f'({c["interrupted"]} interrupted, {c["from_trim"]} from trims, {c["failed"]} failed; '
         f'{c["flights"]} fields), {entry["connections_used"]} connections with '
         'utility > 0. Ties in utility go to the smaller t_ab.',
-        f'- Planner: deterministic counting clock ({settings.profile.clock_tick * 1e6:g} us '
-        'per call) in place of the wall-time budgets, so every number here is reproducible.',
+        f'- Planner: profile `{settings.profile.name}` (Hybrid A* heuristic weight '
+        f'{settings.profile.search.heuristic_weight:g}), deterministic counting clock '
+        f'({settings.profile.clock_tick * 1e6:g} us per call) in place of the wall-time '
+        'budgets, so every number here is reproducible.',
         f'- {sum(r["fields"] for r in rows)} flights in {elapsed:.0f} s on {workers} Dask '
         'workers.',
         '',
