@@ -88,14 +88,15 @@ $(AGILE_CONNECTIONS): $(AGILE_LIBRARY) $(CONNECTION_CODE) | $(STAMPS)/packages
 lint: setup
 	$(PY) -m ruff check src tests bench tools
 
-# The suite runs on TEST_WORKERS pytest-xdist processes, a test file per worker at a time (a
-# module's fixtures are made once). One by default: with the graph at about 10x real time, two
-# workers' graphs on the 2 cores stalled each other's processes for tens to hundreds of ms and
-# failed timing and discovery waits (three CI rehearsals, 2026-12-22); `make test TEST_WORKERS=2`
-# on a bigger machine.
-TEST_WORKERS ?= 1
+# The suite runs on TEST_WORKERS pytest-xdist processes. Every file that starts node processes is
+# in one group (tests/conftest.py), so one worker flies the graphs one after another while the
+# other takes the remaining files, a file per worker at a time (a module's fixtures are made
+# once): two graphs at once on the 2 cores, each at about 10x real time, stalled each other's
+# processes for tens to hundreds of ms and failed timing and discovery waits (three CI
+# rehearsals, 2026-12-22, with `--dist loadfile`); one graph beside the other tests did not.
+TEST_WORKERS ?= 2
 test: lint
-	$(PY) -m pytest tests -n $(TEST_WORKERS) --dist loadfile
+	$(PY) -m pytest tests -n $(TEST_WORKERS) --dist loadgroup
 
 # The main job: the four nodes fly the default field (seed 3) with a recording under bags/.
 run: setup
