@@ -681,6 +681,11 @@ def _find(summaries: list[CellSummary], library: str, air: str, planner: str
                  == (library, air, planner) and s.cell.t_ab is None), None)
 
 
+def _verdict(met: bool) -> str:
+    """How a report line says whether a target is met."""
+    return 'met' if met else '**missed**'
+
+
 def target_lines(summaries: list[CellSummary]) -> list[str]:
     """The point 8 targets against the cells (not measured when a cell is missing)."""
     lines = []
@@ -691,14 +696,11 @@ def target_lines(summaries: list[CellSummary]) -> list[str]:
                      'this run).')
     else:
         ratio = math.inf if base is None or base.success == 0 else ext.success / base.success
-        def verdict(met: bool) -> str:
-            return 'met' if met else '**missed**'
-
         lines.append(f'- agile / moderate / mi_extended: success '
                      f'{_pct(ext.success_low, ext.success, ext.success_high, 1)} (>= 70 %: '
-                     f'{verdict(ext.success >= 0.7)}), mean error {ext.mean_error_m:.2f} m '
-                     f'(<= 5 m: {verdict(ext.mean_error_m <= 5.0)}), {ratio:.2f}x no_mi '
-                     f'(>= 3x: {verdict(ratio >= 3.0)}).')
+                     f'{_verdict(ext.success >= 0.7)}), mean error {ext.mean_error_m:.2f} m '
+                     f'(<= 5 m: {_verdict(ext.mean_error_m <= 5.0)}), {ratio:.2f}x no_mi '
+                     f'(>= 3x: {_verdict(ratio >= 3.0)}).')
     calm = _find(summaries, 'gentle', 'calm', 'mi_extended')
     if calm is None:
         lines.append('- gentle / calm / mi_extended within its 95 % interval of 93.5 %: '
@@ -728,8 +730,8 @@ def wall_lines(flown: list[FlightRow], workers: int, wall: float) -> list[str]:
             f'{rate:.2f} s per flight, {np.mean([r.wall for r in flown]):.2f} s in one worker '
             f'process. At this rate the full matrix, 18 cells x 200 fields = 3,600 flights, '
             f'takes about {cells / 60:.0f} min from nothing (target <= 60 min: '
-            + ('met' if cells <= 3600 else '**missed**')
-            + f'), the sweep at 200 fields per threshold another {sweep / 60:.0f} min.']
+            f'{_verdict(cells <= 3600)}), the sweep at 200 fields per threshold another '
+            f'{sweep / 60:.0f} min.']
 
 
 def _profile_text(library: str, profile: FlightProfile) -> str:
